@@ -1,0 +1,1 @@
+"""The numpy core of the mapper (no rclpy)."""

@@ -1,0 +1,1 @@
+"""GAIL footstep planning for a simulated ANYmal-like quadruped: gait, expert, bags, learning, evaluation."""

@@ -1,0 +1,55 @@
+"""The `gail-footstep` command line: one entry point, one sub-command module per job.
+
+Sub-commands are imported lazily so that `gail-footstep --help` and the `ros2` stand-in start fast
+(torch and pybullet are only loaded by the commands that need them). Each module in
+gail_footstep.commands defines `add_arguments(parser)` and `run(args) -> int`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module in gail_footstep.commands, one-line help). Hidden commands start with "_".
+COMMANDS: dict[str, tuple[str, str]] = {
+    "bench": ("bench", "measure speed figures and write them as one flat JSON object"),
+    "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
+    "_ros2": ("ros2_standin", "stand-in for `ros2 run` / `ros2 pkg` on the venv path"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gail-footstep",
+        description="GAIL footstep planning for a simulated ANYmal-like quadruped on stairs.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module_name, help_text) in COMMANDS.items():
+        if name.startswith("_"):
+            continue
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        importlib.import_module(f"gail_footstep.commands.{module_name}").add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "_ros2":
+        from gail_footstep.commands import ros2_standin
+
+        return ros2_standin.main(argv[1:])
+    # Parse only the command name first so that an unrelated broken command cannot break others.
+    if argv and argv[0] in COMMANDS and not argv[0].startswith("_"):
+        module_name, help_text = COMMANDS[argv[0]]
+        module = importlib.import_module(f"gail_footstep.commands.{module_name}")
+        parser = argparse.ArgumentParser(prog=f"gail-footstep {argv[0]}", description=help_text)
+        module.add_arguments(parser)
+        args = parser.parse_args(argv[1:])
+        return int(module.run(args) or 0)
+    build_parser().parse_args(argv or ["--help"])
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

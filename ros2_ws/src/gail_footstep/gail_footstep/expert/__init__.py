@@ -1,0 +1,1 @@
+"""The scripted expert footstep planner (privileged world geometry)."""

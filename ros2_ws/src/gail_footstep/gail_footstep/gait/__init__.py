@@ -1,0 +1,1 @@
+"""Static crawl gait, swing trajectories and the step controller core (no rclpy)."""

@@ -1,0 +1,31 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "gail_footstep"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/policies", glob("policies/*")),
+        # `gail-footstep` and the `ros2` stand-in on PATH after sourcing install/setup.bash:
+        # colcon adds <prefix>/bin of every package to PATH.
+        ("bin", ["scripts/gail-footstep", "scripts/ros2"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="GAIL footstep developers",
+    maintainer_email="dev@gail-footstep.example",
+    description="GAIL footstep planning for a simulated quadruped.",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            "gail-footstep = gail_footstep.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""sim_bridge: PyBullet simulation of an ANYmal-like quadruped on staircases."""

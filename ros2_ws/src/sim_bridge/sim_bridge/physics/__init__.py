@@ -1,0 +1,1 @@
+"""The PyBullet physics core (no rclpy)."""

@@ -1,0 +1,1 @@
+"""Sensors: the analytic laser scanner (laser.py) and contact forces."""

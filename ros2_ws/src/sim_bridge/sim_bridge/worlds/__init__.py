@@ -1,0 +1,1 @@
+"""Worlds: suite files (spec.py), exact terrain geometry (geometry.py), PyBullet bodies (builder.py)."""
