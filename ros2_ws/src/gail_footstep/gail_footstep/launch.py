@@ -1,9 +1,10 @@
-"""Start real ROS 2 nodes as separate processes for system tests, and always stop them.
+"""A small stand-in for `ros2 launch` (launch_ros has no wheels here): nodes as processes.
 
-`NodeProcess` runs `ros2 run <pkg> <exe> --ros-args ...` (the workspace's stand-in or the real
-ros2cli) in its own process group; `stop()` sends SIGINT, then SIGKILL to the whole group after a
-grace period. Use it as a context manager or through the `start_node` fixture, which stops every
-node it started even when the test fails.
+`NodeProcess` runs `ros2 run <pkg> <exe> --ros-args -p k:=v ...` (the workspace's stand-in or the
+real ros2cli) in its own process group, its output in a log file; `stop()` sends SIGINT to the
+group, then SIGKILL after a grace period. The evaluation, recording and demo commands start their
+ROS graphs with it, and the system tests through the `start_node` fixture (tests/conftest.py), which
+stops every node it started even when the test fails.
 """
 
 from __future__ import annotations
@@ -16,7 +17,14 @@ import time
 
 
 class NodeProcess:
-    def __init__(self, package: str, executable: str, params: dict | None = None, ros_args: list[str] | None = None):
+    def __init__(
+        self,
+        package: str,
+        executable: str,
+        params: dict | None = None,
+        ros_args: list[str] | None = None,
+        log_dir: str | None = None,
+    ):
         args = ["ros2", "run", package, executable, "--ros-args"]
         for key, value in (params or {}).items():
             if isinstance(value, bool):
@@ -24,7 +32,7 @@ class NodeProcess:
             args += ["-p", f"{key}:={value}"]
         args += list(ros_args or [])
         self.name = f"{package}/{executable}"
-        self.log = tempfile.NamedTemporaryFile(prefix=f"{executable}_", suffix=".log", delete=False)
+        self.log = tempfile.NamedTemporaryFile(prefix=f"{executable}_", suffix=".log", delete=False, dir=log_dir)
         self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def output(self) -> str:
