@@ -52,7 +52,10 @@ class RobotModel:
     """KFE -> FOOT frame of [B-URDF]; x flips for hind legs, y for right legs."""
     foot_radius_m: float = 0.031
     foot_sphere_lift_m: float = 0.02325
-    """The foot sphere's centre sits this far above the FOOT frame along the shank axis."""
+    """The foot sphere's centre sits this far above the FOOT frame along the FOOT frame's z axis
+    ([B-URDF]: collision origin (0, 0, 0.02325); that axis is the base z axis at the zero
+    configuration). This reproduces anymal.md §1/§6: base height 0.579 at zero, 0.497 at nominal,
+    footprint +-0.451 x +-0.246."""
 
     # --- link masses (lumped, [B-URDF]) ---
     hip_mass_kg: float = 1.4246
@@ -61,6 +64,11 @@ class RobotModel:
     hip_inertia_kgm2: tuple[float, float, float] = (0.00243, 0.00230, 0.00198)
     thigh_inertia_kgm2: tuple[float, float, float] = (0.01204, 0.01206, 0.00249)
     shank_inertia_kgm2: tuple[float, float, float] = (0.00686, 0.00770, 0.00102)
+    foot_mass_kg: float = 0.05
+    """Part of shank_mass_kg that the URDF puts on the FOOT link (at the sphere centre) so that
+    PyBullet sees a massive foot ([LG] gives its FOOT links 0.05 kg); not added on top."""
+    laser_mass_kg: float = 0.21
+    """Laser scanner (Hokuyo UTM-30LX-EW without cable, anymal.md §7), a payload on the base."""
     hip_com_m: tuple[float, float, float] = (0.0645, -0.0038, 0.0)
     thigh_com_m: tuple[float, float, float] = (-0.004, 0.054, -0.215)
     shank_com_m: tuple[float, float, float] = (0.059, -0.011, -0.098)
@@ -98,12 +106,14 @@ class RobotModel:
     # ------------------------------------------------------------------ derived helpers
     @property
     def total_mass_kg(self) -> float:
-        return self.base_mass_kg + 4.0 * (self.hip_mass_kg + self.thigh_mass_kg + self.shank_mass_kg)
+        """Sum of every link of the URDF: base + 4 legs + laser."""
+        legs = 4.0 * (self.hip_mass_kg + self.thigh_mass_kg + self.shank_mass_kg)
+        return self.base_mass_kg + legs + self.laser_mass_kg
 
     def shank_to_foot_centre_m(self) -> np.ndarray:
-        """KFE -> foot sphere centre for the left-front leg (shape (3,)), lifted along the shank."""
-        v = np.asarray(self.shank_foot_offset_m)
-        return v * (1.0 - self.foot_sphere_lift_m / np.linalg.norm(v))
+        """KFE -> foot sphere centre for the left-front leg (shape (3,)): the FOOT frame lifted by
+        foot_sphere_lift_m along z (all joint frames are parallel to the base at q = 0)."""
+        return np.asarray(self.shank_foot_offset_m) + np.array([0.0, 0.0, self.foot_sphere_lift_m])
 
     def leg_vectors(self, leg: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(base->HAA, HAA->HFE, HFE->KFE, KFE->foot centre) for leg index 0..3, each shape (3,)."""
