@@ -26,6 +26,7 @@ setup(
     entry_points={
         "console_scripts": [
             "gail-footstep = gail_footstep.cli:main",
+            "demo_recorder = gail_footstep.nodes.demo_recorder:main",
         ],
     },
 )
