@@ -1,0 +1,95 @@
+"""One episode in one process: Simulator + StepController + a footstep policy + EpisodeMonitor.
+
+The same cores the ROS graph runs (sim_node, swing_controller_node, expert_planner_node), wired
+directly: every control tick (control_rate_hz) the controller reads the simulator's joint
+positions, base pose and contact forces and sets the joint targets; when a set of steps completes
+the policy is asked for the next four footholds. No laser or elevation map is needed by the expert,
+so the scanner is switched off here (the ROS graph runs the mapper anyway).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from gail_footstep.evaluation.metrics import EpisodeMonitor, MonitorConfig
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
+from gail_footstep.gait.controller import ControllerConfig, StepController
+from gail_footstep.gait.crawl import CrawlConfig
+from gail_footstep.gait.swing import SwingConfig
+from sim_bridge.physics.simulator import SimConfig, Simulator
+from sim_bridge.robot.transforms import yaw_from_quat
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Limits of one evaluation episode."""
+
+    control_rate_hz: float = 100.0
+    """Controller tick rate [Hz]; the physics rate must be a multiple."""
+    max_sim_time_s: float = 600.0
+    """An episode ends after this much sim time at the latest [s]."""
+    hold_after_done_s: float = 1.0
+    """Sim time the robot keeps standing after the policy is done or the base traversed [s]."""
+
+    def __post_init__(self) -> None:
+        if not self.control_rate_hz > 0.0:
+            raise ValueError(f"control_rate_hz: must be > 0, got {self.control_rate_hz}")
+        if not self.max_sim_time_s > 0.0:
+            raise ValueError(f"max_sim_time_s: must be > 0, got {self.max_sim_time_s}")
+
+
+def run_episode_inproc(
+    world,
+    episode: EpisodeConfig = EpisodeConfig(),
+    controller: ControllerConfig = ControllerConfig(),
+    swing: SwingConfig = SwingConfig(),
+    crawl: CrawlConfig = CrawlConfig(),
+    expert: ExpertConfig = ExpertConfig(),
+    sim_config: SimConfig | None = None,
+    monitor: MonitorConfig = MonitorConfig(),
+    on_tick: Callable | None = None,
+) -> tuple[dict, EpisodeMonitor]:
+    """Run the expert on one WorldSpec; returns (the per-world record, the monitor)."""
+    wall0 = time.perf_counter()
+    sim_config = sim_config or replace(SimConfig(), laser_enabled=False)
+    sim = Simulator(world, sim_config)
+    try:
+        geometry = sim.geometry
+        ctrl = StepController(controller, swing, crawl, height_fn=geometry.height_at)
+        planner = ExpertPlanner(geometry, expert)
+        mon = EpisodeMonitor(geometry, monitor)
+        n_sub = max(1, int(round(1.0 / (episode.control_rate_hz * sim_config.time_step_s))))
+        t_done = None
+        while True:
+            t = sim.time_s
+            q = sim.joint_positions()
+            p_base, q_base = sim.base_pose()
+            forces = sim.foot_contact_forces()
+            if not ctrl.busy and ctrl.p_world_stance is not None and t_done is None:
+                feet = sim.foot_positions_world()
+                targets = planner.plan(feet, p_base, yaw_from_quat(q_base))
+                if targets is None:
+                    t_done = t
+                else:
+                    ctrl.set_plan(targets)
+            q_cmd, events = ctrl.update(t, q, p_base, q_base, forces)
+            for ev in events:
+                if ev["event"] == "touchdown":
+                    mon.touchdown(ev["leg"], ev["p_world_foot"], ev["t"])
+            sim.set_joint_targets(q_cmd)
+            sim.step(n_sub)
+            fell, reason = sim.fall_status()
+            mon.sample(sim.time_s, *sim.base_pose(), sim.foot_positions_world(), sim.foot_contact_forces(), fell, reason)
+            if on_tick is not None:
+                on_tick(sim, ctrl, events)
+            if mon.fell or mon.stalled or sim.time_s >= episode.max_sim_time_s:
+                break
+            if t_done is not None and sim.time_s - t_done >= episode.hold_after_done_s:
+                break
+        return mon.record(time.perf_counter() - wall0), mon
+    finally:
+        sim.close()

@@ -1,0 +1,166 @@
+"""Episode metrics (shared/DESIGN.md, "An episode and its numbers"), policy-agnostic, no rclpy.
+
+An `EpisodeMonitor` is fed samples of the robot's state (sim time, base pose, foot-sphere centres,
+foot contact forces, the simulator's fall flag) and the controller's touchdowns, and answers the
+per-world record of `gail-footstep evaluate`:
+
+- fell: the trunk touches the terrain, |roll| or |pitch| > 0.8 rad, or the base is less than
+  0.25 m above the terrain below it (the simulator's fall_status(), or the same rule from the pose
+  when no simulator flag is given);
+- stalled: no progress (the base's best x grew by less than progress_eps_m) for stall_s of sim time;
+- ascended: at some time all four feet in contact on a tread at the highest level;
+- descended (only worlds with a descending riser, else None): at some time all four feet in
+  contact on the final flat;
+- traversed: the base passed 0.5 m into the final flat without a fall;
+- per touchdown: distance along x from the contact point (below the foot-sphere centre) to the
+  nearest step edge (TerrainGeometry.edge_distance).
+
+`summarize` aggregates records: rates over worlds (descended_rate over the worlds that go down),
+edge_distance_p01_m = the 1st percentile of all touchdowns' edge distances, median_sim_time_s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge.robot.model import ANYMAL_B, RobotModel
+from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix
+
+TRAVERSE_INTO_FINAL_FLAT_M = 0.5
+STALL_S = 20.0
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Thresholds of the episode metrics (defaults: shared/DESIGN.md)."""
+
+    traverse_into_final_flat_m: float = TRAVERSE_INTO_FINAL_FLAT_M
+    """The base must pass this far into the final flat [m]."""
+    stall_s: float = STALL_S
+    """No progress for this long is a stall [s of sim time]."""
+    progress_eps_m: float = 0.02
+    """Progress = the base's best x grew by at least this [m]."""
+    contact_threshold_n: float = 2.0
+    """A foot stands on a surface when its normal force is at least this [N]."""
+    level_tolerance_m: float = 0.02
+    """A foot is on a level when its contact point is within this of the level's z [m]."""
+
+    def __post_init__(self) -> None:
+        for name in ("traverse_into_final_flat_m", "stall_s", "progress_eps_m", "contact_threshold_n", "level_tolerance_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+
+
+class EpisodeMonitor:
+    """Accumulates one episode's metrics; see the module docstring."""
+
+    def __init__(self, geometry, config: MonitorConfig = MonitorConfig(), model: RobotModel = ANYMAL_B):
+        self.geometry = geometry
+        self.config = config
+        self.model = model
+        self.goes_down = any(r.direction < 0 for r in geometry.risers)
+        self.final_flat = geometry.final_flat
+        self.top_z = geometry.highest_level_z
+        self.fell = False
+        self.fall_reason = ""
+        self.stalled = False
+        self.ascended = False
+        self.descended = False
+        self.traversed = False
+        self.touchdowns: list[dict] = []
+        self.sim_time_s = 0.0
+        self._best_x = -np.inf
+        self._t_progress = 0.0
+
+    def fall_from_pose(self, p_world_base: np.ndarray, q_world_base: np.ndarray) -> tuple[bool, str]:
+        """The pose part of the fall rule (the trunk-contact part needs the simulator)."""
+        roll, pitch, _ = matrix_to_rpy(quat_to_matrix(np.asarray(q_world_base, dtype=float)))
+        m = self.model
+        if abs(roll) > m.fall_max_tilt_rad:
+            return True, f"|roll| {abs(roll):.2f} rad > {m.fall_max_tilt_rad}"
+        if abs(pitch) > m.fall_max_tilt_rad:
+            return True, f"|pitch| {abs(pitch):.2f} rad > {m.fall_max_tilt_rad}"
+        clearance = float(p_world_base[2]) - float(self.geometry.height_at(p_world_base[0], p_world_base[1]))
+        if clearance < m.fall_min_base_height_m:
+            return True, f"base {clearance:.3f} m above the terrain < {m.fall_min_base_height_m}"
+        return False, ""
+
+    def sample(
+        self,
+        t: float,
+        p_world_base: np.ndarray,
+        q_world_base: np.ndarray,
+        p_world_feet: np.ndarray,
+        contact_forces_n: np.ndarray,
+        fell: bool | None = None,
+        fall_reason: str = "",
+    ) -> None:
+        self.sim_time_s = float(t)
+        if fell is None:
+            fell, fall_reason = self.fall_from_pose(p_world_base, q_world_base)
+        if fell and not self.fell:
+            self.fell, self.fall_reason = True, fall_reason
+        x = float(p_world_base[0])
+        if x > self._best_x + self.config.progress_eps_m or not np.isfinite(self._best_x):
+            self._best_x, self._t_progress = x, t
+        elif t - self._t_progress >= self.config.stall_s:
+            self.stalled = True
+        feet = np.asarray(p_world_feet, dtype=float)
+        loaded = np.asarray(contact_forces_n, dtype=float) >= self.config.contact_threshold_n
+        z_contact = feet[:, 2] - self.model.foot_radius_m
+        tol = self.config.level_tolerance_m
+        if not self.ascended and np.all(loaded) and np.all(np.abs(z_contact - self.top_z) <= tol):
+            self.ascended = True
+        ff = self.final_flat
+        on_final = (feet[:, 0] >= ff.x_start) & (feet[:, 0] <= ff.x_end) & (np.abs(z_contact - ff.z) <= tol)
+        if self.goes_down and not self.descended and np.all(loaded) and np.all(on_final):
+            self.descended = True
+        if not self.fell and x >= ff.x_start + self.config.traverse_into_final_flat_m:
+            self.traversed = True
+
+    def touchdown(self, leg: str, p_world_foot: np.ndarray, t: float) -> None:
+        p = np.asarray(p_world_foot, dtype=float)
+        self.touchdowns.append(
+            {"leg": leg, "t": float(t), "x": float(p[0]), "z": float(p[2]), "edge_distance_m": float(self.geometry.edge_distance(p[0]))}
+        )
+
+    @property
+    def finished(self) -> bool:
+        return self.fell or self.stalled or self.traversed
+
+    def record(self, wall_time_s: float) -> dict:
+        d = [t["edge_distance_m"] for t in self.touchdowns if np.isfinite(t["edge_distance_m"])]
+        return {
+            "name": self.geometry.name,
+            "traversed": bool(self.traversed and not self.fell),
+            "ascended": bool(self.ascended),
+            "descended": bool(self.descended) if self.goes_down else None,
+            "fell": bool(self.fell),
+            "stalled": bool(self.stalled),
+            "touchdowns": len(self.touchdowns),
+            "min_edge_distance_m": float(min(d)) if d else None,
+            "sim_time_s": round(float(self.sim_time_s), 4),
+            "wall_time_s": round(float(wall_time_s), 3),
+        }
+
+
+def summarize(records: list[dict], edge_distances_m: list[float]) -> dict:
+    """The JSON `summary` from per-world records and every touchdown's edge distance."""
+    n = len(records)
+
+    def rate(key: str) -> float | None:
+        vals = [r[key] for r in records if r[key] is not None]
+        return float(np.mean(vals)) if vals else None
+
+    d = np.asarray([v for v in edge_distances_m if np.isfinite(v)], dtype=float)
+    return {
+        "worlds": n,
+        "traversed_rate": rate("traversed") if n else None,
+        "ascended_rate": rate("ascended") if n else None,
+        "descended_rate": rate("descended") if n else None,
+        "fall_rate": rate("fell") if n else None,
+        "edge_distance_p01_m": float(np.percentile(d, 1)) if d.size else None,
+        "median_sim_time_s": float(np.median([r["sim_time_s"] for r in records])) if n else None,
+    }

@@ -1,0 +1,175 @@
+"""The scripted expert: the next set of four footholds from the world's exact geometry.
+
+Privileged, as the report's preselected footholds were: it reads TerrainGeometry (sim_bridge.worlds)
+directly. The foothold rule, per set of steps:
+
+1. The next base reference: x advanced by stride_m (shortened on steep stairs, see below); y and yaw
+   steered back toward the course centre line y = 0 and yaw = 0, at most max_lateral_step_m and
+   max_yaw_step_rad per set (proportional gains lateral_gain, yaw_gain).
+2. Each foot's desired point is that reference plus the nominal stance offset (rotated by the new
+   yaw); on stairs the stance is shortened in x by stance_shorten_per_slope_m * slope so front and
+   hind legs stay within reach of the pitched base.
+3. Its x is moved to the nearest point that is at least edge_margin_m from every step edge and from
+   the course's ends, on a tread (the union of the safe intervals [x_start + m, x_end - m]), and no
+   farther than max_foot_step_m ahead of (or back_step_m behind) the foot's current x; its y is
+   kept within the width minus side_margin_m; its z is the tread height plus the foot radius
+   (targets are foot-sphere centres).
+4. Done (None) once the base is goal_into_final_flat_m into the final flat.
+
+Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge.robot.kinematics import nominal_foot_positions
+from sim_bridge.robot.model import ANYMAL_B, RobotModel
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """Parameters of the scripted expert's foothold rule."""
+
+    stride_m: float = 0.16
+    """Base advance per set of steps on level ground [m]."""
+    steep_stride_m: float = 0.12
+    """Base advance per set when the feet span a slope steeper than 0.5 [m]."""
+    edge_margin_m: float = 0.075
+    """Planned distance of a foot centre from any step edge or course end [m] (>= 0.05 required)."""
+    side_margin_m: float = 0.12
+    """Planned distance of a foot centre from the course's side edges [m]."""
+    lateral_gain: float = 0.5
+    """Fraction of the base's y offset removed per set [-]."""
+    max_lateral_step_m: float = 0.06
+    """Most sideways base correction per set [m]."""
+    yaw_gain: float = 0.5
+    """Fraction of the base's yaw removed per set [-]."""
+    max_yaw_step_rad: float = 0.12
+    """Most yaw correction per set [rad]."""
+    max_foot_step_m: float = 0.30
+    """A foot moves at most this far forward in one step [m]."""
+    back_step_m: float = 0.04
+    """A foot may be placed at most this far behind its current x to avoid an edge [m]."""
+    stance_shorten_per_slope_m: float = 0.12
+    """Front and hind feet each move this much x toward the base per unit stair slope [m]."""
+    goal_into_final_flat_m: float = 0.7
+    """The expert stops when the base is this far into the final flat (traversed needs 0.5) [m]."""
+
+    def __post_init__(self) -> None:
+        for name in ("stride_m", "steep_stride_m", "max_foot_step_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if not self.edge_margin_m >= 0.05:
+            raise ValueError(f"edge_margin_m: must be >= 0.05 m (the foothold rule), got {self.edge_margin_m}")
+        for name in ("side_margin_m", "back_step_m", "stance_shorten_per_slope_m", "max_lateral_step_m", "max_yaw_step_rad"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        for name in ("lateral_gain", "yaw_gain"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name}: must be in [0, 1], got {getattr(self, name)}")
+
+
+def safe_intervals(geometry, margin_m: float) -> np.ndarray:
+    """(K, 2) x intervals on treads at least margin_m from every step edge and from the course ends
+    (x = 0 and x_end), sorted; treads shorter than 2 margin give none."""
+    edges = np.concatenate([np.asarray(geometry.step_edges_x, dtype=float), [0.0, float(geometry.x_end)]])
+    out = []
+    for tr in geometry.treads:
+        a, b = tr.x_start + margin_m, tr.x_end - margin_m
+        if b < a:
+            continue
+        # Remove the neighbourhood of any edge that falls inside (adjacent treads sharing z).
+        pieces = [(a, b)]
+        for e in edges:
+            nxt = []
+            for lo, hi in pieces:
+                if e + margin_m <= lo or e - margin_m >= hi:
+                    nxt.append((lo, hi))
+                    continue
+                if e - margin_m > lo:
+                    nxt.append((lo, e - margin_m))
+                if e + margin_m < hi:
+                    nxt.append((e + margin_m, hi))
+            pieces = nxt
+        out.extend(pieces)
+    if not out:
+        return np.zeros((0, 2))
+    arr = np.array(sorted(out))
+    return arr
+
+
+def nearest_in_intervals(x: float, intervals: np.ndarray, lo: float, hi: float) -> float | None:
+    """The point of the union of intervals within [lo, hi] nearest to x; None when there is none."""
+    best, best_d = None, np.inf
+    for a, b in intervals:
+        a2, b2 = max(a, lo), min(b, hi)
+        if b2 < a2:
+            continue
+        c = float(np.clip(x, a2, b2))
+        if abs(c - x) < best_d:
+            best, best_d = c, abs(c - x)
+    return best
+
+
+class ExpertPlanner:
+    """plan(feet, base) -> next four footholds (4, 3) or None when the course is done."""
+
+    def __init__(self, geometry, config: ExpertConfig = ExpertConfig(), model: RobotModel = ANYMAL_B):
+        self.geometry = geometry
+        self.config = config
+        self.model = model
+        self.p_base_nominal = nominal_foot_positions(model)
+        self.intervals = safe_intervals(geometry, config.edge_margin_m)
+        ff = geometry.final_flat
+        # Never plan the front feet off the end of a short final flat.
+        front_reach = float(np.max(self.p_base_nominal[:, 0])) + config.edge_margin_m + 0.05
+        self.goal_x = min(ff.x_start + config.goal_into_final_flat_m, geometry.x_end - front_reach)
+
+    def done(self, p_world_base: np.ndarray) -> bool:
+        return float(p_world_base[0]) >= self.goal_x
+
+    def _slope(self, x_hind: float, x_fore: float) -> float:
+        xs = np.linspace(x_hind, x_fore, 9)
+        zs = np.asarray(self.geometry.profile(xs), dtype=float)
+        return float(abs(zs[-1] - zs[0]) / max(x_fore - x_hind, 1e-6))
+
+    def plan(self, p_world_feet: np.ndarray, p_world_base: np.ndarray, yaw_rad: float) -> np.ndarray | None:
+        """Next four foot-centre targets (4, 3) in `odom`, or None when done."""
+        cfg = self.config
+        feet = np.asarray(p_world_feet, dtype=float)
+        if self.done(p_world_base):
+            return None
+        # 1. next base reference (steer toward y = 0, yaw = 0).
+        # Lateral reference: the feet's centroid (the base sways toward each support triangle).
+        y_ref = float(np.mean(feet[:, 1]))
+        dy = -float(np.clip(cfg.lateral_gain * y_ref, -cfg.max_lateral_step_m, cfg.max_lateral_step_m))
+        dyaw = -float(np.clip(cfg.yaw_gain * yaw_rad, -cfg.max_yaw_step_rad, cfg.max_yaw_step_rad))
+        yaw_next = yaw_rad + dyaw
+        # Reference x: the feet's centroid (where the base settles), not the swaying base itself.
+        x_ref = float(np.mean(feet[:, 0]))
+        nom = self.p_base_nominal[:, :2].copy()
+        half = 0.5 * (np.max(nom[:, 0]) - np.min(nom[:, 0]))
+        slope = self._slope(x_ref - half, x_ref + half + cfg.stride_m)
+        stride = cfg.steep_stride_m if slope > 0.5 else cfg.stride_m
+        x_next = min(x_ref + stride, self.goal_x + 0.5 * stride)
+        y_next = y_ref + dy
+        # 2. stance offsets, shortened on stairs.
+        shorten = cfg.stance_shorten_per_slope_m * min(slope, 1.0)
+        nom[:, 0] -= np.sign(nom[:, 0]) * shorten
+        c, s = np.cos(yaw_next), np.sin(yaw_next)
+        desired = np.array([x_next, y_next]) + nom @ np.array([[c, s], [-s, c]])
+        # 3. snap to safe treads.
+        half_w = 0.5 * float(self.geometry.width) - cfg.side_margin_m
+        targets = feet.copy()
+        for leg in range(4):
+            x_cur = float(feet[leg, 0])
+            x = nearest_in_intervals(desired[leg, 0], self.intervals, x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m)
+            if x is None:  # nothing safe in reach: keep the foot
+                continue
+            y = float(np.clip(desired[leg, 1], -half_w, half_w))
+            z = float(self.geometry.height_at(x, y)) + self.model.foot_radius_m
+            targets[leg] = (x, y, z)
+        return targets

@@ -1,0 +1,469 @@
+"""The step controller core: a set of four footholds -> 12 joint position targets per control tick.
+
+One set of steps (`set_plan`) moves the four legs one at a time in the crawl order
+(gait/crawl.py). For each leg the controller runs three phases:
+
+1. SHIFT   the base moves (smoothstep in position and orientation) to the pose fitted to the
+           footholds with the swing leg already at its target, moved horizontally so that the CoM
+           projection lies in the triangle of the three stance feet shrunk by the support margin.
+           The leg lifts only when the *measured* CoM is inside the shrunk triangle (or after
+           support_wait_s, counted in `stats`).
+2. SWING   the foot follows the free-gait swing spline (gait/swing.py) from its measured position
+           to the target; after the spline ends it keeps moving into the surface at
+           touchdown_search_speed up to touchdown_search_depth below the target.
+           Touchdown rule (the report's): the foot's contact force must first read zero during the
+           swing (lift-off seen), then non-zero again (>= contact_threshold_n). A contact after
+           lift-off counts as touchdown when the swing is past early_contact_phase of its duration
+           or the foot is within early_contact_radius_m of the target horizontally (early contact:
+           the spline is abandoned where the foot is); earlier contacts (a scuff on a riser) are
+           counted and ignored. Time-out: duration + search time + swing_timeout_margin_s; the step
+           then ends where the foot is ("timeout" in the touchdown event).
+3. SETTLE  settle_s with all four feet in stance before the next leg.
+
+Stance legs hold their feet at their world positions (recorded at touchdown) under the *desired*
+base pose: q = IK(T_des^-1 p_world_foot). The swing leg is placed under the *measured* base pose so
+the foothold is accurate even when the base sways. Every command is clipped to the joint limits;
+a foot position the IK cannot reach is pulled toward the leg's nominal position until it can.
+
+Target feasibility (checked when a leg's turn comes, against the base pose planned for that step):
+NaN -> keep the foot; inside the terrain (when a height function is given) -> keep the foot; out of
+reach or longer than max_step_length_m -> shortened along start->target to the longest reachable
+fraction (keep the foot when none is). Each refusal is reported with its reason.
+
+Inputs per tick (`update`): sim time [s], measured joint positions (12,), base pose in `odom`
+(p (3,), q xyzw (4,)), contact normal forces (4,) [N]. Output: joint position targets (12,) and a
+list of events (dicts) for /gait_status.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from gail_footstep.gait.crawl import (
+    CrawlConfig,
+    base_pose_for_footholds,
+    com_xy,
+    shift_base_into_support,
+    shift_duration_s,
+    shrink_triangle,
+    signed_edge_distance,
+)
+from gail_footstep.gait.swing import SwingConfig, SwingTrajectory
+from sim_bridge.robot.kinematics import fk_all, ik_leg, nominal_foot_positions
+from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES, NUM_LEGS, RobotModel
+from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix
+
+HeightFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""height_at(x, y) -> terrain top-surface z, vectorised (e.g. TerrainGeometry.height_at)."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Step controller parameters (the swing and crawl parts have their own configs)."""
+
+    contact_threshold_n: float = 2.0
+    """A foot is in contact when its normal force is at least this [N] ("non-zero")."""
+    early_contact_phase: float = 0.75
+    """A contact after this fraction of the swing duration is a touchdown [-]."""
+    early_contact_radius_m: float = 0.03
+    """A contact this close (horizontally) to the target is a touchdown at any phase [m]."""
+    touchdown_search_depth_m: float = 0.08
+    """After the spline ends the foot keeps going into the surface up to this depth [m]."""
+    touchdown_search_speed_m_s: float = 0.1
+    """Speed of that search [m/s]."""
+    swing_timeout_margin_s: float = 0.5
+    """Extra time after the search before a step is ended on time-out [s]."""
+    stance_press_m: float = 0.005
+    """A touched-down foot is held this much below its contact position (keeps it loaded) [m]."""
+    settle_s: float = 0.15
+    """Four-foot stance after each touchdown [s]."""
+    support_wait_s: float = 1.0
+    """Longest wait after a shift for the measured CoM to be inside the support triangle [s]."""
+    max_step_length_m: float = 0.45
+    """Longer steps are shortened to this [m]."""
+    min_step_length_m: float = 0.005
+    """Targets closer than this to the foot are not swung [m]."""
+    riser_tolerance_m: float = 0.01
+    """A target's sphere bottom this far below the terrain surface is "inside a riser" [m]."""
+
+    def __post_init__(self) -> None:
+        for name in (
+            "contact_threshold_n",
+            "early_contact_radius_m",
+            "touchdown_search_depth_m",
+            "touchdown_search_speed_m_s",
+            "swing_timeout_margin_s",
+            "stance_press_m",
+            "settle_s",
+            "support_wait_s",
+            "max_step_length_m",
+            "min_step_length_m",
+            "riser_tolerance_m",
+        ):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name}: must be finite and >= 0, got {value}")
+        if not self.contact_threshold_n > 0.0:
+            raise ValueError(f"contact_threshold_n: must be > 0, got {self.contact_threshold_n}")
+        if not self.touchdown_search_speed_m_s > 0.0:
+            raise ValueError(f"touchdown_search_speed_m_s: must be > 0, got {self.touchdown_search_speed_m_s}")
+        if not 0.0 <= self.early_contact_phase <= 1.0:
+            raise ValueError(f"early_contact_phase: must be in [0, 1], got {self.early_contact_phase}")
+
+
+@dataclass
+class _Phase:
+    name: str  # "idle" | "shift" | "swing" | "settle"
+    leg: int = -1
+    t0: float = 0.0
+    duration: float = 0.0
+    p_from: np.ndarray | None = None
+    R_from: np.ndarray | None = None
+    p_to: np.ndarray | None = None
+    R_to: np.ndarray | None = None
+    traj: SwingTrajectory | None = None
+    target: np.ndarray | None = None
+    liftoff_seen: bool = False
+
+
+@dataclass
+class ControllerStats:
+    """Counters for logs and tests."""
+
+    touchdowns: int = 0
+    early_touchdowns: int = 0
+    timeouts: int = 0
+    ignored_contacts: int = 0
+    support_waits_expired: int = 0
+    refused_targets: int = 0
+    shortened_targets: int = 0
+    ik_fallbacks: int = 0
+    refusals: list = field(default_factory=list)
+
+
+def _smoothstep(s: float) -> float:
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def _slerp_R(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
+    """Rotation R0 exp(s log(R0^T R1)) (Rodrigues)."""
+    dR = R0.T @ R1
+    cos_a = np.clip(0.5 * (np.trace(dR) - 1.0), -1.0, 1.0)
+    a = float(np.arccos(cos_a))
+    if a < 1e-9:
+        return R0.copy()
+    w = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]]) / (2.0 * np.sin(a))
+    K = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    b = s * a
+    return R0 @ (np.eye(3) + np.sin(b) * K + (1.0 - np.cos(b)) * K @ K)
+
+
+def _angle_between(R0: np.ndarray, R1: np.ndarray) -> float:
+    return float(np.arccos(np.clip(0.5 * (np.trace(R0.T @ R1) - 1.0), -1.0, 1.0)))
+
+
+class StepController:
+    """See the module docstring. One instance per robot; not thread-safe."""
+
+    def __init__(
+        self,
+        config: ControllerConfig = ControllerConfig(),
+        swing: SwingConfig = SwingConfig(),
+        crawl: CrawlConfig = CrawlConfig(),
+        model: RobotModel = ANYMAL_B,
+        height_fn: HeightFn | None = None,
+    ):
+        self.config, self.swing, self.crawl, self.model = config, swing, crawl, model
+        self.height_fn = height_fn
+        self.p_base_nominal = nominal_foot_positions(model)
+        self.q_lo, self.q_hi = model.joint_limits()
+        self.stats = ControllerStats()
+        self.phase = _Phase("idle")
+        self.p_world_stance: np.ndarray | None = None  # (4, 3) foot centres held in stance
+        self.p_des: np.ndarray | None = None  # desired base position (3,)
+        self.R_des: np.ndarray | None = None
+        self.q_cmd: np.ndarray | None = None
+        self.plan: np.ndarray | None = None  # (4, 3) current set's targets
+        self.plan_index = -1
+        self.queue: list[int] = []
+        self.completed_sets = 0
+        self.last_completed_index = -1
+        self.touchdown_log: list[dict] = []
+
+    # ------------------------------------------------------------------ plans
+    @property
+    def busy(self) -> bool:
+        return self.plan is not None
+
+    @property
+    def swing_leg(self) -> int:
+        return self.phase.leg if self.phase.name == "swing" else -1
+
+    def validate_plan(self, targets: np.ndarray) -> str:
+        """'' when a plan is well formed, else the reason (wrong shape, NaN)."""
+        t = np.asarray(targets, dtype=float)
+        if t.shape != (NUM_LEGS, 3):
+            return f"expected 4 footholds (4, 3), got shape {t.shape}"
+        if not np.all(np.isfinite(t)):
+            return "non-finite coordinates in footholds " + ",".join(
+                LEG_NAMES[i] for i in range(NUM_LEGS) if not np.all(np.isfinite(t[i]))
+            )
+        return ""
+
+    def set_plan(self, p_world_targets: np.ndarray, index: int | None = None) -> tuple[bool, str]:
+        """Start a set of steps to these four foot-centre targets (4, 3) in `odom` (LF RF LH RH).
+        Refused (False, reason) when malformed or while a set is running; the stance is held."""
+        reason = self.validate_plan(p_world_targets)
+        if not reason and self.busy:
+            reason = f"set {self.plan_index} still running"
+        if not reason and self.p_world_stance is None:
+            reason = "no state received yet"
+        if reason:
+            self.stats.refused_targets += 1
+            self.stats.refusals.append(("plan", reason))
+            return False, reason
+        self.plan = np.asarray(p_world_targets, dtype=float).copy()
+        self.plan_index = self.completed_sets if index is None else int(index)
+        self.queue = list(self.crawl.order)
+        return True, ""
+
+    # ------------------------------------------------------------------ geometry helpers
+    def _ik_clamped(self, p_base: np.ndarray, leg: int) -> np.ndarray:
+        """IK of a foot point; unreachable points pulled toward the nominal foot until reachable."""
+        res = ik_leg(p_base, leg, self.model)
+        if res.ok:
+            return res.q
+        self.stats.ik_fallbacks += 1
+        nom = self.p_base_nominal[leg]
+        lo, hi = 0.0, 1.0  # fraction of the way from nominal to p_base that is reachable
+        best = ik_leg(nom, leg, self.model).q
+        if not np.all(np.isfinite(np.asarray(p_base))):
+            return best
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            r = ik_leg(nom + mid * (np.asarray(p_base) - nom), leg, self.model)
+            if r.ok:
+                lo, best = mid, r.q
+            else:
+                hi = mid
+        return best
+
+    def _reachable(self, p_world: np.ndarray, leg: int, p_base: np.ndarray, R_base: np.ndarray) -> bool:
+        return ik_leg(R_base.T @ (p_world - p_base), leg, self.model).ok
+
+    def _inside_terrain(self, p_world: np.ndarray) -> bool:
+        if self.height_fn is None:
+            return False
+        z = float(np.asarray(self.height_fn(np.array([p_world[0]]), np.array([p_world[1]]))).reshape(-1)[0])
+        return p_world[2] - self.model.foot_radius_m < z - self.config.riser_tolerance_m
+
+    def _obstacle_z(self, p0: np.ndarray, p1: np.ndarray) -> float:
+        """Highest foot-centre height needed between p0 and p1 (terrain + foot radius)."""
+        if self.height_fn is None:
+            return -np.inf
+        s = np.linspace(0.0, 1.0, 25)
+        xs, ys = p0[0] + s * (p1[0] - p0[0]), p0[1] + s * (p1[1] - p0[1])
+        # Widen by the foot radius along the path so the sphere's front clears a nosing.
+        d = p1[:2] - p0[:2]
+        n = np.linalg.norm(d)
+        u = d / n if n > 1e-9 else np.zeros(2)
+        r = self.model.foot_radius_m
+        zs = [np.asarray(self.height_fn(xs + k * r * u[0], ys + k * r * u[1])) for k in (-1.0, 0.0, 1.0)]
+        return float(np.max(zs)) + r
+
+    def _base_pose_for_leg(self, leg: int, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        feet = self.p_world_stance.copy()
+        feet[leg] = target
+        p, R = base_pose_for_footholds(feet, self.p_base_nominal, self.crawl)
+        stance = [i for i in range(NUM_LEGS) if i != leg]
+        p, ok = shift_base_into_support(p, R, self.p_world_stance[stance, :2], self.crawl)
+        return p, R, ok
+
+    def _feasible_target(self, leg: int, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(target, p_base, R_base) after the refusal / shortening rules."""
+        start = self.p_world_stance[leg]
+        if not np.all(np.isfinite(target)):
+            self._refuse(leg, "NaN target: keeping the foot")
+            target = start.copy()
+        elif self._inside_terrain(target):
+            self._refuse(leg, f"target {np.round(target, 3).tolist()} is inside the terrain (a riser): keeping the foot")
+            target = start.copy()
+        step = target - start
+        length = float(np.linalg.norm(step))
+        if length > self.config.max_step_length_m:
+            self.stats.shortened_targets += 1
+            self._refuse(leg, f"step of {length:.3f} m longer than {self.config.max_step_length_m} m: shortened")
+            target = start + step * (self.config.max_step_length_m / length)
+        p, R, _ = self._base_pose_for_leg(leg, target)
+        if self._reachable(target, leg, p, R):
+            return target, p, R
+        # Shorten: the largest fraction of start->target reachable from its own base pose.
+        for frac in np.linspace(0.9, 0.0, 10):
+            cand = start + frac * (target - start)
+            if not self._inside_terrain(cand):
+                p, R, _ = self._base_pose_for_leg(leg, cand)
+                if self._reachable(cand, leg, p, R):
+                    self.stats.shortened_targets += 1
+                    self._refuse(leg, f"target out of reach: shortened to {frac:.0%} of the step")
+                    return cand, p, R
+        self._refuse(leg, "target out of reach and no shorter step reachable: keeping the foot")
+        return start.copy(), p, R
+
+    def _refuse(self, leg: int, reason: str) -> None:
+        self.stats.refused_targets += 1
+        self.stats.refusals.append((LEG_NAMES[leg], reason))
+        self._events.append({"event": "refused", "leg": LEG_NAMES[leg], "reason": reason, "set": self.plan_index})
+
+    # ------------------------------------------------------------------ the tick
+    def update(
+        self,
+        t: float,
+        q_meas: np.ndarray,
+        p_world_base: np.ndarray,
+        q_world_base: np.ndarray,
+        contact_forces_n: np.ndarray,
+    ) -> tuple[np.ndarray, list[dict]]:
+        """One control tick; returns (joint targets (12,), events)."""
+        self._events: list[dict] = []
+        R_meas = quat_to_matrix(np.asarray(q_world_base, dtype=float))
+        p_meas = np.asarray(p_world_base, dtype=float)
+        p_world_feet = p_meas + fk_all(np.asarray(q_meas, dtype=float), self.model) @ R_meas.T
+        contact = np.asarray(contact_forces_n, dtype=float) >= self.config.contact_threshold_n
+        if self.p_world_stance is None:
+            self.p_world_stance = p_world_feet.copy()
+            self.p_des, self.R_des = p_meas.copy(), R_meas.copy()
+            self.phase = _Phase("idle", t0=t)
+        self._p_world_feet, self._contact = p_world_feet, contact
+        self._advance(t, p_meas, R_meas, p_world_feet, contact)
+
+        q = np.empty(12)
+        for leg in range(NUM_LEGS):
+            if leg == self.swing_leg:
+                p_foot = self._swing_point(t)
+                p_base_foot = R_meas.T @ (p_foot - p_meas)
+            else:
+                p_base_foot = self.R_des.T @ (self.p_world_stance[leg] - self.p_des)
+            q[3 * leg : 3 * leg + 3] = self._ik_clamped(p_base_foot, leg)
+        self.q_cmd = np.clip(q, self.q_lo, self.q_hi)
+        return self.q_cmd.copy(), self._events
+
+    def _swing_point(self, t: float) -> np.ndarray:
+        ph = self.phase
+        tau = t - ph.t0
+        if tau <= ph.traj.duration_s:
+            return ph.traj.position(tau)
+        depth = min(self.config.touchdown_search_speed_m_s * (tau - ph.traj.duration_s), self.config.touchdown_search_depth_m)
+        return ph.target - np.array([0.0, 0.0, depth])
+
+    def _advance(self, t, p_meas, R_meas, p_world_feet, contact) -> None:
+        ph, cfg = self.phase, self.config
+        if ph.name == "shift":
+            s = _smoothstep((t - ph.t0) / ph.duration)
+            self.p_des = ph.p_from + s * (ph.p_to - ph.p_from)
+            self.R_des = _slerp_R(ph.R_from, ph.R_to, s)
+            if t - ph.t0 >= ph.duration:
+                stance = [i for i in range(NUM_LEGS) if i != ph.leg]
+                tri = self.p_world_stance[stance, :2]
+                inside = signed_edge_distance(com_xy(p_meas, R_meas, self.crawl), tri) >= self.crawl.support_margin_m
+                if shrink_triangle(tri, self.crawl.support_margin_m) is None:
+                    inside = False
+                waited = t - ph.t0 - ph.duration
+                if inside or waited >= cfg.support_wait_s:
+                    if not inside:
+                        self.stats.support_waits_expired += 1
+                    self._start_swing(t, ph.leg, ph.target, p_world_feet)
+        elif ph.name == "swing":
+            leg, tau = ph.leg, t - ph.t0
+            if not contact[leg]:
+                ph.liftoff_seen = True
+            timeout = ph.traj.duration_s + cfg.touchdown_search_depth_m / cfg.touchdown_search_speed_m_s + cfg.swing_timeout_margin_s
+            if ph.liftoff_seen and contact[leg]:
+                near = np.linalg.norm(p_world_feet[leg, :2] - ph.target[:2]) <= cfg.early_contact_radius_m
+                late = tau >= cfg.early_contact_phase * ph.traj.duration_s
+                if near or late:
+                    self._touchdown(t, leg, p_world_feet[leg], early=tau < ph.traj.duration_s, timeout=False)
+                else:
+                    self.stats.ignored_contacts += 1
+            elif tau >= timeout:
+                self._touchdown(t, leg, p_world_feet[leg], early=False, timeout=True)
+        elif ph.name == "settle":
+            if t - ph.t0 >= ph.duration:
+                self._next_leg(t)
+        elif ph.name == "idle" and self.plan is not None:
+            self._next_leg(t)
+
+    def _start_swing(self, t: float, leg: int, target: np.ndarray, p_world_feet: np.ndarray) -> None:
+        start = p_world_feet[leg].copy()
+        traj = SwingTrajectory.plan(start, target, self.swing, z_obstacle_m=self._obstacle_z(start, target))
+        self.phase = _Phase("swing", leg=leg, t0=t, duration=traj.duration_s, traj=traj, target=target)
+        self._events.append({"event": "swing", "leg": LEG_NAMES[leg], "set": self.plan_index, "t": t})
+
+    def _touchdown(self, t: float, leg: int, p_foot: np.ndarray, early: bool, timeout: bool) -> None:
+        self.stats.touchdowns += 1
+        self.stats.early_touchdowns += int(early)
+        self.stats.timeouts += int(timeout)
+        self.p_world_stance[leg] = p_foot - np.array([0.0, 0.0, self.config.stance_press_m])
+        record = {
+            "event": "touchdown",
+            "leg": LEG_NAMES[leg],
+            "set": self.plan_index,
+            "t": t,
+            "p_world_foot": [float(v) for v in p_foot],
+            "target": [float(v) for v in self.phase.target],
+            "early": bool(early),
+            "timeout": bool(timeout),
+        }
+        self.touchdown_log.append(record)
+        self._events.append(record)
+        self.phase = _Phase("settle", leg=leg, t0=t, duration=self.config.settle_s)
+
+    def _reanchor(self, p_world_feet: np.ndarray, contact: np.ndarray) -> None:
+        """Stance feet := measured positions of the loaded feet; the desired base moves by their
+        mean slip so the stance commands do not jump (a whole-body slide is absorbed exactly)."""
+        legs = [i for i in range(NUM_LEGS) if contact[i]]
+        if not legs:
+            return
+        slip = p_world_feet[legs] - (self.p_world_stance[legs] + np.array([0.0, 0.0, self.config.stance_press_m]))
+        self.p_des = self.p_des + slip.mean(axis=0)
+        self.p_world_stance[legs] = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m])
+
+    def _next_leg(self, t: float) -> None:
+        self._reanchor(self._p_world_feet, self._contact)
+        while self.queue:
+            leg = self.queue.pop(0)
+            target, p_to, R_to = self._feasible_target(leg, self.plan[leg])
+            if np.linalg.norm(target - self.p_world_stance[leg]) < self.config.min_step_length_m:
+                continue
+            duration = shift_duration_s(
+                float(np.linalg.norm(p_to - self.p_des)), _angle_between(self.R_des, R_to), self.crawl
+            )
+            self.phase = _Phase(
+                "shift", leg=leg, t0=t, duration=duration, p_from=self.p_des.copy(), R_from=self.R_des.copy(),
+                p_to=p_to, R_to=R_to, target=target,
+            )
+            return
+        # Set complete.
+        self._events.append({"event": "set_complete", "set": self.plan_index, "t": t})
+        self.last_completed_index = self.plan_index
+        self.completed_sets += 1
+        self.plan = None
+        self.phase = _Phase("idle", t0=t)
+
+    def status(self) -> dict:
+        """A JSON-able summary for /gait_status."""
+        return {
+            "phase": self.phase.name,
+            "swing_leg": LEG_NAMES[self.swing_leg] if self.swing_leg >= 0 else "",
+            "set": self.plan_index,
+            "busy": self.busy,
+            "completed_sets": self.completed_sets,
+            "last_completed_set": self.last_completed_index,
+            "touchdowns": self.stats.touchdowns,
+        }
+
+    def base_rpy(self) -> np.ndarray:
+        return matrix_to_rpy(self.R_des) if self.R_des is not None else np.zeros(3)

@@ -1,0 +1,227 @@
+"""Static crawl gait: leg order, support-polygon math and the base pose that keeps the CoM safe.
+
+A set of steps moves the four legs one at a time in CRAWL_ORDER (left hind, left front, right hind,
+right front: the classic statically stable walk, each front leg follows its own side's hind leg so
+that a hind foot never lands where the front foot still stands). Before a leg lifts, the base moves
+so that the CoM's ground projection lies inside the triangle of the other three feet shrunk by the
+support margin (0.04 m in free gait). Base orientation and height follow the footholds as free
+gait's base auto-motion does (shared/reference/free_gait.md):
+
+- yaw along the hind-to-fore midpoint direction;
+- pitch (and roll) fitted to the footholds, scaled by pitch_gain (0.7 in free gait);
+- position: least squares of |p_foot - (r + R_yaw p_nominal)|^2, i.e. r = mean_i(p_foot_i - R_yaw
+  p_nom_i), then the horizontal part moved into the shrunk support triangle. Unlike free gait the
+  fit uses the yaw-only rotation: with the pitched R the fit puts the base (and the CoM) behind the
+  feet's centroid by |z_nom| sin(pitch) (about 0.2 m on a 27 deg stair), which a crawl cannot
+  balance; the gravity-aligned fit keeps the CoM over the centre of the four feet.
+
+The CoM is taken as the base origin plus a fixed offset in the base frame (com_offset_base_m),
+which on this robot is within 2 cm of the whole-body CoM for stance-like configurations.
+Arrays: feet (4, 3) in leg order LF RF LH RH, world frame (`odom`), metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# LH, LF, RH, RF as indices into LEG_NAMES = (LF, RF, LH, RH).
+CRAWL_ORDER: tuple[int, ...] = (2, 0, 3, 1)
+
+
+@dataclass(frozen=True)
+class CrawlConfig:
+    """Crawl gait / base motion parameters."""
+
+    order: tuple[int, ...] = CRAWL_ORDER
+    """Leg indices (LF=0, RF=1, LH=2, RH=3) in swing order; a permutation of 0..3."""
+    support_margin_m: float = 0.04
+    """The support triangle is shrunk by this much before the CoM check [m]."""
+    com_inset_m: float = 0.03
+    """The base is aimed this much deeper inside the shrunk triangle than required, to leave room
+    for the sway of position-controlled joints when the leg lifts [m]."""
+    pitch_gain: float = 1.0
+    """Base pitch / roll = gain x the footholds' slope angle (free gait: 0.7). 1.0 here: with the
+    gravity-aligned position fit, a base pitched less than the stairs leaves the hind legs (only
+    ~7 cm from full extension at the nominal stance) out of reach on a 27 deg flight."""
+    roll_gain: float = 0.0
+    """Base roll = gain x the footholds' left-right slope angle. 0 on stairs (level across); the
+    crawl puts one side a tread higher for half a set, which must not tilt the base [-]."""
+    height_offset_m: float = -0.03
+    """Added to the least-squares base height: negative crouches, leaving more reach [m]."""
+    crouch_per_slope_m: float = 0.12
+    """Further crouch per unit slope (tan) of the footholds: -crouch * |dz / dxy| [m]."""
+    com_offset_base_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """CoM position in the base frame used for the support check [m]."""
+    base_speed_m_s: float = 0.12
+    """Base shift speed [m/s] (free gait: 0.2)."""
+    base_angular_speed_rad_s: float = 0.28
+    """Base rotation speed [rad/s] (free gait: 0.28)."""
+    min_shift_duration_s: float = 0.3
+    """Lower bound of a base shift [s] (free gait: 0.1)."""
+    max_tilt_rad: float = 0.55
+    """Base pitch and roll are clipped to +- this (the fall threshold is 0.8 rad) [rad]."""
+
+    def __post_init__(self) -> None:
+        if sorted(self.order) != [0, 1, 2, 3]:
+            raise ValueError(f"order: must be a permutation of 0..3, got {self.order}")
+        for name in ("support_margin_m", "com_inset_m", "min_shift_duration_s"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        for name in ("base_speed_m_s", "base_angular_speed_rad_s", "max_tilt_rad"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        for name in ("pitch_gain", "roll_gain"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name}: must be in [0, 1], got {getattr(self, name)}")
+
+
+# ----------------------------------------------------------------------------- polygon math
+def _ccw(poly: np.ndarray) -> np.ndarray:
+    """The polygon (N, 2) with counter-clockwise vertex order."""
+    x, y = poly[:, 0], poly[:, 1]
+    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return poly if area2 >= 0.0 else poly[::-1]
+
+
+def signed_edge_distance(p_xy: np.ndarray, poly_xy: np.ndarray) -> float:
+    """Signed distance of p (2,) to the boundary of the convex polygon (N, 2): > 0 inside.
+
+    For a CCW edge a->b with unit direction u, the inward normal is n = (-u_y, u_x) and the
+    distance of p from that edge's line is n . (p - a); the minimum over edges is the distance to
+    the boundary for points inside (and a lower bound of minus the distance outside).
+    """
+    poly = _ccw(np.asarray(poly_xy, dtype=float))
+    p = np.asarray(p_xy, dtype=float)
+    a, b = poly, np.roll(poly, -1, axis=0)
+    u = b - a
+    length = np.linalg.norm(u, axis=1)
+    u = u / np.maximum(length, 1e-12)[:, None]
+    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    return float(np.min(np.einsum("ij,ij->i", n, p - a)))
+
+
+def support_margin_ok(p_com_xy: np.ndarray, stance_xy: np.ndarray, margin_m: float) -> bool:
+    """True when the CoM projection lies inside the support polygon shrunk by margin_m."""
+    return signed_edge_distance(p_com_xy, stance_xy) >= margin_m
+
+
+def shrink_triangle(tri_xy: np.ndarray, margin_m: float) -> np.ndarray | None:
+    """The triangle (3, 2) with every edge moved inward by margin_m, or None when the margin is at
+    least the inradius (nothing is left). For a triangle the inset is homothetic about the
+    incentre I with ratio (r - margin) / r, r the inradius."""
+    tri = _ccw(np.asarray(tri_xy, dtype=float))
+    a, b, c = tri
+    la, lb, lc = np.linalg.norm(b - c), np.linalg.norm(c - a), np.linalg.norm(a - b)
+    perimeter = la + lb + lc
+    area = 0.5 * abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+    if perimeter <= 0.0 or area <= 0.0:
+        return None
+    r = 2.0 * area / perimeter
+    if margin_m >= r:
+        return None
+    incentre = (la * a + lb * b + lc * c) / perimeter
+    return incentre + (tri - incentre) * ((r - margin_m) / r)
+
+
+def closest_point_in_triangle(p_xy: np.ndarray, tri_xy: np.ndarray) -> np.ndarray:
+    """The point of the (closed) triangle (3, 2) nearest to p (2,)."""
+    p = np.asarray(p_xy, dtype=float)
+    tri = _ccw(np.asarray(tri_xy, dtype=float))
+    if signed_edge_distance(p, tri) >= 0.0:
+        return p.copy()
+    best, best_d = None, np.inf
+    for i in range(3):
+        a, b = tri[i], tri[(i + 1) % 3]
+        ab = b - a
+        s = float(np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
+        q = a + s * ab
+        d = float(np.linalg.norm(p - q))
+        if d < best_d:
+            best, best_d = q, d
+    return best
+
+
+# ----------------------------------------------------------------------------- base pose
+def rotation_ypr(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (3, 3)."""
+    cy, sy, cp, sp, cr, sr = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def base_orientation_for_footholds(p_world_feet: np.ndarray, config: CrawlConfig) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) [rad] of the base for four footholds (4, 3), leg order LF RF LH RH.
+
+    yaw: direction of fore-mid minus hind-mid; pitch = -pitch_gain * atan(dz_fore-hind / dxy) (nose up is
+    negative pitch about +y); roll = roll_gain * atan(dz_right-left / dy_left-right).
+    """
+    f = np.asarray(p_world_feet, dtype=float)
+    fore, hind = 0.5 * (f[0] + f[1]), 0.5 * (f[2] + f[3])
+    left, right = 0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3])
+    d = fore - hind
+    yaw = float(np.arctan2(d[1], d[0]))
+    pitch = -config.pitch_gain * float(np.arctan2(d[2], np.hypot(d[0], d[1])))
+    lr = left - right
+    roll = config.roll_gain * float(np.arctan2(-lr[2], max(np.hypot(lr[0], lr[1]), 1e-6)))
+    lim = config.max_tilt_rad
+    return yaw, float(np.clip(pitch, -lim, lim)), float(np.clip(roll, -lim, lim))
+
+
+def base_pose_for_footholds(
+    p_world_feet: np.ndarray, p_base_nominal: np.ndarray, config: CrawlConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """(p_world_base (3,), R_world_base (3, 3)) fitted to four footholds: orientation from
+    base_orientation_for_footholds, position r = mean_i(p_foot_i - R_yaw p_nom_i) + height offset - crouch_per_slope * slope."""
+    yaw, pitch, roll = base_orientation_for_footholds(p_world_feet, config)
+    R = rotation_ypr(yaw, pitch, roll)
+    R_yaw = rotation_ypr(yaw, 0.0, 0.0)
+    r = np.mean(np.asarray(p_world_feet) - np.asarray(p_base_nominal) @ R_yaw.T, axis=0)
+    f = np.asarray(p_world_feet, dtype=float)
+    d = 0.5 * (f[0] + f[1]) - 0.5 * (f[2] + f[3])
+    slope = abs(d[2]) / max(float(np.hypot(d[0], d[1])), 1e-6)
+    r[2] += config.height_offset_m - config.crouch_per_slope_m * min(slope, 1.0)
+    return r, R
+
+
+def com_xy(p_world_base: np.ndarray, R_world_base: np.ndarray, config: CrawlConfig) -> np.ndarray:
+    """Horizontal CoM position (2,) for a base pose."""
+    return (np.asarray(p_world_base) + R_world_base @ np.asarray(config.com_offset_base_m))[:2]
+
+
+def shift_base_into_support(
+    p_world_base: np.ndarray,
+    R_world_base: np.ndarray,
+    stance_xy: np.ndarray,
+    config: CrawlConfig,
+) -> tuple[np.ndarray, bool]:
+    """Move the base horizontally (least distance) so the CoM projection lies in the stance triangle
+    (3, 2) shrunk by support_margin + com_inset. Returns (p_world_base (3,), ok); ok is False when
+    the triangle is too small for even the bare support margin (the base is then put at the
+    incentre, the safest point there is)."""
+    p = np.asarray(p_world_base, dtype=float).copy()
+    c = com_xy(p, R_world_base, config)
+    tri = shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
+    ok = True
+    if tri is None:
+        tri = shrink_triangle(stance_xy, config.support_margin_m)
+        ok = tri is not None
+        if tri is None:
+            tri = np.asarray(stance_xy, dtype=float)
+            target = tri.mean(axis=0)
+            p[:2] += target - c
+            return p, False
+    target = closest_point_in_triangle(c, tri)
+    p[:2] += target - c
+    return p, ok
+
+
+def shift_duration_s(dp_m: float, dangle_rad: float, config: CrawlConfig) -> float:
+    """free gait's base motion duration: max(distance / v, angle / w, minimum)."""
+    return max(dp_m / config.base_speed_m_s, dangle_rad / config.base_angular_speed_rad_s, config.min_shift_duration_s)
