@@ -1,0 +1,82 @@
+"""Driving a Simulator on wall time, outside ROS: world selection, output schedule, pacing.
+
+sim_node (the ROS adapter) and the benchmark (sim_bridge.bench) both use these, so the benchmark
+measures the loop the node runs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from sim_bridge.physics.schedule import OutputSchedule
+from sim_bridge.physics.simulator import SimConfig
+from sim_bridge.worlds.spec import WorldSpec, load_suite, resolve_suite_path
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """What sim_node adds to SimConfig: which world, how fast, and whether to show it."""
+
+    suite: str = ""
+    """Suite YAML file: a path, or a name looked up in the installed share/sim_bridge/worlds
+    ("" = test.yaml)."""
+    world: str = ""
+    """Name of the world in the suite; "" = the suite's first world."""
+    real_time_factor: float = 1.0
+    """Sim seconds per wall second to run at [-]; 0 = as fast as possible."""
+    gui: bool = False
+    """Open PyBullet's own viewer (needs a display; headless otherwise)."""
+
+    def __post_init__(self) -> None:
+        if not (self.real_time_factor >= 0.0):
+            raise ValueError(f"real_time_factor: must be >= 0 (0 = as fast as possible), got {self.real_time_factor}")
+
+
+def resolve_world(suite_path: str, world_name: str) -> WorldSpec:
+    """The world `world_name` ("" = first) of the suite `suite_path`: a path or a bare name looked up
+    by worlds.spec.resolve_suite_path ("" = the installed test.yaml).
+
+    Raises the suite loader's error (naming the file, world and key) or KeyError listing the names.
+    """
+    suite = load_suite(resolve_suite_path(suite_path or "test.yaml"))
+    return suite.world(world_name) if world_name else suite.worlds[0]
+
+
+def output_schedule(config: SimConfig) -> OutputSchedule:
+    """Steps between due outputs: 'clock', 'state' (joints, contacts, odometry) and 'scan'."""
+    periods = {
+        "clock": config.period_steps("clock_rate_hz"),
+        "state": config.period_steps("state_rate_hz"),
+    }
+    if config.laser_enabled:
+        periods["scan"] = config.period_steps("scan_rate_hz")
+    return OutputSchedule(periods)
+
+
+class Pacer:
+    """Holds sim time to real_time_factor x wall time (0: no waiting).
+
+    wait_s(t_sim) is how long to wait before running past sim time t_sim: the wall time at which
+    t_sim is due is wall0 + (t_sim - sim0) / rtf. When the loop falls behind by more than
+    max_lag_s of wall time it re-anchors instead of running fast to catch up.
+    """
+
+    def __init__(self, real_time_factor: float, max_lag_s: float = 0.2, clock=time.monotonic):
+        self.rtf = float(real_time_factor)
+        self.max_lag_s = max_lag_s
+        self._clock = clock
+        self.restart(0.0)
+
+    def restart(self, sim_time_s: float) -> None:
+        self._wall0 = self._clock()
+        self._sim0 = sim_time_s
+
+    def wait_s(self, sim_time_s: float) -> float:
+        if self.rtf <= 0.0:
+            return 0.0
+        wait = self._wall0 + (sim_time_s - self._sim0) / self.rtf - self._clock()
+        if wait < -self.max_lag_s:
+            self.restart(sim_time_s)
+            return 0.0
+        return max(wait, 0.0)
