@@ -1,0 +1,127 @@
+"""elevation_mapping_node: /scan + /odom in, a robot-centric elevation map out (thin adapter).
+
+Subscribes  /scan (sensor_msgs/LaserScan, frame `laser` at the robot model's fixed mount
+            sim_bridge.robot.model.ANYMAL_B.T_base_laser()), /odom (nav_msgs/Odometry, base pose in
+            `odom`). The base pose at each scan's stamp is interpolated from the /odom history
+            (position lerp, orientation slerp).
+Publishes   /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200 in `odom`, fields x y z
+            variance, NaN = unknown; layout in elevation_map.conversions), stamped with the last
+            fused scan's stamp, at publish_rate_hz (default 5 Hz of scan time, right after the scan
+            that makes it due; see MapperNodeConfig).
+Parameters  one per field of ElevationMapConfig and of MapperNodeConfig, same name and default.
+            Run with use_sim_time:=true next to sim_node; the mapping itself only uses stamps.
+Bad input (elevation_map.core.pipeline): dropped, counted, and logged at most once per kind per
+log_throttle_s; never a crash. A stamp going backwards clears the map.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import fields
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan, PointCloud2
+from sim_bridge.robot.model import ANYMAL_B
+
+from elevation_map import conversions as cv
+from elevation_map.core import ElevationMapConfig, MapperNodeConfig
+from elevation_map.core.pipeline import MappingPipeline, Problem
+
+
+class ElevationMappingNode(Node):
+    def __init__(self):
+        super().__init__("elevation_mapping_node")
+        self.config = ElevationMapConfig(**self._declare(ElevationMapConfig))
+        self.node_config = MapperNodeConfig(**self._declare(MapperNodeConfig))
+        self.pipeline = MappingPipeline(self.config, self.node_config, ANYMAL_B.T_base_laser())
+        self._last_log_s: dict[str, float] = {}
+        self._msg_map: PointCloud2 | None = None
+        self.pub_map = self.create_publisher(PointCloud2, "/elevation_map", 2)
+        self.create_subscription(Odometry, "/odom", self._on_odom, 50)
+        self.create_subscription(LaserScan, "/scan", self._on_scan, 10)
+        self.get_logger().info(
+            f"mapping {self.config.length_cells} x {self.config.length_cells} cells of {self.config.resolution_m} m "
+            f"in '{self.node_config.map_frame}', publishing /elevation_map at {self.node_config.publish_rate_hz} Hz"
+        )
+
+    def _declare(self, config_cls) -> dict:
+        """One parameter per dataclass field, default = the field's default, coerced to its type."""
+        values = {}
+        for f in fields(config_cls):
+            self.declare_parameter(f.name, f.default, ParameterDescriptor(dynamic_typing=True))
+            value, kind = self.get_parameter(f.name).value, type(f.default)
+            if kind is bool and not isinstance(value, bool):
+                raise ValueError(f"parameter {f.name}: expected true/false, got {value!r}")
+            try:
+                values[f.name] = kind(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"parameter {f.name}: expected {kind.__name__}, got {value!r}") from None
+        return values
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_odom(self, msg: Odometry) -> None:
+        pos, ori = msg.pose.pose.position, msg.pose.pose.orientation
+        problems = self.pipeline.add_pose(
+            cv.stamp_to_s(msg.header.stamp), np.array([pos.x, pos.y, pos.z]), np.array([ori.x, ori.y, ori.z, ori.w])
+        )
+        self._after(problems)
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        mismatch = cv.scan_angles_mismatch(msg)
+        if mismatch:
+            self.pipeline.counters["scan_length"] += 1
+            self._after([("scan_length", f"/scan: {mismatch}, dropped")])
+            return
+        ranges, angles = cv.laser_scan_to_arrays(msg)
+        self._after(self.pipeline.add_scan(cv.stamp_to_s(msg.header.stamp), ranges, angles, msg.range_min, msg.range_max))
+
+    def _after(self, problems: list[Problem]) -> None:
+        now = time.monotonic()
+        for key, text in problems:
+            if now - self._last_log_s.get(key, -np.inf) >= self.node_config.log_throttle_s:
+                self._last_log_s[key] = now
+                self.get_logger().warning(f"{text} [{self.pipeline.counters[key]} {key} so far]")
+        if self.pipeline.publish_due():
+            self._publish()
+
+    def _publish(self) -> None:
+        m = self.pipeline.map
+        self._msg_map = cv.map_to_pointcloud2(
+            m.elevation,
+            m.variance,
+            m.x_min,
+            m.y_min,
+            m.resolution_m,
+            cv.s_to_stamp(self.pipeline.last_fused_s),
+            self.node_config.map_frame,
+            self._msg_map,
+        )
+        self.pub_map.publish(self._msg_map)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = ElevationMappingNode()
+        except ValueError as exc:  # bad parameters
+            rclpy.logging.get_logger("elevation_mapping_node").fatal(f"cannot start: {exc}")
+            return 1
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    main()
