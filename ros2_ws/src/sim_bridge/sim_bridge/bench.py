@@ -1,0 +1,123 @@
+"""Speed figures of the simulation for `gail-footstep bench` (sim_rtf, sim_node_rtf).
+
+Both run the robot on the first world of the installed test suite, headless, laser on, every output
+at its default rate (clock 200 Hz, joint states / contacts / odometry 100 Hz, scans 40 Hz), while the
+legs crouch slowly (+-0.1 rad at 0.5 Hz) so that the contacts keep working.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import statistics
+import subprocess
+import tempfile
+import time
+
+import numpy as np
+
+from sim_bridge.physics.runner import output_schedule, resolve_world
+from sim_bridge.physics.simulator import SimConfig, Simulator
+
+
+def _crouch(q_nominal: np.ndarray, t_s: float) -> np.ndarray:
+    """Nominal stance with HFE and KFE of every leg swinging +-0.1 rad at 0.5 Hz."""
+    q = q_nominal.copy()
+    d = 0.1 * math.sin(2.0 * math.pi * 0.5 * t_s)
+    q[1::3] += d * np.sign(q_nominal[1::3])
+    q[2::3] += 2.0 * d * np.sign(q_nominal[2::3])
+    return q
+
+
+def bench_sim_core(sim_seconds: float = 10.0, repeats: int = 3) -> dict[str, float]:
+    """sim_rtf: sim seconds per wall second of the physics core with every sensor read at its
+    rate (what sim_node reads), one core, headless; median of `repeats` runs."""
+    config = SimConfig()
+    sim = Simulator(resolve_world("", ""), config)
+    schedule = output_schedule(config)
+    q0 = sim.joint_targets()
+    rtfs = []
+    try:
+        for _ in range(repeats):
+            sim.reset()
+            t0 = time.perf_counter()
+            while sim.time_s < sim_seconds:
+                n, due = schedule.next_chunk(sim.step_count)
+                sim.step(n)
+                if "state" in due:
+                    sim.set_joint_targets(_crouch(q0, sim.time_s))
+                    sim.joint_state()
+                    sim.foot_contact_forces()
+                    sim.T_world_base()
+                    sim.base_pose()
+                    sim.base_twist()
+                    sim.fall_status()
+                if "scan" in due:
+                    sim.laser_scan()
+            rtfs.append(sim.time_s / (time.perf_counter() - t0))
+        if sim.fall_status()[0]:
+            raise RuntimeError(f"bench robot fell: {sim.fall_status()[1]}")
+    finally:
+        sim.close()
+    return {"sim_rtf": statistics.median(rtfs)}
+
+
+def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: float = 30.0) -> dict[str, float]:
+    """sim_node_rtf: sim seconds per wall second of sim_node at real_time_factor 0, measured from
+    the /clock stamps a subscriber in this process receives over a wall-time window. The node runs
+    as its own process (`ros2 run sim_bridge sim_node`) on a core other than this one when there
+    is one, in a ROS domain of its own."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    domain = 1 + (os.getpid() * 13) % 101
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    all_cores = sorted(range(os.cpu_count() or 1))
+    other = [c for c in all_cores if c not in cores[:1]] or all_cores
+
+    def _pin():  # runs in the child before exec: the node gets a core of its own
+        if hasattr(os, "sched_setaffinity"):
+            os.sched_setaffinity(0, {other[0]})
+
+    cmd = ["ros2", "run", "sim_bridge", "sim_node", "--ros-args", "-p", "real_time_factor:=0.0"]
+    log = tempfile.TemporaryFile()
+    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=_pin)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    samples: list[tuple[float, float]] = []
+    try:
+        node = rclpy.create_node("bench_sim_node_clock", context=ctx)
+        node.create_subscription(
+            Clock, "/clock", lambda m: samples.append((time.monotonic(), m.clock.sec + 1e-9 * m.clock.nanosec)), 100
+        )
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        deadline = time.monotonic() + timeout_s
+        while not samples and time.monotonic() < deadline and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.1)
+        if not samples:
+            log.seek(0)
+            raise RuntimeError(f"no /clock from sim_node within {timeout_s} s; its log:\n{log.read()[-2000:].decode(errors='replace')}")
+        end = time.monotonic() + warmup_s + window_s
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        t_start = samples[-1][0] - window_s
+        window = [s for s in samples if s[0] >= t_start]
+        (w0, s0), (w1, s1) = window[0], window[-1]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        log.close()
+    return {"sim_node_rtf": (s1 - s0) / (w1 - w0)}

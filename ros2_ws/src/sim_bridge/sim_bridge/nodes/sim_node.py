@@ -1,0 +1,195 @@
+"""sim_node: the PyBullet simulation published over ROS 2 (a thin adapter over physics.Simulator).
+
+Publishes (stamps are sim time; /clock never goes backwards, also not across /reset):
+  /clock                     rosgraph_msgs/Clock        clock_rate_hz (200 Hz)
+  /joint_states              sensor_msgs/JointState     state_rate_hz (100 Hz), LF_HAA ... RH_KFE
+  /contact_forces/<LEG>      geometry_msgs/WrenchStamped state_rate_hz, force.z = normal force [N]
+  /odom                      nav_msgs/Odometry          state_rate_hz, odom -> base, twist in base
+  /scan                      sensor_msgs/LaserScan      scan_rate_hz (40 Hz), frame laser
+  /sim_status                std_msgs/String            on events ("ready ...", "reset ...", "fell: ...");
+                                                        transient local, so late joiners get the last
+Subscribes /joint_commands (sensor_msgs/JointState position targets by joint name, any subset).
+Service /reset (std_srvs/Trigger): back to the world's start pose in the nominal stance.
+Parameters: every field of SimConfig and SimNodeConfig, under the same name and default.
+
+The physics runs in the main thread on wall time (paced to real_time_factor); ROS callbacks run in
+an executor thread and hand their data over under a lock. The node's own clock is wall time (it is
+the sim-time source); everything it stamps is sim time.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import fields
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rcl_interfaces.msg import ParameterDescriptor
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, LaserScan
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from sim_bridge import conversions as cv
+from sim_bridge.physics.runner import Pacer, SimNodeConfig, output_schedule, resolve_world
+from sim_bridge.physics.simulator import SimConfig, Simulator
+from sim_bridge.robot.model import LEG_NAMES
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("sim_node")
+        self.sim_config = SimConfig(**self._declare(SimConfig))
+        self.node_config = SimNodeConfig(**self._declare(SimNodeConfig))
+        world = resolve_world(self.node_config.suite, self.node_config.world)
+        self.sim = Simulator(world, self.sim_config, gui=self.node_config.gui)
+        if self.node_config.gui and not self.sim.gui_active:
+            self.get_logger().warning("gui: no display (DISPLAY unset); running headless")
+        self.schedule = output_schedule(self.sim_config)
+        self.pacer = Pacer(self.node_config.real_time_factor)
+        self.lock = threading.Lock()
+        self._t_offset_s = 0.0  # published time = offset + sim.time_s (monotonic across resets)
+        self._commanded = self._applied = self.sim.joint_targets()
+        self._bad_commands = 0
+        self._fall_reported = False
+
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
+        self.pub_contacts = [self.create_publisher(WrenchStamped, f"/contact_forces/{leg}", 10) for leg in LEG_NAMES]
+        self.pub_odom = self.create_publisher(Odometry, "/odom", 10)
+        self.pub_scan = self.create_publisher(LaserScan, "/scan", 10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_status = self.create_publisher(String, "/sim_status", latched)
+        self.create_subscription(JointState, "/joint_commands", self._on_command, 10)
+        self.create_service(Trigger, "/reset", self._on_reset)
+
+        self.msg_clock = Clock()
+        self.msg_joints = cv.joint_state_msg()
+        self.msg_contacts = [cv.contact_msg(leg) for leg in LEG_NAMES]
+        self.msg_odom = cv.odometry_msg()
+        self.msg_scan = cv.laser_scan_msg(self.sim.laser_config, self.sim_config.scan_rate_hz)
+        self._status(f"ready: world '{world.name}', seed {self.sim.seed}")
+
+    # ------------------------------------------------------------------ parameters
+    def _declare(self, config_cls) -> dict:
+        """One parameter per dataclass field, default = the field's default, coerced to its type."""
+        values = {}
+        for f in fields(config_cls):
+            default = f.default
+            self.declare_parameter(f.name, default, ParameterDescriptor(dynamic_typing=True))
+            value = self.get_parameter(f.name).value
+            kind = type(default)
+            if kind is bool and not isinstance(value, bool):
+                raise ValueError(f"parameter {f.name}: expected true/false, got {value!r}")
+            try:
+                values[f.name] = kind(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"parameter {f.name}: expected {kind.__name__}, got {value!r}") from None
+        return values
+
+    # ------------------------------------------------------------------ callbacks (executor thread)
+    def _on_command(self, msg: JointState) -> None:
+        q, problem = cv.merge_joint_command(msg.name, msg.position, self._commanded)
+        if q is None:
+            self._bad_commands += 1
+            self.get_logger().warning(
+                f"/joint_commands: dropped ({problem}); holding the last good command "
+                f"[{self._bad_commands} dropped so far]",
+                throttle_duration_sec=1.0,
+            )
+            return
+        self._commanded = q
+
+    def _on_reset(self, request, response):
+        with self.lock:
+            self._t_offset_s += self.sim.time_s + self.sim_config.time_step_s
+            self.sim.reset()
+            self._commanded = self._applied = self.sim.joint_targets()
+            self._fall_reported = False
+            self.pacer.restart(self.sim.time_s)
+        response.success, response.message = True, f"reset to the start of '{self.sim.world.name}'"
+        self._status(response.message)
+        return response
+
+    def _status(self, text: str) -> None:
+        self.get_logger().info(text)
+        self.pub_status.publish(String(data=text))
+
+    # ------------------------------------------------------------------ physics loop (main thread)
+    def run_chunk(self) -> float:
+        """Step to the next due output, publish it; returns the wall seconds to wait after."""
+        with self.lock:
+            sim = self.sim
+            if self._commanded is not self._applied:
+                self._applied = self._commanded
+                sim.set_joint_targets(self._applied)
+            n, due = self.schedule.next_chunk(sim.step_count)
+            sim.step(n)
+            t = cv.stamp(self._t_offset_s + sim.time_s)
+            if "clock" in due:
+                self.msg_clock.clock = t
+                self.pub_clock.publish(self.msg_clock)
+            if "state" in due:
+                self._publish_state(t)
+            if "scan" in due:
+                self.pub_scan.publish(cv.fill_laser_scan(self.msg_scan, t, sim.laser_scan()))
+            return self.pacer.wait_s(sim.time_s)
+
+    def _publish_state(self, t) -> None:
+        sim = self.sim
+        self.pub_joints.publish(cv.fill_joint_state(self.msg_joints, t, *sim.joint_state()))
+        for pub, msg, f in zip(self.pub_contacts, self.msg_contacts, sim.foot_contact_forces()):
+            msg.header.stamp = t
+            msg.wrench.force.z = float(f)
+            pub.publish(msg)
+        T = sim.T_world_base()
+        p, q = sim.base_pose()
+        v, w = sim.base_twist()
+        self.pub_odom.publish(cv.fill_odometry(self.msg_odom, t, p, q, v, w, T[:3, :3]))
+        fell, reason = sim.fall_status()
+        if fell and not self._fall_reported:
+            self._fall_reported = True
+            self.get_logger().warning(f"robot fell ({reason}); still serving, call /reset to restart")
+            self.pub_status.publish(String(data=f"fell: {reason}"))
+
+
+def _spin_quietly(executor) -> None:
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = SimNode()
+        except (ValueError, KeyError, OSError, RuntimeError) as exc:  # bad parameters or suite file
+            rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
+            rclpy.try_shutdown()
+            return 1
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        threading.Thread(target=_spin_quietly, args=(executor,), daemon=True).start()
+        while rclpy.ok():
+            wait = node.run_chunk()
+            if wait > 0.0:
+                time.sleep(wait)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.sim.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
