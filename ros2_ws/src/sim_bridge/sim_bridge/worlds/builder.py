@@ -36,7 +36,13 @@ def _set_dynamics(body: int, cid: int) -> None:
 
 def build_pybullet_world(geometry: TerrainGeometry, physics_client_id: int) -> list[int]:
     """Create the world's static bodies in the given PyBullet client; returns their body ids
-    (the floor plane first, then one per box in geometry.boxes_min order)."""
+    (the floor plane first, then one per box in geometry.boxes_min order).
+
+    Note: Bullet's ray test against box shapes is a GJK convex cast whose hit points lie up to
+    ~1 mm off the true faces (about 0.5 % of a scan's rays, mostly grazing ones; see
+    test_laser.py). The simulated laser therefore casts analytically (sensors/laser.py) and uses
+    these bodies only for contacts.
+    """
     cid = physics_client_id
     plane_col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
     # PyBullet has no visual for a plane: draw it as a thin 100 m square just below its surface.

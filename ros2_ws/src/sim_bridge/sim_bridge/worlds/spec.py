@@ -368,7 +368,8 @@ def load_suite(path: Union[str, os.PathLike]) -> SuiteSpec:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(e, "problem", None) or str(e)
-        fail(f"YAML syntax error{where}: {problem}")
+        what = "YAML error" if isinstance(e, yaml.constructor.ConstructorError) else "YAML syntax error"
+        fail(f"{what}{where}: {problem}")
     d = _keys(raw, _SUITE_KEYS, "", fail)
     if not isinstance(d["suite"], str) or not d["suite"]:
         fail(f"key 'suite': must be a non-empty string, got {d['suite']!r}")
