@@ -21,13 +21,11 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import fields
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rcl_interfaces.msg import ParameterDescriptor
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
@@ -36,6 +34,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from sim_bridge import conversions as cv
+from sim_bridge.params import declare_config
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.model import LEG_NAMES
@@ -44,8 +43,8 @@ from sim_bridge.robot.model import LEG_NAMES
 class SimNode(Node):
     def __init__(self):
         super().__init__("sim_node")
-        self.sim_config = SimConfig(**self._declare(SimConfig))
-        self.node_config = SimNodeConfig(**self._declare(SimNodeConfig))
+        self.sim_config = declare_config(self, SimConfig)
+        self.node_config = declare_config(self, SimNodeConfig)
         world = resolve_world(self.node_config.suite, self.node_config.world)
         self.sim = Simulator(world, self.sim_config, gui=self.node_config.gui)
         if self.node_config.gui and not self.sim.gui_active:
@@ -74,23 +73,6 @@ class SimNode(Node):
         self.msg_odom = cv.odometry_msg()
         self.msg_scan = cv.laser_scan_msg(self.sim.laser_config, self.sim_config.scan_rate_hz)
         self._status(f"ready: world '{world.name}', seed {self.sim.seed}")
-
-    # ------------------------------------------------------------------ parameters
-    def _declare(self, config_cls) -> dict:
-        """One parameter per dataclass field, default = the field's default, coerced to its type."""
-        values = {}
-        for f in fields(config_cls):
-            default = f.default
-            self.declare_parameter(f.name, default, ParameterDescriptor(dynamic_typing=True))
-            value = self.get_parameter(f.name).value
-            kind = type(default)
-            if kind is bool and not isinstance(value, bool):
-                raise ValueError(f"parameter {f.name}: expected true/false, got {value!r}")
-            try:
-                values[f.name] = kind(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"parameter {f.name}: expected {kind.__name__}, got {value!r}") from None
-        return values
 
     # ------------------------------------------------------------------ callbacks (executor thread)
     def _on_command(self, msg: JointState) -> None:
