@@ -15,6 +15,10 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("bench", "measure speed figures and write them as one flat JSON object"),
     "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
+    "record": ("record", "record expert demonstrations to rosbag2 bags, one per episode, plus a manifest"),
+    "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),
+    "dataset": ("dataset", "extract training pairs (footstep or joint mode) from bags into an .npz"),
+    "evaluate": ("evaluate", "run a footstep policy on every world of a suite and write metrics JSON (+ plots)"),
     "_ros2": ("ros2_standin", "stand-in for `ros2 run` / `ros2 pkg` on the venv path"),
 }
 

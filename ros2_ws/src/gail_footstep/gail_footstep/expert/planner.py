@@ -25,7 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.robot.kinematics import nominal_foot_positions
+from gail_footstep.gait.clearance import shank_clearance_m
+from gail_footstep.gait.crawl import CrawlConfig, pre_swing_base_pose
+from sim_bridge.robot.kinematics import ik_leg, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
 
 
@@ -55,6 +57,9 @@ class ExpertConfig:
     """A foot may be placed at most this far behind its current x to avoid an edge [m]."""
     stance_shorten_per_slope_m: float = 0.12
     """Front and hind feet each move this much x toward the base per unit stair slope [m]."""
+    min_shank_clearance_m: float = 0.03
+    """Each shank must clear the terrain by this much at the base pose fitted to the new footholds
+    (else the foot is moved to the nearest safe x that clears) [m]."""
     goal_into_final_flat_m: float = 0.7
     """The expert stops when the base is this far into the final flat (traversed needs 0.5) [m]."""
 
@@ -117,8 +122,11 @@ def nearest_in_intervals(x: float, intervals: np.ndarray, lo: float, hi: float) 
 class ExpertPlanner:
     """plan(feet, base) -> next four footholds (4, 3) or None when the course is done."""
 
-    def __init__(self, geometry, config: ExpertConfig = ExpertConfig(), model: RobotModel = ANYMAL_B):
+    def __init__(
+        self, geometry, config: ExpertConfig = ExpertConfig(), model: RobotModel = ANYMAL_B, crawl: CrawlConfig = CrawlConfig()
+    ):
         self.geometry = geometry
+        self.crawl = crawl
         self.config = config
         self.model = model
         self.p_base_nominal = nominal_foot_positions(model)
@@ -164,12 +172,51 @@ class ExpertPlanner:
         # 3. snap to safe treads.
         half_w = 0.5 * float(self.geometry.width) - cfg.side_margin_m
         targets = feet.copy()
+        candidates: list[list[float]] = []
         for leg in range(4):
             x_cur = float(feet[leg, 0])
-            x = nearest_in_intervals(desired[leg, 0], self.intervals, x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m)
+            lo, hi = x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m
+            x = nearest_in_intervals(desired[leg, 0], self.intervals, lo, hi)
+            # Alternatives for the shank check: safe x on a 1 cm grid, nearest to the desired first.
+            grid = np.arange(lo, hi + 1e-9, 0.01)
+            ok = np.zeros(grid.shape, dtype=bool)
+            for a, b in self.intervals:
+                ok |= (grid >= a) & (grid <= b)
+            alt = sorted(grid[ok].tolist(), key=lambda v: abs(v - desired[leg, 0]))
+            candidates.append(alt)
             if x is None:  # nothing safe in reach: keep the foot
                 continue
-            y = float(np.clip(desired[leg, 1], -half_w, half_w))
-            z = float(self.geometry.height_at(x, y)) + self.model.foot_radius_m
-            targets[leg] = (x, y, z)
+            targets[leg] = self._foothold(x, desired[leg, 1], half_w)
+        # 4. replay the crawl: before each leg lifts, the base moves to its pre-swing pose; there
+        # every foot must be reachable and every shank clear of the terrain. A leg whose target
+        # fails takes the nearest safe alternative that passes (or keeps its foot).
+        stance = feet.copy()
+        for leg in self.crawl.order:
+            for x in [None] + candidates[leg][:40]:
+                cand = targets[leg] if x is None else self._foothold(x, targets[leg, 1], half_w)
+                p_base, R_base, _ = pre_swing_base_pose(stance, leg, cand, self.p_base_nominal, self.crawl)
+                after = stance.copy()
+                after[leg] = cand
+                if all(self._clear(after[i], i, p_base, R_base, strict=i == leg) for i in range(4)):
+                    targets[leg] = cand
+                    break
+            else:
+                targets[leg] = stance[leg]
+            stance[leg] = targets[leg]
         return targets
+
+    def _foothold(self, x: float, y: float, half_w: float) -> np.ndarray:
+        y = float(np.clip(y, -half_w, half_w))
+        return np.array([x, y, float(self.geometry.height_at(x, y)) + self.model.foot_radius_m])
+
+    def _clear(self, p_foot: np.ndarray, leg: int, p_base: np.ndarray, R_base: np.ndarray, strict: bool = True) -> bool:
+        """Reachable with the shank clear: by min_shank_clearance_m (strict) or just above 0."""
+        c = shank_clearance_m(p_foot, leg, p_base, R_base, self.geometry.height_at, self.model)
+        if c < (self.config.min_shank_clearance_m if strict else 0.0):
+            return False
+        # Reach margin: the controller re-fits the pose to measured feet and searches below the
+        # target for the touchdown; the target must stay reachable 3 cm lower and 2 cm farther out.
+        for dp in ((0.0, 0.0, -0.03), (0.02 * np.sign(p_foot[0] - p_base[0]), 0.0, -0.01)):
+            if not ik_leg(R_base.T @ (p_foot + np.array(dp) - p_base), leg, self.model).ok:
+                return False
+        return True

@@ -44,9 +44,8 @@ import numpy as np
 
 from gail_footstep.gait.crawl import (
     CrawlConfig,
-    base_pose_for_footholds,
     com_xy,
-    shift_base_into_support,
+    pre_swing_base_pose,
     shift_duration_s,
     shrink_triangle,
     signed_edge_distance,
@@ -276,12 +275,7 @@ class StepController:
         return float(np.max(zs)) + r
 
     def _base_pose_for_leg(self, leg: int, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-        feet = self.p_world_stance.copy()
-        feet[leg] = target
-        p, R = base_pose_for_footholds(feet, self.p_base_nominal, self.crawl)
-        stance = [i for i in range(NUM_LEGS) if i != leg]
-        p, ok = shift_base_into_support(p, R, self.p_world_stance[stance, :2], self.crawl)
-        return p, R, ok
+        return pre_swing_base_pose(self.p_world_stance, leg, target, self.p_base_nominal, self.crawl)
 
     def _feasible_target(self, leg: int, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(target, p_base, R_base) after the refusal / shortening rules."""
@@ -304,6 +298,9 @@ class StepController:
         # Shorten: the largest fraction of start->target reachable from its own base pose.
         for frac in np.linspace(0.9, 0.0, 10):
             cand = start + frac * (target - start)
+            if self.height_fn is not None:  # on the surface, not in the air between two treads
+                cand[2] = float(np.asarray(self.height_fn(np.array([cand[0]]), np.array([cand[1]]))).reshape(-1)[0])
+                cand[2] += self.model.foot_radius_m
             if not self._inside_terrain(cand):
                 p, R, _ = self._base_pose_for_leg(leg, cand)
                 if self._reachable(cand, leg, p, R):

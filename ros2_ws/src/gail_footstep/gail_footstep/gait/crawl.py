@@ -225,3 +225,17 @@ def shift_base_into_support(
 def shift_duration_s(dp_m: float, dangle_rad: float, config: CrawlConfig) -> float:
     """free gait's base motion duration: max(distance / v, angle / w, minimum)."""
     return max(dp_m / config.base_speed_m_s, dangle_rad / config.base_angular_speed_rad_s, config.min_shift_duration_s)
+
+
+def pre_swing_base_pose(
+    p_world_stance: np.ndarray, leg: int, p_world_target: np.ndarray, p_base_nominal: np.ndarray, config: CrawlConfig
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The base pose a crawl moves to before `leg` lifts: fitted to the footholds with that leg
+    already at its target, then shifted so the CoM is inside the other three feet's shrunk
+    triangle. Returns (p_world_base, R_world_base, support_ok)."""
+    feet = np.asarray(p_world_stance, dtype=float).copy()
+    feet[leg] = p_world_target
+    p, R = base_pose_for_footholds(feet, p_base_nominal, config)
+    stance = [i for i in range(4) if i != leg]
+    p, ok = shift_base_into_support(p, R, np.asarray(p_world_stance, dtype=float)[stance, :2], config)
+    return p, R, ok
