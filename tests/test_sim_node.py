@@ -169,7 +169,7 @@ def test_commands_move_joints_bad_ones_are_dropped_and_reset_works(start_node, p
 
 
 def test_fall_is_reported_and_the_node_keeps_serving(start_node, probe):
-    node = _start(start_node, probe, real_time_factor=3.0)
+    node = _start(start_node, probe, real_time_factor=0.0)  # as fast as it goes: /reset must not starve
     lo, hi = ANYMAL_B.joint_limits()
     q = ANYMAL_B.nominal_joint_positions()
     q[2::3] = [lo[i] if q[i] < 0 else hi[i] for i in range(2, 12, 3)]  # every knee folds fully

@@ -13,7 +13,8 @@ Service /reset (std_srvs/Trigger): back to the world's start pose in the nominal
 Parameters: every field of SimConfig and SimNodeConfig, under the same name and default.
 
 The physics runs in the main thread on wall time (paced to real_time_factor); ROS callbacks run in
-an executor thread and hand their data over under a lock. The node's own clock is wall time (it is
+an executor thread and hand their data over by reference (a new command array, a reset request
+that the physics thread carries out between two chunks). The node's own clock is wall time (it is
 the sim-time source); everything it stamps is sim time.
 """
 
@@ -51,7 +52,7 @@ class SimNode(Node):
             self.get_logger().warning("gui: no display (DISPLAY unset); running headless")
         self.schedule = output_schedule(self.sim_config)
         self.pacer = Pacer(self.node_config.real_time_factor)
-        self.lock = threading.Lock()
+        self._reset_request: threading.Event | None = None
         self._t_offset_s = 0.0  # published time = offset + sim.time_s (monotonic across resets)
         self._commanded = self._applied = self.sim.joint_targets()
         self._bad_commands = 0
@@ -88,14 +89,11 @@ class SimNode(Node):
         self._commanded = q
 
     def _on_reset(self, request, response):
-        with self.lock:
-            self._t_offset_s += self.sim.time_s + self.sim_config.time_step_s
-            self.sim.reset()
-            self._commanded = self._applied = self.sim.joint_targets()
-            self._fall_reported = False
-            self.pacer.restart(self.sim.time_s)
-        response.success, response.message = True, f"reset to the start of '{self.sim.world.name}'"
-        self._status(response.message)
+        # The physics thread does the reset between two chunks; this callback waits for it.
+        done = threading.Event()
+        self._reset_request = done
+        response.success = done.wait(timeout=30.0)
+        response.message = f"reset to the start of '{self.sim.world.name}'" if response.success else "reset timed out"
         return response
 
     def _status(self, text: str) -> None:
@@ -105,22 +103,33 @@ class SimNode(Node):
     # ------------------------------------------------------------------ physics loop (main thread)
     def run_chunk(self) -> float:
         """Step to the next due output, publish it; returns the wall seconds to wait after."""
-        with self.lock:
-            sim = self.sim
-            if self._commanded is not self._applied:
-                self._applied = self._commanded
-                sim.set_joint_targets(self._applied)
-            n, due = self.schedule.next_chunk(sim.step_count)
-            sim.step(n)
-            t = cv.stamp(self._t_offset_s + sim.time_s)
-            if "clock" in due:
-                self.msg_clock.clock = t
-                self.pub_clock.publish(self.msg_clock)
-            if "state" in due:
-                self._publish_state(t)
-            if "scan" in due:
-                self.pub_scan.publish(cv.fill_laser_scan(self.msg_scan, t, sim.laser_scan()))
-            return self.pacer.wait_s(sim.time_s)
+        sim = self.sim
+        if self._reset_request is not None:
+            self._reset()
+        if self._commanded is not self._applied:
+            self._applied = self._commanded
+            sim.set_joint_targets(self._applied)
+        n, due = self.schedule.next_chunk(sim.step_count)
+        sim.step(n)
+        t = cv.stamp(self._t_offset_s + sim.time_s)
+        if "clock" in due:
+            self.msg_clock.clock = t
+            self.pub_clock.publish(self.msg_clock)
+        if "state" in due:
+            self._publish_state(t)
+        if "scan" in due:
+            self.pub_scan.publish(cv.fill_laser_scan(self.msg_scan, t, sim.laser_scan()))
+        return self.pacer.wait_s(sim.time_s)
+
+    def _reset(self) -> None:
+        self._t_offset_s += self.sim.time_s + self.sim_config.time_step_s
+        self.sim.reset()
+        self._commanded = self._applied = self.sim.joint_targets()
+        self._fall_reported = False
+        self.pacer.restart(self.sim.time_s)
+        self._status(f"reset to the start of '{self.sim.world.name}'")
+        request, self._reset_request = self._reset_request, None
+        request.set()
 
     def _publish_state(self, t) -> None:
         sim = self.sim
