@@ -1,0 +1,189 @@
+"""State-action pairs from one bag's arrays (core: numpy only). The two problem statements of the report.
+
+Footstep mode (the report's main statement)
+-------------------------------------------
+Touchdown rule: foot `leg` touches down at contact sample i when its normal force (force.z of
+/contact_forces/<LEG>) goes from "zero" to "non-zero": f[i-1] < contact_threshold_n <= f[i]
+(threshold = the swing controller's ControllerConfig.contact_threshold_n, 2 N; PyBullet reports
+exactly 0 N in swing), and the foot was off contact for at least min_swing_s before i (the lift-off
+is the first sample of that below-threshold run; shorter dips are contact chatter, not steps).
+The foothold is the foot-sphere centre at the touchdown stamp, in odom:
+    p_odom_foot = p_odom_base + R_odom_base @ fk_all(q)[leg]
+with q (/joint_states) and the base pose (/odom) the latest samples at or before that stamp.
+
+Set-of-steps rule: touchdowns are taken in time order (ties in leg order LF RF LH RH); a set is
+complete when every leg has touched down at least once since the previous set completed; its
+footholds F_k (4, 3) are each leg's latest touchdown in the set, its time t_k the completing
+touchdown's stamp. (The bag must begin before the first step, as `gail-footstep record` ensures;
+no /footstep_plan or /gait_status is needed.)
+
+Pair k (sets k and k+1 both complete, and a map published at or before t_k):
+    state   map: the latest /elevation_map at or before t_k (NaN = unknown kept);
+            feet (8,) = (p_odom_foot - p_odom_base) at t_k, (x, z) per leg: [x_LF, z_LF, x_RF, ...];
+    action  (8,) = F_{k+1} - F_k, (x, z) per leg in odom (world) axes: the next set's displacement.
+
+Joint mode (the report's first statement)
+-----------------------------------------
+On a grid every period_s (0.1 s) of header-stamp time from the first joint state, q(t) being the
+latest /joint_states at or before t (zero-order hold):
+    state   map: the latest map at or before t; joints (history, 12) = q(t - (history-1) period),
+            ..., q(t) oldest first (history = 4);
+    action  (12,) = q(t + period) - q(t).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gail_footstep.data.bagread import BagStreams
+from gail_footstep.gait.controller import ControllerConfig
+from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.model import ANYMAL_B, RobotModel
+from sim_bridge.robot.transforms import quat_to_matrix
+
+_EPS_S = 1e-6  # stamps are ns integers turned into float seconds: "at or before" tolerates this
+
+
+@dataclass(frozen=True)
+class ExtractConfig:
+    """How pairs are cut from a bag (see the module docstring for the rules)."""
+
+    contact_threshold_n: float = ControllerConfig.contact_threshold_n
+    """A foot is in contact when force.z >= this [N]; below it is "zero"."""
+    min_swing_s: float = 0.05
+    """A touchdown needs at least this long off contact before it [s] (shorter dips are chatter)."""
+    period_s: float = 0.1
+    """Joint mode: sampling period of states and of the action's horizon [s]."""
+    history: int = 4
+    """Joint mode: joint-position vectors stacked per state, oldest first [-]."""
+
+    def __post_init__(self) -> None:
+        if not self.contact_threshold_n > 0.0:
+            raise ValueError(f"contact_threshold_n: must be > 0, got {self.contact_threshold_n}")
+        if not self.min_swing_s >= 0.0:
+            raise ValueError(f"min_swing_s: must be >= 0, got {self.min_swing_s}")
+        if not self.period_s > 0.0:
+            raise ValueError(f"period_s: must be > 0, got {self.period_s}")
+        if not (isinstance(self.history, int) and self.history >= 1):
+            raise ValueError(f"history: must be an int >= 1, got {self.history}")
+
+
+def _at_or_before(t_samples: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Index of the latest sample with stamp <= t (-1 where none)."""
+    return np.searchsorted(t_samples, np.asarray(t, dtype=float) + _EPS_S, side="right") - 1
+
+
+def touchdowns(t: np.ndarray, f: np.ndarray, config: ExtractConfig) -> np.ndarray:
+    """Stamps of one leg's touchdowns (the zero -> non-zero rule with the min_swing_s debounce)."""
+    on = np.asarray(f, dtype=float) >= config.contact_threshold_n
+    out = []
+    liftoff = None
+    for i in range(1, len(on)):
+        if not on[i] and on[i - 1]:
+            liftoff = t[i]
+        elif on[i] and not on[i - 1]:
+            if liftoff is None:  # the stream began off contact: lift-off time unknown, take the start
+                liftoff = t[0]
+            if t[i] - liftoff >= config.min_swing_s - _EPS_S:
+                out.append(t[i])
+            liftoff = None
+    return np.asarray(out, dtype=float)
+
+
+def feet_odom(bag: BagStreams, t: np.ndarray, model: RobotModel = ANYMAL_B) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p_odom_feet (n, 4, 3), p_odom_base (n, 3), q_odom_base (n, 4)) at stamps t (latest samples <= t)."""
+    ij = _at_or_before(bag.t_joints, t)
+    io = _at_or_before(bag.t_odom, t)
+    if np.any(ij < 0) or np.any(io < 0):
+        raise ValueError("a stamp precedes the first joint state or odometry")
+    p_base_feet = fk_all(bag.q_joints[ij], model)  # (n, 4, 3) base frame
+    R = quat_to_matrix(bag.q_odom_base[io])  # (n, 3, 3) odom <- base
+    p_base = bag.p_odom_base[io]
+    # p_odom_foot = p_odom_base + R_odom_base p_base_foot
+    return p_base[:, None, :] + np.einsum("nij,nkj->nki", R, p_base_feet), p_base, bag.q_odom_base[io]
+
+
+def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
+    """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the rules above."""
+    events = []
+    t0 = min(bag.t_joints[0], bag.t_odom[0])
+    for leg in range(4):
+        for t in touchdowns(bag.t_contact[leg], bag.f_contact[leg], config):
+            if t + _EPS_S >= t0:  # a foothold needs a joint state and a pose at or before it
+                events.append((t, leg))
+    events.sort()
+    if not events:
+        return 0, np.zeros(0), np.zeros((0, 4, 3))
+    t_ev = np.array([e[0] for e in events])
+    p_feet, _, _ = feet_odom(bag, t_ev, model)
+    set_t, set_f = [], []
+    pending: dict[int, np.ndarray] = {}
+    for (t, leg), p in zip(events, p_feet):
+        pending[leg] = p[leg]  # the latest touchdown of a leg in the set counts
+        if len(pending) == 4:
+            set_t.append(t)
+            set_f.append(np.stack([pending[i] for i in range(4)]))
+            pending = {}
+    return len(events), np.asarray(set_t, float), np.asarray(set_f, float).reshape(-1, 4, 3)
+
+
+def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), model: RobotModel = ANYMAL_B) -> dict:
+    """Footstep-mode arrays of one bag (map_index indexes this bag's map_elevation rows)."""
+    n_steps, set_t, set_f = steps_and_sets(bag, config, model)
+    k = np.arange(max(0, len(set_t) - 1))
+    im = _at_or_before(bag.t_map, set_t[k]) if len(k) else np.zeros(0, int)
+    keep = im >= 0
+    k, im = k[keep], im[keep]
+    t_k = set_t[k]
+    if len(k):
+        p_feet, p_base, q_base = feet_odom(bag, t_k, model)
+    else:
+        p_feet, p_base, q_base = np.zeros((0, 4, 3)), np.zeros((0, 3)), np.zeros((0, 4))
+    rel = p_feet - p_base[:, None, :]  # p_odom_foot - p_odom_base, odom axes
+    disp = set_f[k + 1] - set_f[k] if len(k) else np.zeros((0, 4, 3))
+    return {
+        "map_elevation": bag.map_elevation[im],
+        "map_variance": bag.map_variance[im],
+        "map_centre_xy": bag.map_centre_xy[im].astype(np.float32),
+        "map_stamp_s": bag.t_map[im],
+        "feet": rel[:, :, [0, 2]].reshape(-1, 8).astype(np.float32),
+        "action": disp[:, :, [0, 2]].reshape(-1, 8).astype(np.float32),
+        "footholds_odom": set_f[k].astype(np.float32),
+        "next_footholds_odom": set_f[k + 1].astype(np.float32) if len(k) else np.zeros((0, 4, 3), np.float32),
+        "base_pose": np.concatenate([p_base, q_base], axis=1).astype(np.float32),
+        "t_s": t_k,
+        "set_index": k.astype(np.int64),
+        "_steps": n_steps,
+        "_sets": len(set_t),
+        "_skipped_no_map": int((~keep).sum()),
+    }
+
+
+def joint_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig()) -> dict:
+    """Joint-mode arrays of one bag; maps deduplicated (map_index (N,) into map_elevation (M, H, W))."""
+    h, period = config.history, config.period_s
+    t_first, t_last = bag.t_joints[0], bag.t_joints[-1]
+    n = int(np.floor((t_last - t_first - h * period) / period + _EPS_S)) + 1 if len(bag.t_joints) else 0
+    t_grid = t_first + (h - 1) * period + period * np.arange(max(n, 0))
+    im = _at_or_before(bag.t_map, t_grid)
+    keep = im >= 0
+    t_grid, im = t_grid[keep], im[keep]
+    offsets = period * np.arange(-(h - 1), 2)  # -(h-1) .. 0 (state) and +1 (action horizon)
+    idx = _at_or_before(bag.t_joints, t_grid[:, None] + offsets[None, :])
+    q = bag.q_joints[idx]  # (N, h + 1, 12)
+    used, map_index = np.unique(im, return_inverse=True)
+    return {
+        "map_elevation": bag.map_elevation[used],
+        "map_variance": bag.map_variance[used],
+        "map_centre_xy": bag.map_centre_xy[used].astype(np.float32),
+        "map_stamp_s": bag.t_map[used],
+        "map_index": map_index.astype(np.int64),
+        "joints": q[:, :h].astype(np.float32),
+        "action": (q[:, h] - q[:, h - 1]).astype(np.float32),
+        "t_s": t_grid,
+        "_steps": len(t_grid),
+        "_sets": 0,
+        "_skipped_no_map": int((~keep).sum()),
+    }
