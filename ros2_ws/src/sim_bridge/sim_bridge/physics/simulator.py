@@ -9,6 +9,13 @@ Determinism: `reset()` rebuilds the whole PyBullet world from scratch (resetSimu
 depends only on the world, the config, the seed and the sequence of calls: the same seed gives a
 bit-identical run. The seed drives the laser's range noise; the physics itself has no randomness.
 
+Joints: PyBullet POSITION_CONTROL, a velocity-level motor constraint solved with the contacts
+(Bullet's btMultiBodyJointMotor: joint velocity target = qdot + position_gain * (q_target - q) /
+time_step - velocity_gain * qdot, i.e. position_gain * (q_target - q) / time_step at the default
+velocity_gain 1), with the model's effort limit as the motor's force bound; targets are clipped to the model's joint limits.
+The model's velocity limit is not enforced (array position control has no velocity cap): send
+smooth targets.
+
 Frames: `world` is the simulator's inertial frame (published as `odom`); `base` is the URDF base
 link frame (not PyBullet's base inertial frame, which sits at the base's centre of mass: every base
 quantity here is converted to the link frame).
@@ -49,9 +56,10 @@ class SimConfig:
     """PyBullet constraint-solver iterations per step [-]."""
     position_gain: float = 0.3
     """PyBullet POSITION_CONTROL position gain [-]: the fraction of the position error the joint
-    motor corrects per step (velocity target = gain * error / time_step), within the effort limit."""
+    motor aims to correct per step, within the effort limit (module docstring)."""
     velocity_gain: float = 1.0
-    """PyBullet POSITION_CONTROL velocity gain [-] (damps the joint velocity toward zero)."""
+    """PyBullet POSITION_CONTROL velocity gain [-]: 1 = the motor's velocity target ignores the
+    current joint velocity (fully damped); below 1 keeps part of it."""
     foot_friction: float = 1.0
     """Lateral friction coefficient of the feet [-]. Bullet multiplies the two bodies'
     coefficients; the terrain's is worlds.builder.TERRAIN_LATERAL_FRICTION (1.0), so with it this
@@ -123,6 +131,7 @@ class Simulator:
         self._kp = [config.position_gain] * NUM_JOINTS
         self._kd = [config.velocity_gain] * NUM_JOINTS
         self._T_base_laser = model.T_base_laser()
+        self._seed = int(config.seed)
         self._closed = False
         self.reset()
 
@@ -135,8 +144,6 @@ class Simulator:
         """
         if seed is not None:
             self._seed = int(seed)
-        elif not hasattr(self, "_seed"):
-            self._seed = int(self.config.seed)
         cid, cfg = self._client, self.config
         pb.resetSimulation(physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=cid)
