@@ -397,10 +397,10 @@ class Simulator:
         The camera looks at the base from distance_m, elevation_rad above the horizontal, and
         azimuth_rad about world z from straight behind the robot (positive: to its left).
         """
-        p, q = self.base_pose()
-        yaw = math.atan2(*(lambda R: (R[1, 0], R[0, 0]))(
-            np.array(pb.getMatrixFromQuaternion(q.tolist())).reshape(3, 3)))
-        a = yaw + math.pi - azimuth_rad  # behind the robot, rotated toward its left side
+        T = self.T_world_base()
+        p = T[:3, 3]
+        yaw = math.atan2(T[1, 0], T[0, 0])  # heading of the base x axis in the world x-y plane
+        a = yaw + math.pi - azimuth_rad  # direction from the base to the eye: behind, swung left
         eye = p + distance_m * np.array(
             [math.cos(elevation_rad) * math.cos(a), math.cos(elevation_rad) * math.sin(a), math.sin(elevation_rad)]
         )
