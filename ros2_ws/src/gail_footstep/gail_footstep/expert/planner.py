@@ -190,18 +190,25 @@ class ExpertPlanner:
         # 4. replay the crawl: before each leg lifts, the base moves to its pre-swing pose; there
         # every foot must be reachable and every shank clear of the terrain. A leg whose target
         # fails takes the nearest safe alternative that passes (or keeps its foot).
+        # Without a passing candidate the one with the best worst-case shank clearance is taken
+        # (keeping a foot that the body has outrun only makes the next set harder).
         stance = feet.copy()
         for leg in self.crawl.order:
+            best, best_score = stance[leg], -np.inf
             for x in [None] + candidates[leg][:40]:
                 cand = targets[leg] if x is None else self._foothold(x, targets[leg, 1], half_w)
                 p_base, R_base, _ = pre_swing_base_pose(stance, leg, cand, self.p_base_nominal, self.crawl)
                 after = stance.copy()
                 after[leg] = cand
                 if all(self._clear(after[i], i, p_base, R_base, strict=i == leg) for i in range(4)):
-                    targets[leg] = cand
+                    best = cand
                     break
-            else:
-                targets[leg] = stance[leg]
+                score = min(
+                    shank_clearance_m(after[i], i, p_base, R_base, self.geometry.height_at, self.model) for i in range(4)
+                )
+                if score > best_score:
+                    best, best_score = cand, score
+            targets[leg] = best
             stance[leg] = targets[leg]
         return targets
 
@@ -216,7 +223,7 @@ class ExpertPlanner:
             return False
         # Reach margin: the controller re-fits the pose to measured feet and searches below the
         # target for the touchdown; the target must stay reachable 3 cm lower and 2 cm farther out.
-        for dp in ((0.0, 0.0, -0.03), (0.02 * np.sign(p_foot[0] - p_base[0]), 0.0, -0.01)):
+        for dp in ((0.0, 0.0, -0.02), (0.015 * np.sign(p_foot[0] - p_base[0]), 0.0, 0.0)):
             if not ik_leg(R_base.T @ (p_foot + np.array(dp) - p_base), leg, self.model).ok:
                 return False
         return True

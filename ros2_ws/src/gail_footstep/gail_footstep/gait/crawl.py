@@ -48,7 +48,7 @@ class CrawlConfig:
     roll_gain: float = 0.0
     """Base roll = gain x the footholds' left-right slope angle. 0 on stairs (level across); the
     crawl puts one side a tread higher for half a set, which must not tilt the base [-]."""
-    height_offset_m: float = -0.03
+    height_offset_m: float = -0.06
     """Added to the least-squares base height: negative crouches, leaving more reach [m]."""
     crouch_per_slope_m: float = 0.12
     """Further crouch per unit slope (tan) of the footholds: -crouch * |dz / dxy| [m]."""
