@@ -73,6 +73,12 @@ class SimNode(Node):
         self.msg_contacts = [cv.contact_msg(leg) for leg in LEG_NAMES]
         self.msg_odom = cv.odometry_msg()
         self.msg_scan = cv.laser_scan_msg(self.sim.laser_config, self.sim_config.scan_rate_hz)
+        c = self.sim_config
+        self.get_logger().info(
+            f"physics {1.0 / c.time_step_s:g} Hz, real_time_factor {self.node_config.real_time_factor:g} "
+            f"(0 = as fast as possible); /clock {c.clock_rate_hz:g} Hz, joint states/contacts/odom "
+            f"{c.state_rate_hz:g} Hz, /scan {c.scan_rate_hz:g} Hz" + ("" if c.laser_enabled else " (laser off)")
+        )
         self._status(f"ready: world '{world.name}', seed {self.sim.seed}")
 
     # ------------------------------------------------------------------ callbacks (executor thread)
