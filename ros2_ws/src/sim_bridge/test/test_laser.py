@@ -319,9 +319,17 @@ def test_faster_than_raytestbatch():
                 ts.append(time.perf_counter() - t0)
             return 1e3 * float(np.median(ts))
 
+        # Bullet's side: the rayTestBatch call alone, ray lists prepared beforehand.
+        frm = np.tile(T[:3, 3], (sc.dirs_laser.shape[0], 1))
+        to = (frm + 30.0 * sc.dirs_laser @ T[:3, :3].T).tolist()
+        frm = frm.tolist()
         ours = median_ms(lambda: sc.scan(T), 40)
-        theirs = median_ms(lambda: _pybullet_hits(cid, T, sc.dirs_laser, 30.0), 10)
+        theirs = median_ms(lambda: p.rayTestBatch(frm, to, physicsClientId=cid), 10)
+        with_conversion = median_ms(lambda: _pybullet_hits(cid, T, sc.dirs_laser, 30.0), 5)
     finally:
         p.disconnect(cid)
-    print(f"\nlaser scan ({g.num_boxes} boxes, 1081 rays): analytic {ours:.3f} ms, rayTestBatch {theirs:.3f} ms")
+    print(
+        f"\nlaser scan ({g.num_boxes} boxes, 1081 rays): analytic {ours:.3f} ms, rayTestBatch {theirs:.3f} ms "
+        f"({with_conversion:.3f} ms with list conversions)"
+    )
     assert ours < 0.5 * theirs

@@ -135,6 +135,23 @@ def test_edge_distance_and_tread_index(geo):
     assert geo.tread_at(5.0) is None
 
 
+def test_descent_without_nosing():
+    """flat 1.0 | 3 steps down 0.15 x 0.25 | flat 1.0: edges at the risers, levels going negative."""
+    w = WorldSpec("down", 1.2, (FlatSpec(1.0), StairsSpec(3, -0.15, 0.25), FlatSpec(1.0)), StartPose(0.5))
+    g = TerrainGeometry.from_spec(w)
+    np.testing.assert_allclose(g.step_edges_x, [1.0, 1.25, 1.5], atol=1e-12)
+    assert [r.direction for r in g.risers] == [-1, -1, -1]
+    np.testing.assert_allclose([t.z for t in g.treads], [0.0, -0.15, -0.3, -0.45, -0.45], atol=1e-12)
+    assert g.highest_level_z == 0.0 and g.lowest_level_z == pytest.approx(-0.45)
+    assert g.floor_z == pytest.approx(-1.45)
+    assert g.final_flat.x_start == pytest.approx(1.75) and g.x_end == pytest.approx(2.75)
+    assert g.num_boxes == 5  # no nosing slabs
+    np.testing.assert_allclose(g.profile([0.9, 1.0, 1.1, 1.3, 1.6, 2.0, 3.0]), [0, 0, -0.15, -0.3, -0.45, -0.45, -1.45], atol=1e-12)
+    # A start past the end of the first flat is rejected.
+    with pytest.raises(ValueError, match="'start'"):
+        WorldSpec("down", 1.2, w.segments, StartPose(1.1))
+
+
 def test_flat_only_world_has_no_edges():
     w = WorldSpec("flat", 1.0, (FlatSpec(3.0),), StartPose(1.0))
     g = TerrainGeometry.from_spec(w)

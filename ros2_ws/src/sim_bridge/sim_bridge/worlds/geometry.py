@@ -72,11 +72,8 @@ class Riser:
     step_index: int
     nosing: float
     """m of overhang (0 = none)."""
-
-    @property
-    def direction(self) -> int:
-        """+1 if the course climbs here (along +x), -1 if it descends."""
-        return 1 if self.edge_x <= self.x else -1
+    direction: int
+    """+1 if the course climbs here (along +x), -1 if it descends."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,7 +140,7 @@ class TerrainGeometry:
         for (rx, z_lo, z_hi, si, k, n), i in zip(risers_raw, level_of_riser):
             climbing = levels[i][2] > levels[i - 1][2]
             edge = rx - n if climbing else rx + n
-            risers.append(Riser(rx, edge, z_lo, z_hi, si, k, n))
+            risers.append(Riser(rx, edge, z_lo, z_hi, si, k, n, 1 if climbing else -1))
             # The top surface jumps at the edge: the previous tread ends and this one starts there.
             t_end[i - 1] = edge
             t_start[i] = edge

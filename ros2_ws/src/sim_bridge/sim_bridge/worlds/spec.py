@@ -209,7 +209,9 @@ class WorldSpec:
                 )
         if not isinstance(self.start, StartPose):
             raise _FieldError("start", f"must be a StartPose, got {self.start!r}")
-        first = segs[0].length - (segs[1].nosing if len(segs) > 1 and isinstance(segs[1], StairsSpec) else 0.0)
+        # The first flat's exposed end: a climbing first flight's nosing overhangs it.
+        nxt = segs[1] if len(segs) > 1 else None
+        first = segs[0].length - (nxt.nosing if isinstance(nxt, StairsSpec) and nxt.rise > 0 else 0.0)
         _check(
             0.0 < self.start.x < first and abs(self.start.y) < w / 2,
             "start",
