@@ -112,7 +112,8 @@ def probe(ros):
 
 def _start(start_node, probe, **params):
     node = start_node("sim_bridge", "sim_node", params={"real_time_factor": 1.0, **params})
-    assert wait_for(lambda: probe.count("/clock") > 0 or not node.alive(), 30.0), node.output()
+    # Discovery is per topic: wait until every topic has delivered something.
+    assert wait_for(lambda: all(probe.count(n) > 0 for n in TOPICS) or not node.alive(), 30.0), node.output()
     assert node.alive(), node.output()
     return node
 
