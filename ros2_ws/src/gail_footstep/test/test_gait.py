@@ -1,0 +1,184 @@
+"""Swing knots and timing, support-margin math, controller refusals and touchdown detection."""
+
+import numpy as np
+import pytest
+
+from gail_footstep.gait.controller import ControllerConfig, StepController
+from gail_footstep.gait.crawl import (
+    CrawlConfig,
+    closest_point_in_triangle,
+    shrink_triangle,
+    signed_edge_distance,
+    support_margin_ok,
+)
+from gail_footstep.gait.swing import SwingConfig, SwingTrajectory, hermite_tangents, knot_times, swing_knots
+from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.model import ANYMAL_B
+
+
+def test_square_knots_apex_above_higher_end():
+    k = swing_knots([0, 0, 0.0], [0.2, 0, 0.15], "square", 0.08)
+    np.testing.assert_allclose(k, [[0, 0, 0], [0, 0, 0.23], [0.2, 0, 0.23], [0.2, 0, 0.15]])
+
+
+def test_triangle_and_trapezoid_knots():
+    k = swing_knots([0, 0, 0.0], [0.2, 0, 0.0], "triangle", 0.1)
+    np.testing.assert_allclose(k, [[0, 0, 0], [0.1, 0, 0.1], [0.2, 0, 0]])
+    k = swing_knots([0, 0, 0.0], [1.0, 0, 0.0], "trapezoid", 0.1)
+    np.testing.assert_allclose(k[1], [0.1, 0, 0.1])
+    np.testing.assert_allclose(k[3], [0.9, 0, 0.1])
+
+
+def test_knot_times_by_average_velocity_and_minimum():
+    # square 0 -> 0.2 forward, h 0.1: segments 0.1, 0.2, 0.1 m at 0.5 m/s -> 0.2, 0.4, 0.2 s.
+    k = swing_knots([0, 0, 0.0], [0.2, 0, 0.0], "square", 0.1)
+    np.testing.assert_allclose(knot_times(k, 0.5, 0.45), [0, 0.2, 0.6, 0.8])
+    # at 0.65 m/s the total 0.4/0.65 = 0.615 s > 0.45: unscaled.
+    np.testing.assert_allclose(knot_times(k, 0.65, 0.45)[-1], 0.4 / 0.65)
+    # at 2 m/s the total 0.2 s < 0.45 s: every segment scaled by 2.25.
+    np.testing.assert_allclose(knot_times(k, 2.0, 0.45), [0, 0.1125, 0.3375, 0.45])
+
+
+def test_catmull_rom_tangents_and_end_conditions():
+    k = np.array([[0, 0, 0], [0, 0, 0.1], [0.2, 0, 0.1], [0.2, 0, 0.0]], float)
+    t = np.array([0, 0.2, 0.6, 0.8])
+    m = hermite_tangents(k, t, np.array([0, 0, 0.1]), np.array([0, 0, -0.2]))
+    np.testing.assert_allclose(m[1], [0.2 / 0.6, 0, 0.1 / 0.6])
+    np.testing.assert_allclose(m[2], [0.2 / 0.6, 0, -0.1 / 0.6])
+    traj = SwingTrajectory(k, t, m)
+    for i in range(4):
+        np.testing.assert_allclose(traj.position(t[i]), k[i], atol=1e-12)
+    np.testing.assert_allclose(traj.velocity(0.0), [0, 0, 0.1], atol=1e-12)
+    np.testing.assert_allclose(traj.velocity(0.8), [0, 0, -0.2], atol=1e-9)
+
+
+def test_swing_clears_a_riser():
+    cfg = SwingConfig(profile="square", height_m=0.08)
+    traj = SwingTrajectory.plan([0, 0, 0.031], [0.3, 0, 0.181], cfg)
+    z = np.array([traj.position(s)[2] for s in np.linspace(0, traj.duration_s, 200)])
+    x = np.array([traj.position(s)[0] for s in np.linspace(0, traj.duration_s, 200)])
+    # the riser at x = 0.15 up to 0.15 m: the foot centre is above 0.15 + radius wherever x >= 0.15 - r.
+    assert np.all(z[x >= 0.15 - 0.031] >= 0.15 + 0.031 - 1e-9)
+
+
+def test_swing_config_validation_names_field():
+    with pytest.raises(ValueError, match="profile"):
+        SwingConfig(profile="zigzag")
+    with pytest.raises(ValueError, match="average_velocity_m_s"):
+        SwingConfig(average_velocity_m_s=0.0)
+
+
+def test_support_triangle_margin():
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert signed_edge_distance([0.25, 0.25], tri) == pytest.approx(0.25)
+    assert signed_edge_distance([-0.1, 0.5], tri) == pytest.approx(-0.1)
+    assert support_margin_ok([0.1, 0.1], tri, 0.04)
+    assert not support_margin_ok([0.03, 0.5], tri, 0.04)
+    # inradius of the right triangle (1, 1, sqrt 2): r = 2 A / P = 1 / (2 + sqrt 2) = 0.2929.
+    assert shrink_triangle(tri, 0.3) is None
+    inner = shrink_triangle(tri, 0.04)
+    for v in inner:
+        assert signed_edge_distance(v, tri) == pytest.approx(0.04, abs=1e-9)
+    np.testing.assert_allclose(closest_point_in_triangle([-1.0, 0.5], tri), [0.0, 0.5])
+
+
+def _standing_state():
+    q = ANYMAL_B.nominal_joint_positions()
+    p_base = np.array([0.0, 0.0, 0.466 + 0.031 - 0.031])
+    return q, p_base, np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def test_controller_refuses_malformed_plans_and_holds():
+    ctrl = StepController()
+    q, p, quat = _standing_state()
+    q_cmd, _ = ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    np.testing.assert_allclose(q_cmd, q, atol=1e-6)
+    ok, reason = ctrl.set_plan(np.zeros((3, 3)))
+    assert not ok and "4 footholds" in reason
+    bad = ctrl.p_world_stance.copy()
+    bad[2, 0] = np.nan
+    ok, reason = ctrl.set_plan(bad)
+    assert not ok and "LH" in reason
+    q_cmd, _ = ctrl.update(0.01, q, p, quat, np.full(4, 70.0))
+    np.testing.assert_allclose(q_cmd, q, atol=1e-6)
+
+
+def test_controller_shortens_out_of_reach_and_never_exceeds_limits():
+    ctrl = StepController()
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    targets = ctrl.p_world_stance.copy()
+    targets[2, 0] += 2.0  # LH 2 m forward: longer than max_step_length_m, then out of reach
+    ok, _ = ctrl.set_plan(targets)
+    assert ok
+    lo, hi = ANYMAL_B.joint_limits()
+    _, events = ctrl.update(0.01, q, p, quat, np.full(4, 70.0))
+    reasons = [e["reason"] for e in events if e["event"] == "refused"]
+    assert any("shortened" in r for r in reasons)
+    assert ctrl.phase.name == "shift"
+    assert np.linalg.norm(ctrl.phase.target - ctrl.p_world_stance[2]) <= ControllerConfig().max_step_length_m + 1e-9
+    q_cmd, _ = ctrl.update(0.02, q, p, quat, np.full(4, 70.0))
+    assert np.all(q_cmd >= lo) and np.all(q_cmd <= hi)
+
+
+def test_controller_keeps_foot_for_target_inside_riser():
+    ctrl = StepController(height_fn=lambda x, y: np.where(np.asarray(x) > 0.3, 0.2, 0.0))
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    targets = ctrl.p_world_stance.copy()
+    targets[2] = [-0.2, 0.25, 0.031]  # LH forward onto flat ground: fine
+    targets[0] = [0.6, 0.25, 0.031]  # LF into the 0.2 m block: inside the terrain
+    ctrl.set_plan(targets)
+    refused = []
+    for i in range(3000):
+        _, ev = ctrl.update(0.01 * (i + 1), q, p, quat, np.full(4, 70.0))
+        refused += [e for e in ev if e["event"] == "refused"]
+        if refused:
+            break
+    assert refused and refused[0]["leg"] == "LF" and "inside the terrain" in refused[0]["reason"]
+
+
+def test_touchdown_needs_liftoff_then_contact():
+    """Drive the controller with fake contact forces: contact during the whole swing never
+    completes the step until the time-out; zero then non-zero after the early phase completes it."""
+    cfg = ControllerConfig(settle_s=0.0, support_wait_s=0.0)
+    crawl = CrawlConfig(order=(2, 0, 3, 1), com_inset_m=0.0, support_margin_m=0.0)
+    ctrl = StepController(cfg, SwingConfig(), crawl)
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    targets = ctrl.p_world_stance.copy()
+    targets[2, 0] += 0.1
+    ctrl.set_plan(targets)
+    t, dt = 0.0, 0.01
+    # until the LH swing starts
+    while ctrl.swing_leg != 2:
+        t += dt
+        ctrl.update(t, q, p, quat, np.full(4, 70.0))
+        assert t < 10
+    t_swing = t
+    duration = ctrl.phase.traj.duration_s
+    # a contact right after lift-off at an early phase is ignored
+    forces = np.full(4, 70.0)
+    forces[2] = 0.0
+    t += dt
+    ctrl.update(t, q, p, quat, forces)
+    forces[2] = 50.0
+    t += dt
+    _, ev = ctrl.update(t, q, p, quat, forces)
+    assert not any(e["event"] == "touchdown" for e in ev) and ctrl.stats.ignored_contacts == 1
+    # zero during the swing, non-zero after the spline: touchdown
+    forces[2] = 0.0
+    while t < t_swing + duration:
+        t += dt
+        ctrl.update(t, q, p, quat, forces)
+    forces[2] = 50.0
+    t += dt
+    _, ev = ctrl.update(t, q, p, quat, forces)
+    td = [e for e in ev if e["event"] == "touchdown"]
+    assert td and td[0]["leg"] == "LH" and not td[0]["timeout"]
+
+
+def test_fk_consistency_of_standing_state():
+    q, p, _ = _standing_state()
+    feet = fk_all(q) + p
+    assert np.all(np.abs(feet[:, 2] - 0.0) < 0.01)
