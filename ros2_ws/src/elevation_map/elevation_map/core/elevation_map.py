@@ -129,7 +129,8 @@ class ElevationMap:
         self._wsum = np.zeros(n * n)
         self._wz = np.zeros(n * n)
         self._z_top = -np.inf  # upper bound on the floor layer (for the cleanup's pruning)
-        self._origin = self._origin_for(*center_xy_m)
+        self._set_origin(self._origin_for(*center_xy_m))
+        self._work: dict[str, np.ndarray] = {}
         self._trig_angles: np.ndarray | None = None
         self._trig: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -161,6 +162,23 @@ class ElevationMap:
         """(x (N,), y (N,)) [m]: centres of rows r and of columns c."""
         k = np.arange(self._n) + 0.5
         return (self._origin[0] + k) * self._res, (self._origin[1] + k) * self._res
+
+    def _set_origin(self, origin: np.ndarray) -> None:
+        n = self._n
+        self._origin = origin
+        # Storage row (times N) and column of each contract row / column: the circular buffer.
+        self._wrap_r = ((np.arange(n) + int(origin[0])) % n) * n
+        self._wrap_c = (np.arange(n) + int(origin[1])) % n
+
+    def _workspace(self, n: int) -> dict[str, np.ndarray]:
+        """Scratch arrays of at least n points, reused across batches (a fresh large array costs
+        page faults, which at 1e5 points cost as much as the arithmetic)."""
+        if not self._work or self._work["f0"].shape[0] < n:
+            size = max(n, 2048)
+            self._work = {k: np.empty(size) for k in ("f0", "f1", "f2")}
+            self._work.update({k: np.empty(size, dtype=np.intp) for k in ("i0", "i1")})
+            self._work.update({k: np.empty(size, dtype=bool) for k in ("b0", "b1")})
+        return self._work
 
     def _origin_for(self, x_m: float, y_m: float) -> np.ndarray:
         # Robot at the map's centre, rounded to the nearest cell corner.
@@ -196,17 +214,19 @@ class ElevationMap:
         inv = 1.0 / self._res
         return x_m * inv - float(self._origin[0]), y_m * inv - float(self._origin[1])
 
-    def _flat_storage(self, fr: np.ndarray, fc: np.ndarray) -> np.ndarray:
-        """Flat storage index of in-map fractional indices (see _local_index); no modulo needed:
-        storage row = (r + origin_r mod N) wrapped once."""
-        n = self._n
-        r = fr.astype(np.intp)  # truncation == floor for indices >= 0
-        c = fc.astype(np.intp)
-        r += int(self._origin[0] % n)
-        c += int(self._origin[1] % n)
-        r -= n * (r >= n)
-        c -= n * (c >= n)
-        return r * n + c
+    def _flat_storage(self, fr: np.ndarray, fc: np.ndarray, work: dict[str, np.ndarray] | None = None) -> np.ndarray:
+        """Flat storage index of in-map fractional indices (see _local_index), via the wrap tables
+        (storage row of contract row r = (r + origin_r) mod N, times N). Truncation == floor here.
+        With work (a _workspace), the result and temporaries live in it (no new arrays)."""
+        m = fr.shape[0]
+        r = np.empty(m, np.intp) if work is None else work["i0"][:m]
+        c = np.empty(m, np.intp) if work is None else work["i1"][:m]
+        np.copyto(r, fr, casting="unsafe")
+        np.copyto(c, fc, casting="unsafe")
+        # mode="clip": the indices are in range; "raise" would buffer the output.
+        np.take(self._wrap_r, r, out=r, mode="clip")
+        r += np.take(self._wrap_c, c, out=c, mode="clip")
+        return r
 
     def _storage_index(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(flat storage index, inside-the-map mask) of finite map-frame points; the index of a
@@ -266,7 +286,7 @@ class ElevationMap:
                     layer[idx, :] = np.nan
                 else:
                     layer[:, idx] = np.nan
-        self._origin = new
+        self._set_origin(new)
         # The bound only has to stay an upper bound; tighten it now that cells left.
         known = self._floor[~np.isnan(self._floor)]
         self._z_top = float(known.max()) if known.size else -np.inf
@@ -287,10 +307,21 @@ class ElevationMap:
             raise ValueError(f"fuse_points: {p.shape[0]} points but {v.shape[0]} variances")
         cfg, n = self.config, self._n
         n_points = p.shape[0]
-        fr, fc = self._local_index(p[:, 0], p[:, 1])
+        W = self._workspace(n_points)
+        inv = 1.0 / self._res
+        fr = np.multiply(p[:, 0], inv, out=W["f0"][:n_points])
+        fr -= float(self._origin[0])
+        fc = np.multiply(p[:, 1], inv, out=W["f1"][:n_points])
+        fc -= float(self._origin[1])  # = _local_index, into the workspace
         z = p[:, 2]
         # NaN / inf x or y fail the range tests; z and the variance are checked here.
-        ok = (fr >= 0.0) & (fr < n) & (fc >= 0.0) & (fc < n) & (v > 0.0) & np.isfinite(z + v)
+        ok, b = W["b0"][:n_points], W["b1"][:n_points]
+        np.greater_equal(fr, 0.0, out=ok)
+        ok &= np.less(fr, n, out=b)
+        ok &= np.greater_equal(fc, 0.0, out=b)
+        ok &= np.less(fc, n, out=b)
+        ok &= np.greater(v, 0.0, out=b)
+        ok &= np.isfinite(np.add(z, v, out=W["f2"][:n_points]), out=b)
         n_ok = int(np.count_nonzero(ok))
         n_invalid = 0
         if n_ok < n_points:
@@ -301,15 +332,18 @@ class ElevationMap:
             fr, fc, z, v = fr[keep_idx], fc[keep_idx], z[keep_idx], v[keep_idx]
         if n_ok == 0:
             return FuseCounts(n_points=n_points, n_invalid=n_invalid, n_outside_map=n_points - n_invalid)
-        s = self._flat_storage(fr, fc)
+        s = self._flat_storage(fr, fc, W)
 
         # --- one batch -> one measurement per cell (module doc, rules 1-2) ---
         np.maximum.at(self._zmax, s, z)
-        depth = self._zmax[s] - z  # >= 0: how far below its cell's highest point
-        keep = depth * depth <= cfg.mahalanobis_threshold**2 * v  # depth <= threshold * sigma_i
-        w = keep / v  # inverse variance of the kept points, 0 for the others
+        depth = np.take(self._zmax, s, out=W["f0"][:n_ok], mode="clip")  # fr is no longer needed
+        depth -= z  # >= 0: how far below its cell's highest point
+        depth *= depth
+        keep = np.less_equal(depth, np.multiply(v, cfg.mahalanobis_threshold**2, out=W["f1"][:n_ok]), out=W["b0"][:n_ok])
+        n_kept = int(np.count_nonzero(keep))  # depth <= threshold * sigma_i
+        w = np.divide(keep, v, out=W["f2"][:n_ok])  # inverse variance of the kept points, 0 for the others
         np.add.at(self._wsum, s, w)
-        np.add.at(self._wz, s, w * z)
+        np.add.at(self._wz, s, np.multiply(w, z, out=depth))
         u = np.flatnonzero(self._wsum)  # the touched cells: each keeps at least its highest point
         wsum = self._wsum[u]
         z_m = self._wz[u] / wsum
@@ -363,7 +397,7 @@ class ElevationMap:
             n_points=n_points,
             n_invalid=n_invalid,
             n_outside_map=n_points - n_invalid - n_ok,
-            n_below_top=n_ok - int(np.count_nonzero(keep)),
+            n_below_top=n_ok - n_kept,
             n_cells=int(u.size),
             n_initialised=n_unknown,
             n_fused=int(u.size - out.size),
@@ -481,10 +515,7 @@ class ElevationMap:
         # Samples lie in the map by construction (t <= exit); the min guards the last rounding.
         rows = np.minimum((o_r + t * ur[ray]).astype(np.intp), n - 1)
         cols = np.minimum((o_c + t * uc[ray]).astype(np.intp), n - 1)
-        # Storage row of contract row r: (r + origin mod N) mod N, as a table lookup.
-        wrap_r = (np.arange(n) + int(self._origin[0] % n)) % n
-        wrap_c = (np.arange(n) + int(self._origin[1] % n)) % n
-        s = wrap_r[rows] * n + wrap_c[cols]
+        s = self._wrap_r[rows] + self._wrap_c[cols]
         with np.errstate(invalid="ignore"):
             below = (oz + t * uz[ray]) < self._floor_f[s]  # False for unknown cells
             cand = s[below]
