@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 SIDECAR = "recording.yaml"
@@ -38,8 +38,13 @@ class RecorderConfig:
     """'mcap' (the Jazzy default) or 'sqlite3'."""
     flush_period_s: float = 1.0
     """Wall seconds between chunk flushes: the most a SIGKILL can lose (mcap only)."""
+    compression: str = "zstd"
+    """mcap: 'zstd' compresses each chunk (MCAP chunk compression, readable by every MCAP reader and
+    by rosbag2; maps of a robot-centric grid shrink several-fold), 'none' writes them as they are."""
 
     def __post_init__(self) -> None:
+        if self.compression not in ("zstd", "none"):
+            raise ValueError(f"compression: must be 'zstd' or 'none', got {self.compression!r}")
         if self.storage not in ("mcap", "sqlite3"):
             raise ValueError(f"storage: must be 'mcap' or 'sqlite3', got {self.storage!r}")
         if self.flush_period_s <= 0:
@@ -69,6 +74,9 @@ class BagRecorder:
             raise ValueError(f"{self.path}: message types not in the ROS2_JAZZY typestore: {unknown}")
         plugin = StoragePlugin.MCAP if self.config.storage == "mcap" else StoragePlugin.SQLITE3
         self._writer = Writer(self.path, version=9, storage_plugin=plugin)
+        if self.config.storage == "mcap" and self.config.compression == "zstd":
+            # STORAGE mode = the storage's own compression: zstd per MCAP chunk.
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         for key, value in self.metadata.items():
             self._writer.set_custom_data(str(key), str(value))
         self._writer.open()

@@ -11,6 +11,7 @@ complete message into a fresh bag with the same topics and types; the recording'
 from __future__ import annotations
 
 import shutil
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,7 +57,7 @@ def _read_complete_records(mcap_path: Path) -> tuple[dict[int, tuple[str, str]],
                 elif isinstance(record, Message):
                     messages.append((record.channel_id, record.log_time, bytes(record.data)))
                 good_end = f.tell()
-        except (McapError, EOFError, ValueError, OSError):
+        except (McapError, EOFError, ValueError, OSError, struct.error):
             pass  # the first incomplete record: everything before it is kept
     return channels, messages, max(0, size - good_end)
 

@@ -8,7 +8,7 @@ in the bag. The bag is closed cleanly on SIGINT and SIGTERM; a SIGKILL loses at 
 period (bags/recorder.py), and `gail-footstep bag repair DIR` makes such a bag readable.
 
 Parameters: out (bag directory, must not exist), topics (list), suite, world, seed (stored in the
-bag's metadata and sidecar), storage ('mcap' | 'sqlite3'), flush_period_s.
+bag's metadata and sidecar), storage ('mcap' | 'sqlite3'), flush_period_s, compression ('zstd' | 'none').
 """
 
 from __future__ import annotations
@@ -54,15 +54,20 @@ class DemoRecorder(Node):
         self.declare_parameter("seed", 0)
         self.declare_parameter("storage", RecorderConfig.storage)
         self.declare_parameter("flush_period_s", RecorderConfig.flush_period_s)
+        self.declare_parameter("compression", RecorderConfig.compression)
         p = lambda name: self.get_parameter(name).value  # noqa: E731
         self._wanted = list(p("topics"))
         self._out = str(p("out"))
         self._metadata = {"suite": p("suite"), "world": p("world"), "seed": int(p("seed"))}
-        self._config = RecorderConfig(storage=str(p("storage")), flush_period_s=float(p("flush_period_s")))
+        self._config = RecorderConfig(
+            storage=str(p("storage")), flush_period_s=float(p("flush_period_s")), compression=str(p("compression"))
+        )
         self._recorder: BagRecorder | None = None
         self._subs = {}
         self._qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         self.create_timer(0.2, self._discover)
+        # Flush also when no message arrives (write() flushes only when one does): wall-time timer.
+        self.create_timer(self._config.flush_period_s, self._flush)
         self.get_logger().info(f"recording {len(self._wanted)} topics to {self._out} ({self._config.storage})")
 
     def _discover(self) -> None:
@@ -85,6 +90,10 @@ class DemoRecorder(Node):
                 cls, topic, lambda data, t=topic: self._on_message(t, data), self._qos, raw=True
             )
             self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _flush(self) -> None:
+        if self._recorder is not None:
+            self._recorder.flush()
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self._recorder.write(topic, self.get_clock().now().nanoseconds, data)
