@@ -95,16 +95,17 @@ class SyntheticBag:
 V_BASE = np.array([0.1, 0.0, 0.01])  # m/s: p_odom_base(t) = P0_BASE + V_BASE t
 P0_BASE = np.array([0.0, 0.0, 0.5])
 # Touchdown stamps [s] per leg. Set 0: LH 0.7 LF 1.2 RH 1.7 RF 2.2 -> complete at 2.2.
-# Set 1: LH 2.7 and again 3.0 (latest counts), LF 3.3, RH 3.7, RF 4.5 -> complete at 4.5.
-# Set 2: LH 5.0 LF 5.4 RH 5.8 RF 6.2 -> complete at 6.2. Swings last 0.2 s (0.15 s for LH's second).
+# Set 1: LH 2.7 and again 3.1 (latest counts), LF 3.3, RH 3.7, RF 4.5 -> complete at 4.5.
+# Set 2: LH 5.0 LF 5.4 RH 5.8 RF 6.2 -> complete at 6.2. Swings last 0.3 s (>= min_swing_s 0.25).
 TOUCHDOWNS = {
     "LF": [1.2, 3.3, 5.4],
     "RF": [2.2, 4.5, 6.2],
-    "LH": [0.7, 2.7, 3.0, 5.0],
+    "LH": [0.7, 2.7, 3.1, 5.0],
     "RH": [1.7, 3.7, 5.8],
 }
-SWING_S = {("LH", 3.0): 0.15}
-CHATTER = {"LF": [1.5]}  # a single 10 ms zero sample: not a step (min_swing_s = 0.05)
+SWING_S = 0.3
+# Off-contact runs shorter than min_swing_s (0.25 s) are not steps: LF one 10 ms sample, RF 0.1 s.
+CHATTER = {"LF": [(1.5, 1.51)], "RF": [(3.0, 3.1)]}
 MAP_TIMES = [0.25 + k for k in range(7)]  # 1 Hz; map k has z = k, variance = 0.001 (k + 1)
 T_END = 6.5
 STANCE_N = 80.0
@@ -118,8 +119,8 @@ def footstep_bag(path, q_joints, yaw_rad: float = 0.0, skip_topics=(), first_map
         bag.joint_state(t, q_joints)
         bag.odom(t, P0_BASE + V_BASE * t, qz)
         for leg in LEG_NAMES:
-            swinging = any(td - SWING_S.get((leg, td), 0.2) - 1e-9 <= t < td - 1e-9 for td in TOUCHDOWNS[leg])
-            chatter = any(abs(t - tc) < 1e-9 for tc in CHATTER.get(leg, []))
+            swinging = any(td - SWING_S - 1e-9 <= t < td - 1e-9 for td in TOUCHDOWNS[leg])
+            chatter = any(a - 1e-9 <= t < b - 1e-9 for a, b in CHATTER.get(leg, []))
             bag.contact(t, leg, 0.0 if (swinging or chatter) else STANCE_N)
     for k, t in enumerate(MAP_TIMES):
         if t >= first_map_s:

@@ -29,7 +29,7 @@ def footstep_mcap(tmp_path_factory):
 def _expected_actions():
     # Per pair, per leg (LF RF LH RH): the time between the leg's footholds in set k and k+1;
     # the base (and so every stance foot) moves at V_BASE, so the displacement is V_BASE * dt.
-    dt = np.array([[3.3 - 1.2, 4.5 - 2.2, 3.0 - 0.7, 3.7 - 1.7], [5.4 - 3.3, 6.2 - 4.5, 5.0 - 3.0, 5.8 - 3.7]])
+    dt = np.array([[3.3 - 1.2, 4.5 - 2.2, 3.1 - 0.7, 3.7 - 1.7], [5.4 - 3.3, 6.2 - 4.5, 5.0 - 3.1, 5.8 - 3.7]])
     act = np.zeros((2, 4, 2))
     act[..., 0] = dt * sb.V_BASE[0]
     act[..., 1] = dt * sb.V_BASE[2]

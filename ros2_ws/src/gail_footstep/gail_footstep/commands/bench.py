@@ -20,6 +20,7 @@ GROUPS: list[tuple[str, str]] = [
     ("sim_node", "sim_bridge.bench:bench_sim_node"),
     ("map", "elevation_map.bench:bench_map_core"),
     ("map_node", "elevation_map.bench:bench_map_node"),
+    ("bags", "gail_footstep.bags.bench:bench_bags"),
 ]
 
 

@@ -5,8 +5,8 @@ Footstep mode (the report's main statement)
 Touchdown rule: foot `leg` touches down at contact sample i when its normal force (force.z of
 /contact_forces/<LEG>) goes from "zero" to "non-zero": f[i-1] < contact_threshold_n <= f[i]
 (threshold = the swing controller's ControllerConfig.contact_threshold_n, 2 N; PyBullet reports
-exactly 0 N in swing), and the foot was off contact for at least min_swing_s before i (the lift-off
-is the first sample of that below-threshold run; shorter dips are contact chatter, not steps).
+exactly 0 N in swing), and the foot was off contact for at least min_swing_s (0.25 s) before i (the lift-off is the
+first sample of that below-threshold run; shorter dips are contact chatter, not steps).
 The foothold is the foot-sphere centre at the touchdown stamp, in odom:
     p_odom_foot = p_odom_base + R_odom_base @ fk_all(q)[leg]
 with q (/joint_states) and the base pose (/odom) the latest samples at or before that stamp.
@@ -52,8 +52,10 @@ class ExtractConfig:
 
     contact_threshold_n: float = ControllerConfig.contact_threshold_n
     """A foot is in contact when force.z >= this [N]; below it is "zero"."""
-    min_swing_s: float = 0.05
-    """A touchdown needs at least this long off contact before it [s] (shorter dips are chatter)."""
+    min_swing_s: float = 0.25
+    """A touchdown needs at least this long off contact before it [s]. The swing controller's swings
+    last >= SwingConfig.min_duration_s (0.45 s) and an early contact counts after 75 % of it; shorter
+    off-contact runs seen in recorded episodes (0.01-0.15 s) are chatter and slips in stance."""
     period_s: float = 0.1
     """Joint mode: sampling period of states and of the action's horizon [s]."""
     history: int = 4

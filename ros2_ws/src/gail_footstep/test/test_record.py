@@ -1,0 +1,33 @@
+"""`gail-footstep record` (in-process) writes one bag per episode and a manifest; failed episodes
+are left out of datasets by default."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from rosbags.rosbag2 import Reader
+
+from gail_footstep.cli import main as cli_main
+from gail_footstep.data import dataset as ds
+from sim_bridge.worlds.spec import resolve_suite_path
+
+
+def test_record_two_short_episodes_manifest_and_dataset(tmp_path):
+    out = tmp_path / "demos"
+    suite = str(resolve_suite_path("smoke.yaml"))
+    # 3 s of sim time: far too short to traverse, so both episodes are failures.
+    assert cli_main(["record", "--suite", suite, "--out", str(out), "--episodes", "2", "--seed", "10", "--max-sim-time", "3", "--map-rate", "2"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    eps = manifest["episodes"]
+    assert [e["seed"] for e in eps] == [10, 11] and len({e["bag"] for e in eps}) == 2
+    for e in eps:
+        assert e["ok"] is False and e["outcome"]["traversed"] is False
+        with Reader(out / e["bag"]) as r:
+            counts = {t: i.msgcount for t, i in r.topics.items()}
+        assert counts == e["message_counts"]
+        assert counts["/joint_states"] == 300 and counts["/elevation_map"] == 7 and counts["/scan"] == 121  # t = 0.01 .. 3.0 s: maps at 0, 0.5, .. 3.0; scans every 25 ms
+    with pytest.raises(ds.BagError, match="no bags to read"):
+        ds.build_dataset([out], cache_dir=None)
+    assert len(ds.expand_inputs([out], include_failed=True)) == 2
+    assert cli_main(["record", "--suite", suite, "--out", str(out)]) == 2  # never overwrites
