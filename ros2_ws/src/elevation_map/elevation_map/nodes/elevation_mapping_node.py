@@ -17,15 +17,14 @@ log_throttle_s; never a crash. A stamp going backwards clears the map.
 from __future__ import annotations
 
 import time
-from dataclasses import fields
 
 import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
+from sim_bridge.params import declare_config
 from sim_bridge.robot.model import ANYMAL_B
 
 from elevation_map import conversions as cv
@@ -36,8 +35,8 @@ from elevation_map.core.pipeline import MappingPipeline, Problem
 class ElevationMappingNode(Node):
     def __init__(self):
         super().__init__("elevation_mapping_node")
-        self.config = ElevationMapConfig(**self._declare(ElevationMapConfig))
-        self.node_config = MapperNodeConfig(**self._declare(MapperNodeConfig))
+        self.config = declare_config(self, ElevationMapConfig)
+        self.node_config = declare_config(self, MapperNodeConfig)
         self.pipeline = MappingPipeline(self.config, self.node_config, ANYMAL_B.T_base_laser())
         self._last_log_s: dict[str, float] = {}
         self._msg_map: PointCloud2 | None = None
@@ -48,20 +47,6 @@ class ElevationMappingNode(Node):
             f"mapping {self.config.length_cells} x {self.config.length_cells} cells of {self.config.resolution_m} m "
             f"in '{self.node_config.map_frame}', publishing /elevation_map at {self.node_config.publish_rate_hz} Hz"
         )
-
-    def _declare(self, config_cls) -> dict:
-        """One parameter per dataclass field, default = the field's default, coerced to its type."""
-        values = {}
-        for f in fields(config_cls):
-            self.declare_parameter(f.name, f.default, ParameterDescriptor(dynamic_typing=True))
-            value, kind = self.get_parameter(f.name).value, type(f.default)
-            if kind is bool and not isinstance(value, bool):
-                raise ValueError(f"parameter {f.name}: expected true/false, got {value!r}")
-            try:
-                values[f.name] = kind(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"parameter {f.name}: expected {kind.__name__}, got {value!r}") from None
-        return values
 
     # ------------------------------------------------------------------ callbacks
     def _on_odom(self, msg: Odometry) -> None:
