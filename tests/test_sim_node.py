@@ -189,3 +189,11 @@ def test_a_bad_suite_file_stops_it_with_a_clear_error(start_node, probe):
     assert wait_for(lambda: not node.alive(), 30.0)
     assert node.proc.returncode == 1
     assert "/nonexistent/suite.yaml" in node.output()
+
+
+def test_node_benchmark_measures_from_clock():
+    from sim_bridge.bench import bench_sim_node
+
+    figures = bench_sim_node(window_s=1.0, warmup_s=0.5)
+    assert set(figures) == {"sim_node_rtf", "sim_node_rtf_cpu"}
+    assert all(v > 0.5 for v in figures.values())  # as fast as possible: well above real time

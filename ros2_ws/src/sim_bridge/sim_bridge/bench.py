@@ -3,6 +3,9 @@
 Both run the robot on the first world of the installed test suite, headless, laser on, every output
 at its default rate (clock 200 Hz, joint states / contacts / odometry 100 Hz, scans 40 Hz), while the
 legs crouch slowly (+-0.1 rad at 0.5 Hz) so that the contacts keep working.
+
+The machines these run on are shared, so each wall-time figure comes with a CPU-time one
+(`*_cpu`: sim seconds per CPU second used), which other processes' load does not change.
 """
 
 from __future__ import annotations
@@ -37,11 +40,11 @@ def bench_sim_core(sim_seconds: float = 10.0, repeats: int = 3) -> dict[str, flo
     sim = Simulator(resolve_world("", ""), config)
     schedule = output_schedule(config)
     q0 = sim.joint_targets()
-    rtfs = []
+    rtfs, rtfs_cpu = [], []
     try:
         for _ in range(repeats):
             sim.reset()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             while sim.time_s < sim_seconds:
                 n, due = schedule.next_chunk(sim.step_count)
                 sim.step(n)
@@ -56,18 +59,36 @@ def bench_sim_core(sim_seconds: float = 10.0, repeats: int = 3) -> dict[str, flo
                 if "scan" in due:
                     sim.laser_scan()
             rtfs.append(sim.time_s / (time.perf_counter() - t0))
+            rtfs_cpu.append(sim.time_s / (time.process_time() - c0))
         if sim.fall_status()[0]:
             raise RuntimeError(f"bench robot fell: {sim.fall_status()[1]}")
     finally:
         sim.close()
-    return {"sim_rtf": statistics.median(rtfs)}
+    return {"sim_rtf": statistics.median(rtfs), "sim_rtf_cpu": statistics.median(rtfs_cpu)}
+
+
+def _group_cpu_s(pgid: int) -> float:
+    """CPU seconds (user + system) used so far by the live processes of process group `pgid`."""
+    total, tick = 0, os.sysconf("SC_CLK_TCK")
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        # After "pid (comm)": state ppid pgrp session tty_nr tpgid flags minflt cminflt majflt
+        # cmajflt utime stime ... (proc(5)).
+        if int(fields[2]) == pgid:
+            total += int(fields[11]) + int(fields[12])
+    return total / tick
 
 
 def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: float = 30.0) -> dict[str, float]:
     """sim_node_rtf: sim seconds per wall second of sim_node at real_time_factor 0, measured from
     the /clock stamps a subscriber in this process receives over a wall-time window. The node runs
     as its own process (`ros2 run sim_bridge sim_node`) on a core other than this one when there
-    is one, in a ROS domain of its own."""
+    is one, in a ROS domain of its own. sim_node_rtf_cpu: sim seconds per CPU second of the node's
+    process group over the same window (all its threads, DDS included)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -90,6 +111,7 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     samples: list[tuple[float, float]] = []
+    cpu_marks: list[tuple[float, float]] = []  # (sim time at the mark, node CPU seconds)
     try:
         node = rclpy.create_node("bench_sim_node_clock", context=ctx)
         node.create_subscription(
@@ -106,6 +128,9 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
         end = time.monotonic() + warmup_s + window_s
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.1)
+            if not cpu_marks and time.monotonic() > end - window_s:
+                cpu_marks.append((samples[-1][1], _group_cpu_s(proc.pid)))
+        cpu_marks.append((samples[-1][1], _group_cpu_s(proc.pid)))
         t_start = samples[-1][0] - window_s
         window = [s for s in samples if s[0] >= t_start]
         (w0, s0), (w1, s1) = window[0], window[-1]
@@ -120,4 +145,5 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
         log.close()
-    return {"sim_node_rtf": (s1 - s0) / (w1 - w0)}
+    (cs0, cpu0), (cs1, cpu1) = cpu_marks[0], cpu_marks[-1]
+    return {"sim_node_rtf": (s1 - s0) / (w1 - w0), "sim_node_rtf_cpu": (cs1 - cs0) / max(cpu1 - cpu0, 1e-9)}

@@ -292,3 +292,11 @@ def test_stands_60_s_on_every_start(world_spec):
         p1, _ = s.base_pose()
         assert np.linalg.norm(p1[:2] - p0[:2]) < 0.01  # no creep
         assert s.foot_contact_forces().sum() == pytest.approx(WEIGHT_N, rel=0.01)
+
+
+def test_bench_core_reports_its_figures():
+    from sim_bridge.bench import bench_sim_core
+
+    figures = bench_sim_core(sim_seconds=0.2, repeats=1)
+    assert set(figures) == {"sim_rtf", "sim_rtf_cpu"}
+    assert all(v > 0.0 for v in figures.values())
