@@ -15,11 +15,14 @@ Parameters: every field of SimConfig and SimNodeConfig, under the same name and 
 The physics runs in the main thread on wall time (paced to real_time_factor); ROS callbacks run in
 an executor thread and hand their data over by reference (a new command array, a reset request
 that the physics thread carries out between two chunks). The node's own clock is wall time (it is
-the sim-time source); everything it stamps is sim time.
+the sim-time source); everything it stamps is sim time. Nothing waits for the other nodes: at
+real_time_factor 0 (or any factor they cannot keep up with) closed loops see their commands late in
+sim time, so closed-loop runs should use a factor the graph keeps up with.
 """
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 
@@ -172,6 +175,9 @@ def main(args=None):
             rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
             rclpy.try_shutdown()
             return 1
+        # A callback thread woken by a message waits for the GIL up to the switch interval (5 ms by
+        # default) while the physics loop runs: 1 ms keeps command latency near one chunk.
+        sys.setswitchinterval(0.001)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         threading.Thread(target=_spin_quietly, args=(executor,), daemon=True).start()
