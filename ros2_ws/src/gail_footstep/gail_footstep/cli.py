@@ -14,6 +14,7 @@ import sys
 # name -> (module in gail_footstep.commands, one-line help). Hidden commands start with "_".
 COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("bench", "measure speed figures and write them as one flat JSON object"),
+    "train": ("train", "train a footstep policy (GAIL or BC) from bags or a dataset .npz into RUN/"),
     "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
     "record": ("record", "record expert demonstrations to rosbag2 bags, one per episode, plus a manifest"),
     "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),

@@ -1,0 +1,93 @@
+"""`gail-footstep train`: GAIL or BC from demonstrations (bags or a dataset .npz) into RUN/.
+
+--bags accepts bag folders / .mcap files (turned into RUN/dataset.npz by `gail-footstep dataset`,
+issue 5, which caches) or .npz files (a dataset, or a fast-env fixture with view_* arrays).
+GAIL's generator rolls out in the fast env over --worlds. --control replaces the expert actions by
+uniform random ones (the no-demonstration control of shared/reference/gail.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from dataclasses import replace
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--bags", nargs="+", required=True, metavar="PATH", help="bag dirs, .mcap files or dataset .npz files")
+    parser.add_argument("--algo", choices=("gail", "bc"), default="gail")
+    parser.add_argument("--action", choices=("footstep", "joint"), default="footstep")
+    parser.add_argument("--out", required=True, metavar="RUN", help="run folder (config.json, checkpoint.pt, policy.pt, tb/)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    parser.add_argument("--iterations", type=int, default=None, help="GAIL iterations (default: TrainConfig)")
+    parser.add_argument("--num-steps", type=int, default=None, help="sets of steps per GAIL rollout")
+    parser.add_argument("--bc-epochs", type=int, default=None, help="BC epochs (alone or as warm start)")
+    parser.add_argument("--no-bc-warm-start", action="store_true", help="GAIL from a fresh generator")
+    parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
+    parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
+    parser.add_argument("--no-tensorboard", action="store_true")
+
+
+def _dataset_npz(paths: list[str], out_dir: str) -> list[str]:
+    """The .npz files for --bags: .npz paths as given, bags through `gail-footstep dataset`."""
+    npz = [p for p in paths if p.endswith(".npz")]
+    bags = [p for p in paths if not p.endswith(".npz")]
+    if bags:
+        target = os.path.join(out_dir, "dataset.npz")
+        cmd = [sys.executable, "-m", "gail_footstep.cli", "dataset", "--bags", *bags, "--out", target, "--action", "footstep"]
+        if subprocess.run(cmd).returncode != 0:
+            raise SystemExit(f"train: `{' '.join(cmd[2:])}` failed")
+        npz.append(target)
+    return npz
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.action == "joint":
+        print("train: --action joint is not implemented yet (issue 7); use --action footstep", file=sys.stderr)
+        return 2
+    import numpy as np
+    import torch
+
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+    from gail_footstep.learning.observation import ViewConfig
+    from gail_footstep.learning.runners import CheckpointError, Runner, TrainConfig
+    from gail_footstep.learning.storage import DemoSet, load_demos
+
+    torch.set_num_threads(1)
+    os.makedirs(args.out, exist_ok=True)
+    view = ViewConfig()
+    sets = [load_demos(p, view) for p in _dataset_npz(args.bags, args.out)]
+    offset, parts = 0, []
+    for d in sets:  # episodes of different files stay distinct
+        parts.append(DemoSet(d.obs, d.actions, d.episode + offset))
+        offset += int(d.episode.max()) + 1 if len(d) else 0
+    demos = DemoSet({k: torch.cat([p.obs[k] for p in parts]) for k in parts[0].obs},
+                    torch.cat([p.actions for p in parts]), np.concatenate([p.episode for p in parts]))
+    if args.control:
+        lo, hi = demos.actions.min(0).values, demos.actions.max(0).values
+        g = torch.Generator().manual_seed(args.seed + 1)
+        demos.actions = lo + (hi - lo) * torch.rand(demos.actions.shape, generator=g)
+    cfg = TrainConfig(algo=args.algo, seed=args.seed)
+    if args.iterations is not None:
+        cfg = replace(cfg, iterations=args.iterations)
+    if args.num_steps is not None:
+        cfg = replace(cfg, num_steps=args.num_steps)
+    if args.bc_epochs is not None:
+        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
+    if args.no_bc_warm_start:
+        cfg = replace(cfg, bc_warm_start=False)
+    env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view)) if args.algo == "gail" else None
+    extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
+             "action": args.action}
+    try:
+        runner = Runner(cfg, demos, env, args.out, tensorboard=not args.no_tensorboard, extra_config=extra)
+        metrics = runner.train(resume=args.resume)
+    except CheckpointError as exc:
+        print(f"train: {exc}", file=sys.stderr)
+        return 2
+    print("train: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in metrics.items()))
+    print(f"train: wrote {os.path.join(args.out, 'policy.pt')}")
+    return 0
