@@ -124,7 +124,8 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
             executor.spin_once(timeout_sec=0.1)
         if not samples:
             log.seek(0)
-            raise RuntimeError(f"no /clock from sim_node within {timeout_s} s; its log:\n{log.read()[-2000:].decode(errors='replace')}")
+            tail = log.read()[-2000:].decode(errors="replace")
+            raise RuntimeError(f"no /clock from sim_node within {timeout_s} s; its log:\n{tail}")
         end = time.monotonic() + warmup_s + window_s
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.1)

@@ -53,7 +53,8 @@ def test_stamp():
 def test_odometry_twist_is_in_the_base_frame():
     yaw = math.pi / 2  # base x points along world y
     R = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
-    msg = cv.fill_odometry(cv.odometry_msg(), cv.stamp(1.0), [1.0, 2.0, 0.5], [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
+    q = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
+    msg = cv.fill_odometry(cv.odometry_msg(), cv.stamp(1.0), [1.0, 2.0, 0.5], q,
                            np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 0.3]), R)
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
     assert (lin.x, lin.y, lin.z) == pytest.approx((1.0, 0.0, 0.0))  # moving along world y = base x

@@ -12,9 +12,9 @@ bit-identical run. The seed drives the laser's range noise; the physics itself h
 Joints: PyBullet POSITION_CONTROL, a velocity-level motor constraint solved with the contacts
 (Bullet's btMultiBodyJointMotor: joint velocity target = qdot + position_gain * (q_target - q) /
 time_step - velocity_gain * qdot, i.e. position_gain * (q_target - q) / time_step at the default
-velocity_gain 1), with the model's effort limit as the motor's force bound; targets are clipped to the model's joint limits.
-The model's velocity limit is not enforced (array position control has no velocity cap): send
-smooth targets.
+velocity_gain 1), with the model's effort limit as the motor's force bound; targets are clipped to
+the model's joint limits. The model's velocity limit is not enforced (array position control has no
+velocity cap): send smooth targets.
 
 Frames: `world` is the simulator's inertial frame (published as `odom`); `base` is the URDF base
 link frame (not PyBullet's base inertial frame, which sits at the base's centre of mass: every base
