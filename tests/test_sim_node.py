@@ -17,7 +17,9 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from gail_footstep.launch import wait_for
+from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import ANYMAL_B, JOINT_NAMES, LEG_NAMES
+from sim_bridge.worlds.geometry import TerrainGeometry
 
 pytestmark = pytest.mark.system
 
@@ -129,7 +131,9 @@ def test_every_topic_at_its_rate(start_node, probe):
     js, odom, scan = probe.last("/joint_states"), probe.last("/odom"), probe.last("/scan")
     assert list(js.name) == list(JOINT_NAMES) and len(js.position) == len(js.velocity) == len(js.effort) == 12
     assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base")
-    assert odom.pose.pose.position.z == pytest.approx(0.497, abs=0.02)  # standing (on the first tread)
+    p = odom.pose.pose.position
+    floor_z = TerrainGeometry.from_spec(resolve_world("", "")).height_at(p.x, p.y)  # the node's default world
+    assert p.z - floor_z == pytest.approx(0.497, abs=0.02)  # standing: anymal.md §6
     assert scan.header.frame_id == "laser" and len(scan.ranges) == 1081
     assert scan.angle_min == pytest.approx(-0.75 * math.pi) and scan.angle_max == pytest.approx(0.75 * math.pi)
     forces = [probe.last(f"/contact_forces/{leg}").wrench.force.z for leg in LEG_NAMES]
