@@ -27,6 +27,7 @@ import threading
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -182,7 +183,12 @@ def main(args=None):
         executor.add_node(node)
         threading.Thread(target=_spin_quietly, args=(executor,), daemon=True).start()
         while rclpy.ok():
-            wait = node.run_chunk()
+            try:
+                wait = node.run_chunk()
+            except RCLError:  # a signal shut the context down between rclpy.ok() and a publish
+                if rclpy.ok():
+                    raise
+                break
             if wait > 0.0:
                 time.sleep(wait)
     except (KeyboardInterrupt, ExternalShutdownException):
