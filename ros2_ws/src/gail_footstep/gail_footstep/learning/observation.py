@@ -116,12 +116,12 @@ def policy_view(
     inside_c = (cols >= 0) & (cols < n)
     block = E[np.clip(rows, 0, n - 1)][:, :, np.clip(cols, 0, n - 1)]  # (2, n_x, n_cols)
     known = np.isfinite(block) & inside_r[:, :, None] & inside_c[None, None, :]
-    h = np.where(known, np.clip(block - p_base[2], -config.height_clip_m, config.height_clip_m), 0.0)
+    h = np.where(known, block - p_base[2], 0.0)  # clipped after interpolation, so it stays exact
     wts = np.stack([1.0 - w, w])[:, :, None] * known  # (2, n_x, n_cols)
     # Pool: weighted mean of the known cells of each (2 rows x y_pool cols) block.
     wsum = wts.sum(axis=0).reshape(config.n_x, config.n_y, config.y_pool).sum(axis=2)
     hsum = (wts * h).sum(axis=0).reshape(config.n_x, config.n_y, config.y_pool).sum(axis=2)
-    height = np.where(wsum > 1e-9, hsum / np.maximum(wsum, 1e-9), 0.0)
+    height = np.clip(np.where(wsum > 1e-9, hsum / np.maximum(wsum, 1e-9), 0.0), -config.height_clip_m, config.height_clip_m)
     mask = wsum / config.y_pool
     out_map = np.stack([height, mask]).astype(np.float32)
     return {"map": out_map, "feet": f.astype(np.float32)}

@@ -55,7 +55,7 @@ class BC:
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()
-            total += float(loss) * len(b)
+            total += float(loss.detach()) * len(b)
             count += len(b)
         return total / max(count, 1)
 

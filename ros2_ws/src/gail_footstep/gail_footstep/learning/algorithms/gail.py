@@ -146,8 +146,8 @@ class GAIL:
                 with torch.no_grad():
                     d_all = torch.sigmoid(torch.cat([f_e, f_p]))
                     ent = -(d_all * torch.log(d_all + 1e-8) + (1 - d_all) * torch.log(1 - d_all + 1e-8)).mean()
-                stats["loss"] += float(loss_d)
-                stats["grad_penalty"] += float(gp)
+                stats["loss"] += float(loss_d.detach())
+                stats["grad_penalty"] += float(gp.detach())
                 stats["accuracy_expert"] += float((f_e > 0).float().mean())
                 stats["accuracy_policy"] += float((f_p < 0).float().mean())
                 stats["entropy"] += float(ent)

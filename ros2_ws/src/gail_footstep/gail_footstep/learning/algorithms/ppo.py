@@ -97,9 +97,9 @@ class PPO:
                 self.optimizer.step()
                 with torch.no_grad():
                     self.ac.log_std.clamp_(min=cfg.min_log_std)
-                stats["surrogate"] += float(surrogate)
-                stats["value"] += float(value_loss)
-                stats["entropy"] += float(entropy)
+                stats["surrogate"] += float(surrogate.detach())
+                stats["value"] += float(value_loss.detach())
+                stats["entropy"] += float(entropy.detach())
                 stats["kl"] += float(kl)
                 stats["clip_fraction"] += float(((ratio - 1.0).abs() > cfg.clip).float().mean())
                 n += 1

@@ -162,7 +162,9 @@ class Runner:
         for k, v in scalars.items():
             self.writer.add_scalar(k, v, step)
 
-    def train(self, resume: bool = False) -> dict:
+    def train(self, resume: bool = False, stop_after: int | None = None) -> dict:
+        """Run to the end (or, for tests and time-boxed runs, stop like a kill after `stop_after`
+        units, a checkpoint having been written there) and write policy.pt and metrics.json."""
         os.makedirs(self.out, exist_ok=True)
         if resume and os.path.exists(self.checkpoint_path()):
             self._restore(self.checkpoint_path())
@@ -197,6 +199,9 @@ class Runner:
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix({k.split("/")[-1]: f"{v:.3g}" for k, v in list(scalars.items())[:3]})
+            if stop_after is not None and self.done_units >= stop_after:
+                save_atomic(self._state(), self.checkpoint_path())
+                return {"stopped_at": self.done_units}
         if bar is not None:
             bar.close()
         save_atomic(self.policy_dict(), os.path.join(self.out, "policy.pt"))
@@ -221,7 +226,9 @@ class Runner:
             while not storage.full:
                 o = _to_tensor_obs(obs)
                 dist = self.ac.distribution(o)
-                u = dist.sample()
+                # u ~ N(mu, sigma^2) from the run's own generator (not torch's global RNG), so runs
+                # in one process do not disturb each other and a resumed run continues exactly.
+                u = dist.mean + dist.stddev * torch.randn(dist.mean.shape, generator=self.gen)
                 value = self.ac.value(o)[0]
                 a = self.ac.act_norm.inverse(u)[0].numpy()
                 nobs, r, term, trunc, info = self.env.step(a)

@@ -1,0 +1,49 @@
+"""FootstepPolicy: a trained RUN/policy.pt turned into foothold targets (no ROS; used by the node,
+the bench and evaluation).
+
+act(): view = observation.policy_view(map, base, feet) -> deterministic mean action (8,) [m] ->
+footholds.targets_from_action -> footholds.clamp_to_workspace. A non-finite network output keeps
+every foot where it is (a NaN never leaves this class).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from gail_footstep.learning.footholds import clamp_to_workspace, targets_from_action
+from gail_footstep.learning.models import ActorCritic
+from gail_footstep.learning.observation import ViewConfig, feet_vector, policy_view
+from gail_footstep.learning.runners.checkpoint import load_policy
+
+
+class FootstepPolicy:
+    def __init__(self, payload: dict):
+        self.view = ViewConfig(**payload["view"]) if payload.get("view") else ViewConfig()
+        map_shape = tuple(payload["map_shape"]) if payload.get("map_shape") else None
+        self.ac = ActorCritic(int(payload["feet_dim"]), int(payload["action_dim"]), map_shape, int(payload["hidden"]))
+        self.ac.load_state_dict(payload["actor_critic"])
+        self.ac.eval()
+        self.algo = payload.get("algo", "")
+
+    @classmethod
+    def from_file(cls, path: str) -> "FootstepPolicy":
+        """Load RUN/policy.pt (CheckpointError on a corrupt or foreign file)."""
+        return cls(load_policy(path))
+
+    @torch.no_grad()
+    def action(self, view: dict) -> np.ndarray:
+        """Mean action (8,) [m] for one policy view."""
+        obs = {k: torch.as_tensor(v, dtype=torch.float32).unsqueeze(0) for k, v in view.items()}
+        return self.ac.act_mean(obs)[0].numpy().astype(float)
+
+    def act(self, map_elevation: np.ndarray, map_centre_xy, p_odom_base: np.ndarray, yaw_rad: float,
+            p_odom_feet: np.ndarray) -> np.ndarray:
+        """Four clamped, finite foothold targets (4, 3) in `odom` (LF RF LH RH)."""
+        feet = np.asarray(p_odom_feet, dtype=float)
+        view = policy_view(map_elevation, map_centre_xy, p_odom_base, feet_vector(feet, p_odom_base), self.view)
+        a = self.action(view)
+        if not np.isfinite(a).all():
+            return feet.copy()
+        targets = clamp_to_workspace(targets_from_action(a, feet, yaw_rad), feet)
+        return np.where(np.isfinite(targets), targets, feet)

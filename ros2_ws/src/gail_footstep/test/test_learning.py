@@ -1,0 +1,214 @@
+"""Learning core: hand-computed losses, GAE closed form, the policy view, envs under the checker,
+determinism, checkpoints / resume, and GAIL against its no-demonstration control."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from gail_footstep.learning.algorithms.gail import discriminator_loss, gail_reward, gradient_penalty
+from gail_footstep.learning.algorithms.ppo import gaussian_kl
+from gail_footstep.learning.envs.checker import check_env
+from gail_footstep.learning.envs.toy import EXPERT_A, EXPERT_B, LinearExpertEnv
+from gail_footstep.learning.observation import ViewConfig, policy_view
+from gail_footstep.learning.runners import CheckpointError, Runner, TrainConfig, load_checkpoint, load_policy, save_atomic
+from gail_footstep.learning.algorithms import GAILConfig, PPOConfig, BCConfig
+from gail_footstep.learning.storage import DemoSet, compute_gae
+from gail_footstep.learning.utils import collect_expert_pairs
+
+torch.set_num_threads(1)
+
+
+# ----------------------------------------------------------------------------- hand-computed losses
+def test_discriminator_loss_matches_hand_values():
+    # f_E = (0, ln 3): softplus(-0) = ln 2, softplus(-ln 3) = ln(1 + 1/3); f_pi = (0,): softplus(0) = ln 2.
+    loss = discriminator_loss(torch.tensor([0.0, math.log(3.0)]), torch.tensor([0.0]))
+    assert float(loss) == pytest.approx(0.5 * (math.log(2) + math.log(4 / 3)) + math.log(2), abs=1e-6)
+    # Expert label 1: a confident, correct D has a small loss; swapping the classes makes it large.
+    good = discriminator_loss(torch.tensor([5.0]), torch.tensor([-5.0]))
+    bad = discriminator_loss(torch.tensor([-5.0]), torch.tensor([5.0]))
+    assert float(good) == pytest.approx(2 * math.log1p(math.exp(-5)), abs=1e-6) and float(bad) > 9.9
+
+
+def test_gradient_penalty_matches_hand_values():
+    w, v = torch.tensor([1.0, -2.0]), torch.tensor([3.0])
+    x, a = torch.randn(5, 2), torch.randn(5, 1)
+    # Linear f = w.x + v.a: grad = (w, v) for every sample -> ||w||^2 + ||v||^2 = 1 + 4 + 9.
+    gp = gradient_penalty(lambda x_, a_: x_ @ w + a_ @ v, [x, a])
+    assert float(gp) == pytest.approx(14.0, abs=1e-5)
+    # Quadratic f = sum x^2: grad 2x -> mean_i 4 ||x_i||^2 (penalty taken at the given, expert, inputs).
+    gp2 = gradient_penalty(lambda x_: (x_**2).sum(-1), [x])
+    assert float(gp2.detach()) == pytest.approx(float((4 * (x**2).sum(-1)).mean()), rel=1e-5)
+
+
+def test_gail_reward_is_bounded_minus_log_one_minus_D():
+    r = gail_reward(torch.tensor([0.0, -20.0, 20.0]), reward_eps=0.01)
+    assert float(r[0]) == pytest.approx(math.log(2), abs=1e-6)  # D = 1/2 -> -log(1/2)
+    assert 0.0 <= float(r[1]) < 1e-6  # policy-like -> 0
+    assert float(r[2]) == pytest.approx(-math.log(0.01), abs=1e-5)  # clipped at r_max
+
+
+def test_gaussian_kl_hand_value():
+    # KL(N(0,1) || N(1,2)) = log 2 + (1 + 1) / 8 - 1/2 per dimension.
+    kl = gaussian_kl(torch.zeros(1, 1), torch.ones(1, 1), torch.ones(1, 1), 2 * torch.ones(1, 1))
+    assert float(kl) == pytest.approx(math.log(2) + 0.25 - 0.5, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- GAE
+def test_gae_closed_form_constant_reward():
+    T, g, lam = 6, 0.9, 0.8
+    z = torch.zeros(T)
+    adv, ret = compute_gae(torch.ones(T), z, z, z, z, torch.tensor(0.0), g, lam)
+    # delta_t = 1, A_t = sum_{k < T - t} (g lam)^k = (1 - (g lam)^(T - t)) / (1 - g lam)
+    expected = [(1 - (g * lam) ** (T - t)) / (1 - g * lam) for t in range(T)]
+    assert np.allclose(adv.numpy(), expected, atol=1e-6) and torch.equal(adv, ret)
+
+
+def test_gae_termination_and_truncation_bootstrap():
+    g, lam = 0.5, 1.0
+    values = torch.tensor([1.0, 2.0, 4.0])
+    rewards = torch.tensor([1.0, 1.0, 1.0])
+    term, trunc = torch.tensor([1.0, 0.0, 0.0]), torch.tensor([0.0, 1.0, 0.0])
+    boot = torch.tensor([0.0, 10.0, 0.0])
+    adv, _ = compute_gae(rewards, values, term, trunc, boot, torch.tensor(8.0), g, lam)
+    # t=0 terminated: A = 1 - 1 = 0. t=1 truncated: A = 1 + 0.5*10 - 2 = 4 (no flow from t=2).
+    # t=2: A = 1 + 0.5*8 - 4 = 1.
+    assert adv.tolist() == pytest.approx([0.0, 4.0, 1.0])
+
+
+# ----------------------------------------------------------------------------- the policy view
+def _ramp_map(cx: float, cy: float, n: int = 200, res: float = 0.02):
+    x_min = cx - 0.5 * n * res
+    xs = x_min + (np.arange(n) + 0.5) * res
+    return np.repeat(xs[:, None], n, axis=1).astype(np.float32)  # h(x, y) = x
+
+
+def test_policy_view_interpolates_a_ramp_exactly_and_masks_unknown():
+    cfg = ViewConfig()
+    E = _ramp_map(1.0, 0.0)
+    E[:, :100] = np.nan  # y < 0 unknown
+    p_base = np.array([1.013, 0.0, 1.213])
+    v = policy_view(E, (1.0, 0.0), p_base, np.zeros(8), cfg)
+    assert v["map"].shape == (2, 100, 10) and v["map"].dtype == np.float32
+    # Row i centre x_i = 1.013 - 0.8 + (i + 0.5) 0.02; height = x_i - 1.213 (linear interpolation is exact).
+    xi = 1.013 - 0.8 + (np.arange(100) + 0.5) * 0.02
+    assert np.allclose(v["map"][0, :, 5:], (xi - 1.213)[:, None], atol=1e-5)
+    assert np.all(v["map"][1, :, 5:] == 1.0) and np.all(v["map"][1, :, :5] == 0.0)
+    assert np.all(v["map"][0, :, :5] == 0.0)
+    with pytest.raises(ValueError):
+        policy_view(E, (1.0, 0.0), np.array([np.nan, 0, 0]), np.zeros(8), cfg)
+
+
+# ----------------------------------------------------------------------------- envs
+def test_toy_env_passes_checker():
+    check_env(LinearExpertEnv())
+
+
+@pytest.fixture(scope="module")
+def fast_env():
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+
+    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8))
+
+
+def test_fast_env_passes_checker(fast_env):
+    check_env(fast_env, n_steps=4)
+
+
+def test_fast_env_expert_step_is_feasible_and_a_riser_step_is_not(fast_env):
+    obs, _ = fast_env.reset(seed=0)
+    a = fast_env.expert_action()
+    _, r, term, _, info = fast_env.step(a)
+    assert not term and info["reason"] == "" and r > 0.05  # the base advanced
+    # Put LF 5 cm below the surface under its target: inside the terrain -> infeasible, terminated.
+    bad = np.zeros(8, dtype=np.float32)
+    bad[0], bad[1] = 0.1, -0.05
+    _, r, term, trunc, info = fast_env.step(bad)
+    assert term and not trunc and "inside the terrain" in info["reason"] and r == 0.0
+
+
+# ----------------------------------------------------------------------------- runner
+def _toy_demos(control: bool = False, episodes: int = 32) -> DemoSet:
+    d = collect_expert_pairs(LinearExpertEnv(), episodes, seed=100)
+    if control:
+        d["action"] = np.random.default_rng(1).uniform(-1, 1, d["action"].shape).astype(np.float32)
+    return DemoSet({"feet": torch.as_tensor(d["view_feet"])}, torch.as_tensor(d["action"]), d["episode"])
+
+
+def _toy_cfg(**kw) -> TrainConfig:
+    base = dict(seed=0, iterations=3, num_steps=64, bc_warm_start=True, init_log_std=-0.5, hidden=16,
+                holdout_fraction=0.2, checkpoint_every=1, bc=BCConfig(epochs=2, batch_size=64),
+                ppo=PPOConfig(gamma=0.5, learning_rate=1e-3, entropy_coef=0.0, epochs=2, num_minibatches=2),
+                gail=GAILConfig(grad_penalty=1.0, d_epochs=1, d_minibatches=2))
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def _params(runner) -> torch.Tensor:
+    return torch.cat([p.detach().reshape(-1) for p in runner.ac.parameters()])
+
+
+def test_same_seed_same_result(tmp_path):
+    a = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), str(tmp_path / "a"), tensorboard=False, progress=False)
+    b = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), str(tmp_path / "b"), tensorboard=False, progress=False)
+    a.train(), b.train()
+    assert torch.equal(_params(a), _params(b))
+    c = Runner(_toy_cfg(seed=1), _toy_demos(), LinearExpertEnv(), str(tmp_path / "c"), tensorboard=False, progress=False)
+    c.train()
+    assert not torch.equal(_params(a), _params(c))
+
+
+def test_resume_after_kill_equals_uninterrupted_run(tmp_path):
+    full = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), str(tmp_path / "full"), tensorboard=False, progress=False)
+    full.train()
+    out = str(tmp_path / "killed")
+    first = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
+    assert first.train(stop_after=3) == {"stopped_at": 3}  # 2 BC epochs + 1 GAIL iteration
+    again = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
+    again.train(resume=True)
+    assert torch.equal(_params(full), _params(again))
+    # The final policy loads with weights_only=True; the checkpoint of another config is refused.
+    payload = torch.load(f"{out}/policy.pt", weights_only=True)
+    assert payload["format"] == "gail_footstep.policy" and load_policy(f"{out}/policy.pt")["algo"] == "gail"
+    other = Runner(_toy_cfg(iterations=5), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
+    with pytest.raises(CheckpointError, match="different configuration"):
+        other.train(resume=True)
+
+
+def test_corrupt_or_foreign_checkpoint_gives_clear_error(tmp_path):
+    p = tmp_path / "bad.pt"
+    p.write_bytes(b"not a torch file at all")
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        load_checkpoint(str(p))
+    save_atomic({"format": "gail_footstep.checkpoint", "version": 999}, str(tmp_path / "v.pt"))
+    with pytest.raises(CheckpointError, match="version 999"):
+        load_checkpoint(str(tmp_path / "v.pt"))
+    with pytest.raises(CheckpointError, match="expected format"):
+        load_policy(str(tmp_path / "v.pt"))
+    assert not list(tmp_path.glob(".tmp_*"))  # atomic writes leave no temporaries
+
+
+def _expert_error(runner) -> float:
+    s = torch.rand(2000, 2, generator=torch.Generator().manual_seed(5)) * 2 - 1
+    a_star = s @ torch.tensor(EXPERT_A, dtype=torch.float32).T + torch.tensor(EXPERT_B, dtype=torch.float32)
+    with torch.no_grad():
+        return float((runner.ac.act_mean({"feet": s}) - a_star).norm(dim=1).mean())
+
+
+def test_gail_recovers_the_expert_and_the_no_demo_control_does_not(tmp_path):
+    # Fixed-horizon toy task: only the demonstrations carry the answer a* = A s + b.
+    errs = {}
+    for control in (False, True):
+        cfg = _toy_cfg(iterations=30, num_steps=256, bc_warm_start=False, hidden=32, holdout_fraction=0.0,
+                       checkpoint_every=1000, ppo=PPOConfig(gamma=0.5, learning_rate=1e-3, entropy_coef=0.0),
+                       gail=GAILConfig(grad_penalty=1.0, d_epochs=2, instance_noise=0.0))
+        r = Runner(cfg, _toy_demos(control), LinearExpertEnv(), str(tmp_path / str(control)), tensorboard=False, progress=False)
+        e0 = _expert_error(r)
+        r.train()
+        errs[control] = (e0, _expert_error(r))
+    (g0, g1), (c0, c1) = errs[False], errs[True]
+    assert g1 < 0.5 * g0, errs  # GAIL: error at least halved
+    assert c1 > 0.8 * c0, errs  # control: no better than where it started
