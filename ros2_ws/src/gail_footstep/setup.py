@@ -27,6 +27,7 @@ setup(
         "console_scripts": [
             "gail-footstep = gail_footstep.cli:main",
             "demo_recorder = gail_footstep.nodes.demo_recorder:main",
+            "footstep_policy_node = gail_footstep.nodes.footstep_policy_node:main",
         ],
     },
 )

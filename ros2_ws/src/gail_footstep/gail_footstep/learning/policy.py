@@ -8,6 +8,9 @@ every foot where it is (a NaN never leaves this class).
 
 from __future__ import annotations
 
+import os
+from dataclasses import dataclass
+
 import numpy as np
 import torch
 
@@ -47,3 +50,35 @@ class FootstepPolicy:
             return feet.copy()
         targets = clamp_to_workspace(targets_from_action(a, feet, yaw_rad), feet)
         return np.where(np.isfinite(targets), targets, feet)
+
+
+@dataclass(frozen=True)
+class PolicyNodeConfig:
+    """footstep_policy_node's own parameters (the rest: ExpertPlannerNodeConfig's suite, world,
+    frame_id, retry_s, given by evaluation to every planner node)."""
+
+    policy: str = ""
+    """A policy file (RUN/policy.pt) or a shipped name resolved in share/gail_footstep/policies [-]."""
+    map_timeout_s: float = 1.5
+    """A map older than this (sim time, against the gait status) is stale: the node waits [s]."""
+
+    def __post_init__(self) -> None:
+        if not self.policy:
+            raise ValueError("policy: must name a policy file or a shipped policy")
+        if not (np.isfinite(self.map_timeout_s) and self.map_timeout_s > 0.0):
+            raise ValueError(f"map_timeout_s: must be finite and > 0, got {self.map_timeout_s}")
+
+
+def resolve_policy_path(policy: str, share_dir: str | None) -> str:
+    """The file for `policy`: an existing path as is, else share_dir/policies/<policy>[.pt];
+    FileNotFoundError listing what was tried."""
+    tried = [policy]
+    if os.path.isfile(policy):
+        return policy
+    if share_dir:
+        for name in (policy, policy + ".pt", os.path.join(policy, "policy.pt")):
+            p = os.path.join(share_dir, "policies", name)
+            tried.append(p)
+            if os.path.isfile(p):
+                return p
+    raise FileNotFoundError(f"policy {policy!r}: none of {tried} exists")

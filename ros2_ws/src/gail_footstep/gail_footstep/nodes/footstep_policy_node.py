@@ -1,0 +1,136 @@
+"""footstep_policy_node: the learned footstep policy over ROS (thin adapter over
+gail_footstep.learning.policy.FootstepPolicy), a drop-in for expert_planner_node.
+
+Subscribes  /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200), /joint_states, /odom,
+            /gait_status (std_msgs/String JSON of swing_controller_node).
+Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in `odom`, LF RF LH
+            RH) when closed_loop.PlanTrigger says a plan is due, and /planner_status (done once the
+            base is past the course's goal; the same rule as the expert's, used only to stop).
+Rules       no map yet, or one older than map_timeout_s against the status time -> wait (logged,
+            counted); the policy's output goes through FootstepPolicy.act (finite, clamped to the
+            reachable workspace) and is checked finite once more before it is published.
+Parameters  policy, map_timeout_s (PolicyNodeConfig); suite, world, frame_id, retry_s
+            (ExpertPlannerNodeConfig). Run with use_sim_time.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import String
+
+from elevation_map.conversions import pointcloud2_to_map
+from gail_footstep import conversions as cv
+from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
+from gail_footstep.expert.planner import ExpertPlanner
+from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
+from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
+from sim_bridge.params import declare_config
+from sim_bridge.physics.runner import resolve_world
+from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
+from sim_bridge.worlds.geometry import TerrainGeometry
+
+
+class FootstepPolicyNode(Node):
+    def __init__(self):
+        super().__init__("footstep_policy_node")
+        self.node_config = declare_config(self, ExpertPlannerNodeConfig)
+        self.config = declare_config(self, PolicyNodeConfig)
+        try:
+            from ament_index_python.packages import get_package_share_directory
+
+            share = get_package_share_directory("gail_footstep")
+        except Exception:  # not installed through colcon: only paths work
+            share = None
+        path = resolve_policy_path(self.config.policy, share)
+        self.policy = FootstepPolicy.from_file(path)
+        world = resolve_world(self.node_config.suite, self.node_config.world)
+        self.goal = ExpertPlanner(TerrainGeometry.from_spec(world))  # only its done() rule
+        self.trigger = PlanTrigger(self.node_config.retry_s)
+        self.q = self.p_base = self.q_base = self.map = None
+        self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0}
+        self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)
+        self.pub_status = self.create_publisher(String, "/planner_status", LATCHED)
+        self.create_subscription(String, "/gait_status", self._on_status, STATUS_QOS)
+        self.create_subscription(Odometry, "/odom", self._on_odom, 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joints, 10)
+        self.create_subscription(PointCloud2, "/elevation_map", self._on_map, 2)
+        self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
+        self.get_logger().info(f"footstep policy {path} ({self.policy.algo}) on world '{world.name}'")
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.p_base, self.q_base = cv.odom_pose(msg)
+
+    def _on_joints(self, msg: JointState) -> None:
+        q, _ = cv.joint_positions(msg)
+        if q is not None:
+            self.q = q
+
+    def _on_map(self, msg: PointCloud2) -> None:
+        try:
+            m = pointcloud2_to_map(msg)
+        except ValueError as exc:
+            self.counts["bad_map"] += 1
+            self.get_logger().warning(f"/elevation_map: ignored ({exc})", throttle_duration_sec=1.0)
+            return
+        n = m.elevation.shape[0]
+        centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
+        self.map = (m.elevation, centre, m.stamp_s)
+
+    def _on_status(self, msg: String) -> None:
+        status, problem = cv.parse_gait_status(msg)
+        if status is None:
+            self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
+            return
+        if self.q is None or self.p_base is None or not self.trigger.due(status):
+            return
+        t = float(status["t"])
+        if self.map is None or t - self.map[2] > self.config.map_timeout_s:
+            self.counts["stale_map"] += 1
+            self.get_logger().warning("/elevation_map: missing or stale, waiting", throttle_duration_sec=2.0)
+            return
+        if self.goal.done(self.p_base):
+            self.trigger.done = True
+        else:
+            p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
+            t0 = time.perf_counter()
+            targets = self.policy.act(self.map[0], self.map[1], self.p_base, yaw_from_quat(self.q_base), p_feet)
+            if not np.isfinite(targets).all():  # FootstepPolicy already guarantees this
+                self.counts["non_finite"] += 1
+                targets = p_feet
+            self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
+            self.trigger.mark_sent(status)
+            self.get_logger().debug(f"set {self.trigger.sent}: {1e3 * (time.perf_counter() - t0):.2f} ms")
+        self.pub_status.publish(cv.planner_status_msg(self.trigger.done, self.trigger.sent, t))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = FootstepPolicyNode()
+        except (ValueError, KeyError, OSError, RuntimeError) as exc:  # bad parameters, policy or suite
+            rclpy.logging.get_logger("footstep_policy_node").fatal(f"cannot start: {exc}")
+            return 1
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    main()
