@@ -27,6 +27,8 @@ setup(
         "console_scripts": [
             "gail-footstep = gail_footstep.cli:main",
             "demo_recorder = gail_footstep.nodes.demo_recorder:main",
+            "swing_controller_node = gail_footstep.nodes.swing_controller_node:main",
+            "expert_planner_node = gail_footstep.nodes.expert_planner_node:main",
             "footstep_policy_node = gail_footstep.nodes.footstep_policy_node:main",
         ],
     },

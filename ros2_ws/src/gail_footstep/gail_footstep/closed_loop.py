@@ -1,0 +1,135 @@
+"""The closed loop's ROS-free logic: node configs, input synchronisation, the plan trigger.
+
+swing_controller_node, expert_planner_node and the evaluation monitor (evaluation/ros_runner.py)
+are thin adapters over these; they are unit-tested here without spinning.
+
+Timing model (all sim time, from message stamps, never wall time): sim_node publishes
+/joint_states, /contact_forces/<LEG> and /odom with one stamp per state tick (100 Hz of sim time),
+in that order. `InputSync` declares a tick due when all six inputs carry the newest stamp (the state
+of one physics instant), or, when some input was dropped or is late, once /joint_states is
+max_input_skew_s ahead of the last tick (the latest of each input is used then). With
+real_time_factor 0 the simulator does not wait for the controller: a command computed from the
+state at t reaches the physics a little later in sim time (the crawl is quasi-static, so this lag
+only changes timings, not outcomes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge.robot.model import NUM_LEGS
+
+
+@dataclass(frozen=True)
+class SwingControllerNodeConfig:
+    """What swing_controller_node adds to the controller, swing and crawl configs."""
+
+    frame_id: str = "odom"
+    """Frame every /footstep_plan must be in (header.frame_id) [-]."""
+    control_period_s: float = 0.01
+    """Least sim time between two control ticks (one tick per state stamp at 100 Hz) [s]."""
+    max_input_skew_s: float = 0.03
+    """Tick with the latest inputs when /joint_states is this far ahead of the last tick although
+    odom/contacts of its stamp did not all arrive [s of sim time]."""
+    status_period_s: float = 0.1
+    """/gait_status is published at least this often, and at once on every event [s of sim time]."""
+    suite: str = ""
+    """Suite YAML (path or installed name) of the world, for the terrain height the controller uses
+    for riser checks and swing apexes; "" (with world "") = no terrain knowledge."""
+    world: str = ""
+    """World name in that suite ("" = the suite's first when suite is set)."""
+    log_throttle_s: float = 1.0
+    """At most one log line per kind of bad input per this many wall seconds [s]."""
+
+    def __post_init__(self) -> None:
+        for name in ("control_period_s", "max_input_skew_s", "status_period_s", "log_throttle_s"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0, got {getattr(self, name)}")
+        if not self.frame_id:
+            raise ValueError("frame_id: must not be empty")
+
+
+@dataclass(frozen=True)
+class ExpertPlannerNodeConfig:
+    """What expert_planner_node adds to ExpertConfig and CrawlConfig."""
+
+    suite: str = "test.yaml"
+    """Suite YAML (path, or installed name resolved by sim_bridge.worlds.spec.resolve_suite_path)."""
+    world: str = ""
+    """World name in the suite ("" = the suite's first)."""
+    frame_id: str = "odom"
+    """Frame of the published /footstep_plan [-]."""
+    retry_s: float = 2.0
+    """Re-send a plan when the controller is still idle this long after the last one (lost or
+    refused) [s of sim time]."""
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.retry_s) and self.retry_s > 0.0):
+            raise ValueError(f"retry_s: must be finite and > 0, got {self.retry_s}")
+        if not self.frame_id:
+            raise ValueError("frame_id: must not be empty")
+
+
+class InputSync:
+    """Decides when a state tick is due from the stamps [ns] of the six state inputs.
+
+    Inputs: "joints", "odom", and the legs 0..3 (contact forces). See the module docstring.
+    """
+
+    def __init__(self, period_s: float, max_skew_s: float):
+        self.period_ns = int(round(period_s * 1e9))
+        self.max_skew_ns = int(round(max_skew_s * 1e9))
+        self.stamps: dict = {"joints": None, "odom": None, **{leg: None for leg in range(NUM_LEGS)}}
+        self.last_tick_ns: int | None = None
+        self.skewed_ticks = 0
+
+    def update(self, key, stamp_ns: int) -> int | None:
+        """Record an input's stamp; returns the tick's stamp [ns] when a tick is due, else None."""
+        self.stamps[key] = int(stamp_ns)
+        if any(s is None for s in self.stamps.values()):
+            return None
+        t = self.stamps["joints"]
+        # Tolerance of 1 us against stamp rounding (stamps are sim time on a fixed step).
+        if self.last_tick_ns is not None and t - self.last_tick_ns < self.period_ns - 1000:
+            return None
+        if all(s == t for s in self.stamps.values()):
+            self.last_tick_ns = t
+            return t
+        ref = self.last_tick_ns if self.last_tick_ns is not None else min(self.stamps.values())
+        if t - ref >= self.max_skew_ns:
+            self.last_tick_ns = t
+            self.skewed_ticks += 1
+            return t
+        return None
+
+
+class PlanTrigger:
+    """When the planner publishes the next set: the controller is ready and idle, and either it
+    completed a set since the last plan (or none was sent), or retry_s passed without it starting."""
+
+    def __init__(self, retry_s: float):
+        self.retry_s = retry_s
+        self.sent = 0
+        self.completed_at_send: int | None = None
+        self.t_sent = -np.inf
+        self.done = False
+
+    def due(self, status: dict) -> bool:
+        if self.done or not status.get("ready") or status.get("busy"):
+            return False
+        t, completed = float(status["t"]), int(status["completed_sets"])
+        if self.completed_at_send is None or completed > self.completed_at_send:
+            return True
+        return t - self.t_sent >= self.retry_s
+
+    def mark_sent(self, status: dict) -> None:
+        self.sent += 1
+        self.completed_at_send = int(status["completed_sets"])
+        self.t_sent = float(status["t"])
+
+
+def feet_in_odom(p_odom_base: np.ndarray, R_odom_base: np.ndarray, p_base_feet: np.ndarray) -> np.ndarray:
+    """p_odom_foot = p_odom_base + R_odom_base p_base_foot, for (4, 3) foot centres."""
+    return np.asarray(p_odom_base, dtype=float) + np.asarray(p_base_feet, dtype=float) @ np.asarray(R_odom_base).T

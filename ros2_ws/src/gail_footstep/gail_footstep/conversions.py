@@ -1,0 +1,166 @@
+"""Messages <-> arrays for gail_footstep's nodes (adapter side: the only core-facing module here that
+imports *_msgs; the gait/expert/evaluation cores never do).
+
+/footstep_plan  geometry_msgs/PoseArray: four foot-sphere-centre targets in `odom`, order LF RF LH RH
+                (positions only; orientations are ignored and published as identity).
+/gait_status    std_msgs/String carrying one compact JSON object (see `gait_status_msg`).
+/planner_status std_msgs/String carrying JSON {"done": bool, "sets_sent": int, "t": float}.
+
+Every parser returns (value, "") or (None, problem) where the problem names the field, so a node
+can log it, count it and keep running.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from geometry_msgs.msg import Pose, PoseArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from sim_bridge.conversions import merge_joint_command, stamp
+from sim_bridge.robot.model import JOINT_NAMES, LEG_NAMES, NUM_LEGS
+
+__all__ = [
+    "stamp",
+    "stamp_to_s",
+    "plan_to_array",
+    "plan_msg",
+    "joint_positions",
+    "odom_pose",
+    "joint_command_msg",
+    "gait_status_msg",
+    "parse_gait_status",
+    "planner_status_msg",
+    "parse_planner_status",
+]
+
+
+def stamp_to_s(t) -> float:
+    """builtin_interfaces/Time -> seconds."""
+    return float(t.sec) + 1e-9 * float(t.nanosec)
+
+
+def plan_to_array(msg: PoseArray, frame_id: str = "odom") -> tuple[np.ndarray | None, str]:
+    """A /footstep_plan -> p_odom_targets (4, 3), or (None, problem naming the field).
+
+    Refused: header.frame_id other than `frame_id`, a count other than 4, any non-finite coordinate.
+    """
+    if msg.header.frame_id != frame_id:
+        return None, f"header.frame_id is '{msg.header.frame_id}', expected '{frame_id}'"
+    if len(msg.poses) != NUM_LEGS:
+        return None, f"poses has {len(msg.poses)} entries, expected {NUM_LEGS} (LF RF LH RH)"
+    p = np.array([[pose.position.x, pose.position.y, pose.position.z] for pose in msg.poses], dtype=float)
+    bad = np.argwhere(~np.isfinite(p))
+    if bad.size:
+        i, k = int(bad[0][0]), int(bad[0][1])
+        return None, f"poses[{i}].position.{'xyz'[k]} ({LEG_NAMES[i]}) is {p[i, k]}"
+    return p, ""
+
+
+def plan_msg(p_odom_targets: np.ndarray, t_s: float, frame_id: str = "odom") -> PoseArray:
+    """p_odom_targets (4, 3) -> PoseArray stamped t_s (sim time) in `frame_id`."""
+    msg = PoseArray()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp(t_s)
+    for p in np.asarray(p_odom_targets, dtype=float).reshape(-1, 3):
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = float(p[0]), float(p[1]), float(p[2])
+        pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def joint_positions(msg) -> tuple[np.ndarray | None, str]:
+    """sensor_msgs/JointState -> q (12,) in JOINT_NAMES order, or (None, problem). All 12 joints must
+    be named (any order); sim_bridge.conversions.merge_joint_command does the name checks."""
+    if len(msg.name) != len(JOINT_NAMES):
+        return None, f"name has {len(msg.name)} entries, expected {len(JOINT_NAMES)}"
+    return merge_joint_command(msg.name, msg.position, np.zeros(len(JOINT_NAMES)))
+
+
+def odom_pose(msg) -> tuple[np.ndarray, np.ndarray]:
+    """nav_msgs/Odometry -> (p_odom_base (3,), q_odom_base xyzw (4,))."""
+    pos, ori = msg.pose.pose.position, msg.pose.pose.orientation
+    return np.array([pos.x, pos.y, pos.z]), np.array([ori.x, ori.y, ori.z, ori.w])
+
+
+def joint_command_msg(q: np.ndarray, t_s: float):
+    """Joint position targets (12,) -> sensor_msgs/JointState named JOINT_NAMES, stamped t_s."""
+    msg = JointState()
+    msg.header.stamp = stamp(t_s)
+    msg.name = list(JOINT_NAMES)
+    msg.position = [float(v) for v in q]
+    return msg
+
+
+def _finite(v):
+    """JSON has no NaN/inf: non-finite floats become None (recursively)."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(x) for x in v]
+    return v
+
+
+def gait_status_msg(status: dict, t_s: float, ready: bool, events: list[dict], plans_refused: int) -> String:
+    """The /gait_status JSON, built from StepController.status() plus the node's own fields:
+
+    {"t": sim time [s] of the tick, "ready": the controller has state and accepts plans,
+     "phase": "idle"|"shift"|"swing"|"settle", "swing_leg": "LF"|...|"" (none),
+     "set_index": index of the running (or last started) set, -1 before the first,
+     "busy": a set is running, "set_complete": this tick completed a set,
+     "completed_sets": count, "last_completed_set": index (-1: none), "touchdowns": count,
+     "plans_refused": malformed or ill-timed plans refused so far,
+     "events": the controller's events of this tick (dicts with "event": "swing" | "touchdown" |
+               "set_complete" | "refused" | "plan_refused"; touchdowns carry leg, set, t,
+               p_world_foot [m, odom], target, early, timeout)}
+    """
+    body = {
+        "t": round(float(t_s), 6),
+        "ready": bool(ready),
+        "phase": status["phase"],
+        "swing_leg": status["swing_leg"],
+        "set_index": int(status["set"]),
+        "busy": bool(status["busy"]),
+        "set_complete": any(e.get("event") == "set_complete" for e in events),
+        "completed_sets": int(status["completed_sets"]),
+        "last_completed_set": int(status["last_completed_set"]),
+        "touchdowns": int(status["touchdowns"]),
+        "plans_refused": int(plans_refused),
+        "events": _finite(list(events)),
+    }
+    return String(data=json.dumps(body, separators=(",", ":")))
+
+
+_STATUS_KEYS = ("t", "ready", "phase", "busy", "completed_sets", "events")
+
+
+def parse_gait_status(msg: String) -> tuple[dict | None, str]:
+    """/gait_status -> the JSON dict, or (None, problem)."""
+    try:
+        body = json.loads(msg.data)
+    except ValueError as exc:
+        return None, f"data is not JSON ({exc})"
+    if not isinstance(body, dict):
+        return None, "data is not a JSON object"
+    missing = [k for k in _STATUS_KEYS if k not in body]
+    if missing:
+        return None, f"data lacks keys {missing}"
+    return body, ""
+
+
+def planner_status_msg(done: bool, sets_sent: int, t_s: float) -> String:
+    return String(data=json.dumps({"done": bool(done), "sets_sent": int(sets_sent), "t": round(float(t_s), 6)}))
+
+
+def parse_planner_status(msg: String) -> dict | None:
+    try:
+        body = json.loads(msg.data)
+    except ValueError:
+        return None
+    return body if isinstance(body, dict) and "done" in body else None

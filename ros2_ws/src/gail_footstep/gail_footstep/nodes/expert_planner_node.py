@@ -1,0 +1,109 @@
+"""expert_planner_node: the scripted expert over ROS (thin adapter over
+gail_footstep.expert.planner.ExpertPlanner, which reads the world's exact geometry: privileged).
+
+Subscribes  /gait_status (std_msgs/String JSON of swing_controller_node), /odom (base pose in
+            `odom`), /joint_states (the feet by forward kinematics under that pose).
+Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in `odom`, LF RF LH
+            RH, stamped with the status's sim time): the first set when the controller first reports
+            ready and idle, then the next set each time it reports a set complete
+            (closed_loop.PlanTrigger; re-sent after retry_s of sim time when the controller stays
+            idle, e.g. a plan lost or refused).
+            /planner_status (std_msgs/String JSON {"done", "sets_sent", "t"}, transient local):
+            done = the expert has no more sets (the base is past its goal in the final flat).
+Parameters  suite, world, frame_id, retry_s (ExpertPlannerNodeConfig), and one per field of
+            ExpertConfig and CrawlConfig (same names and defaults; give the controller the same
+            crawl values). Run with use_sim_time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from gail_footstep import conversions as cv
+from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
+from gail_footstep.gait.crawl import CrawlConfig
+from sim_bridge.params import declare_config
+from sim_bridge.physics.runner import resolve_world
+from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
+from sim_bridge.worlds.geometry import TerrainGeometry
+
+STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class ExpertPlannerNode(Node):
+    def __init__(self):
+        super().__init__("expert_planner_node")
+        self.node_config = declare_config(self, ExpertPlannerNodeConfig)
+        expert, crawl = declare_config(self, ExpertConfig), declare_config(self, CrawlConfig)
+        world = resolve_world(self.node_config.suite, self.node_config.world)
+        self.planner = ExpertPlanner(TerrainGeometry.from_spec(world), expert, crawl=crawl)
+        self.trigger = PlanTrigger(self.node_config.retry_s)
+        self.q = self.p_base = self.q_base = None
+        self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)
+        self.pub_status = self.create_publisher(String, "/planner_status", LATCHED)
+        self.create_subscription(String, "/gait_status", self._on_status, STATUS_QOS)
+        self.create_subscription(Odometry, "/odom", self._on_odom, 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joints, 10)
+        self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
+        self.get_logger().info(f"expert planner on world '{world.name}' (goal x = {self.planner.goal_x:.2f} m)")
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.p_base, self.q_base = cv.odom_pose(msg)
+
+    def _on_joints(self, msg: JointState) -> None:
+        q, _ = cv.joint_positions(msg)
+        if q is not None:
+            self.q = q
+
+    def _on_status(self, msg: String) -> None:
+        status, problem = cv.parse_gait_status(msg)
+        if status is None:
+            self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
+            return
+        if self.q is None or self.p_base is None or not self.trigger.due(status):
+            return
+        p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
+        targets = self.planner.plan(p_feet, self.p_base, yaw_from_quat(self.q_base))
+        t = float(status["t"])
+        if targets is None:
+            self.trigger.done = True
+            self.get_logger().info(f"done at t = {t:.2f} s after {self.trigger.sent} sets (base x = {self.p_base[0]:.2f} m)")
+        else:
+            self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
+            self.trigger.mark_sent(status)
+        self.pub_status.publish(cv.planner_status_msg(self.trigger.done, self.trigger.sent, t))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = ExpertPlannerNode()
+        except (ValueError, KeyError, OSError) as exc:  # bad parameters or suite file
+            rclpy.logging.get_logger("expert_planner_node").fatal(f"cannot start: {exc}")
+            return 1
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    main()

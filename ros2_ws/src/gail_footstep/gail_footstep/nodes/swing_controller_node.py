@@ -1,0 +1,154 @@
+"""swing_controller_node: footstep plans in, joint position targets out (thin adapter over
+gail_footstep.gait.controller.StepController).
+
+Subscribes  /footstep_plan (geometry_msgs/PoseArray: four foot-centre targets in `odom`, order
+            LF RF LH RH), /joint_states (sensor_msgs/JointState), /odom (nav_msgs/Odometry),
+            /contact_forces/<LEG> (geometry_msgs/WrenchStamped, force.z = normal force [N]).
+Publishes   /joint_commands (sensor_msgs/JointState, 12 position targets, stamped with the tick's
+            sim time), /gait_status (std_msgs/String, compact JSON, reliable, depth 100; the keys in
+            gail_footstep.conversions.gait_status_msg: t, ready, phase, swing_leg, set_index, busy,
+            set_complete, completed_sets, last_completed_set, touchdowns, plans_refused, events).
+Rate        one control tick per state stamp of sim_node (100 Hz of sim time, at least
+            control_period_s apart), driven by message arrivals, not by a timer: the tick runs when
+            /joint_states, /odom and the four contacts of one stamp are in (closed_loop.InputSync),
+            so it keeps up with real_time_factor 0 and uses the state of one physics instant.
+            /gait_status at every tick with events and at least every status_period_s.
+Parameters  one per field of ControllerConfig, SwingConfig, CrawlConfig and SwingControllerNodeConfig
+            (same names and defaults). suite/world give the terrain height for riser checks and
+            swing apexes (the runner passes the episode's world); "" = none. Run with use_sim_time.
+Bad input   a malformed plan (wrong count, NaN/inf, wrong frame_id) or one arriving while a set
+            runs is refused: logged (throttled, naming the field), counted in plans_refused, reported
+            as a "plan_refused" event; the robot holds its stance and commands keep flowing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from gail_footstep import conversions as cv
+from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
+from gail_footstep.gait.controller import ControllerConfig, StepController
+from gail_footstep.gait.crawl import CrawlConfig
+from gail_footstep.gait.swing import SwingConfig
+from sim_bridge.params import declare_config
+from sim_bridge.physics.runner import resolve_world
+from sim_bridge.robot.model import LEG_NAMES
+from sim_bridge.worlds.geometry import TerrainGeometry
+
+STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class SwingControllerNode(Node):
+    def __init__(self):
+        super().__init__("swing_controller_node")
+        self.node_config = declare_config(self, SwingControllerNodeConfig)
+        controller, swing, crawl = (declare_config(self, c) for c in (ControllerConfig, SwingConfig, CrawlConfig))
+        nc = self.node_config
+        height_fn, terrain = None, "none"
+        if nc.suite or nc.world:
+            world = resolve_world(nc.suite, nc.world)
+            height_fn, terrain = TerrainGeometry.from_spec(world).height_at, f"world '{world.name}'"
+        self.ctrl = StepController(controller, swing, crawl, height_fn=height_fn)
+        self.sync = InputSync(nc.control_period_s, nc.max_input_skew_s)
+        self.q = None
+        self.p_base = self.q_base = None
+        self.forces = np.zeros(len(LEG_NAMES))
+        self.pending_events: list[dict] = []
+        self.plans_refused = 0
+        self.bad_joint_states = 0
+        self.t_last_status = -np.inf
+
+        self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
+        self.pub_status = self.create_publisher(cv.String, "/gait_status", STATUS_QOS)
+        self.create_subscription(PoseArray, "/footstep_plan", self._on_plan, 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joints, 10)
+        self.create_subscription(Odometry, "/odom", self._on_odom, 10)
+        for i, leg in enumerate(LEG_NAMES):
+            self.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_contact(i, m), 10)
+        self.get_logger().info(
+            f"swing controller: a tick per state stamp (>= {nc.control_period_s} s of sim time), plans in "
+            f"'{nc.frame_id}', terrain: {terrain}; /gait_status JSON at events and every {nc.status_period_s} s"
+        )
+
+    # ------------------------------------------------------------------ inputs
+    def _on_plan(self, msg: PoseArray) -> None:
+        targets, problem = cv.plan_to_array(msg, self.node_config.frame_id)
+        if targets is not None:
+            ok, problem = self.ctrl.set_plan(targets)
+            if ok:
+                self.get_logger().info(f"/footstep_plan: set {self.ctrl.plan_index} accepted")
+                return
+        self.plans_refused += 1
+        self.pending_events.append({"event": "plan_refused", "reason": problem})
+        self.get_logger().warning(
+            f"/footstep_plan: refused ({problem}); holding the stance [{self.plans_refused} refused so far]",
+            throttle_duration_sec=self.node_config.log_throttle_s,
+        )
+
+    def _on_joints(self, msg: JointState) -> None:
+        q, problem = cv.joint_positions(msg)
+        if q is None:
+            self.bad_joint_states += 1
+            self.get_logger().warning(f"/joint_states: dropped ({problem})", throttle_duration_sec=self.node_config.log_throttle_s)
+            return
+        self.q = q
+        self._maybe_tick(self.sync.update("joints", _ns(msg.header.stamp)))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.p_base, self.q_base = cv.odom_pose(msg)
+        self._maybe_tick(self.sync.update("odom", _ns(msg.header.stamp)))
+
+    def _on_contact(self, leg: int, msg: WrenchStamped) -> None:
+        self.forces[leg] = msg.wrench.force.z
+        self._maybe_tick(self.sync.update(leg, _ns(msg.header.stamp)))
+
+    # ------------------------------------------------------------------ the tick
+    def _maybe_tick(self, t_ns: int | None) -> None:
+        if t_ns is None:
+            return
+        t = 1e-9 * t_ns
+        q_cmd, events = self.ctrl.update(t, self.q, self.p_base, self.q_base, self.forces.copy())
+        self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
+        events = self.pending_events + list(events)
+        self.pending_events = []
+        for ev in events:
+            if ev["event"] == "set_complete":
+                self.get_logger().info(f"set {ev['set']} complete at t = {ev['t']:.2f} s")
+        if events or t - self.t_last_status >= self.node_config.status_period_s:
+            self.t_last_status = t
+            status = cv.gait_status_msg(self.ctrl.status(), t, self.ctrl.p_world_stance is not None, events, self.plans_refused)
+            self.pub_status.publish(status)
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = SwingControllerNode()
+        except (ValueError, KeyError, OSError) as exc:  # bad parameters or suite file
+            rclpy.logging.get_logger("swing_controller_node").fatal(f"cannot start: {exc}")
+            return 1
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,185 @@
+"""The closed loop's adapters without spinning: plan/status conversions, input sync, plan trigger,
+and swing_controller_node's callbacks (malformed plans refused, commands keep flowing)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseArray, WrenchStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from gail_footstep import conversions as cv
+from gail_footstep.closed_loop import InputSync, PlanTrigger, feet_in_odom
+from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.model import ANYMAL_B, JOINT_NAMES, LEG_NAMES
+
+TARGETS = np.array([[1.0, 0.25, 0.03], [1.0, -0.25, 0.03], [0.1, 0.25, 0.03], [0.1, -0.25, 0.03]])
+
+
+def test_plan_round_trip_in_leg_order():
+    msg = cv.plan_msg(TARGETS, 12.345)
+    assert msg.header.frame_id == "odom" and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_000_000)
+    assert [p.orientation.w for p in msg.poses] == [1.0] * 4
+    p, problem = cv.plan_to_array(msg)
+    assert problem == "" and p.shape == (4, 3)
+    np.testing.assert_array_equal(p, TARGETS)
+
+
+@pytest.mark.parametrize(
+    "mutate, expected",
+    [
+        (lambda m: m.poses.pop(), "poses has 3 entries, expected 4 (LF RF LH RH)"),
+        (lambda m: m.poses.append(m.poses[0]), "poses has 5 entries, expected 4 (LF RF LH RH)"),
+        (lambda m: setattr(m.poses[2].position, "y", math.nan), "poses[2].position.y (LH) is nan"),
+        (lambda m: setattr(m.poses[1].position, "z", math.inf), "poses[1].position.z (RF) is inf"),
+        (lambda m: setattr(m.header, "frame_id", "map"), "header.frame_id is 'map', expected 'odom'"),
+        (lambda m: setattr(m.header, "frame_id", ""), "header.frame_id is '', expected 'odom'"),
+    ],
+)
+def test_malformed_plans_are_refused_naming_the_field(mutate, expected):
+    msg = cv.plan_msg(TARGETS, 1.0)
+    mutate(msg)
+    p, problem = cv.plan_to_array(msg)
+    assert p is None and problem == expected
+
+
+def test_gait_status_json_has_the_documented_keys():
+    status = {"phase": "swing", "swing_leg": "RH", "set": 3, "busy": True, "completed_sets": 3,
+              "last_completed_set": 2, "touchdowns": 13}
+    events = [{"event": "touchdown", "leg": "LH", "t": 4.5, "p_world_foot": [1.0, 0.2, float("nan")]},
+              {"event": "set_complete", "set": 2, "t": 4.6}]
+    msg = cv.gait_status_msg(status, 4.61, True, events, plans_refused=1)
+    body = json.loads(msg.data)  # strict JSON: the NaN became null
+    assert body == {"t": 4.61, "ready": True, "phase": "swing", "swing_leg": "RH", "set_index": 3, "busy": True,
+                    "set_complete": True, "completed_sets": 3, "last_completed_set": 2, "touchdowns": 13,
+                    "plans_refused": 1,
+                    "events": [{"event": "touchdown", "leg": "LH", "t": 4.5, "p_world_foot": [1.0, 0.2, None]},
+                               {"event": "set_complete", "set": 2, "t": 4.6}]}
+    parsed, problem = cv.parse_gait_status(msg)
+    assert problem == "" and parsed == body
+    assert cv.parse_gait_status(String(data="set 2"))[0] is None
+    assert "lacks keys" in cv.parse_gait_status(String(data='{"t": 1}'))[1]
+
+
+def test_joint_positions_reorders_by_name_and_refuses_partial_states():
+    names = list(reversed(JOINT_NAMES))
+    q, problem = cv.joint_positions(JointState(name=names, position=[float(i) for i in range(12)]))
+    assert problem == ""
+    np.testing.assert_array_equal(q, np.arange(12.0)[::-1])  # JOINT_NAMES[k] got 11 - k
+    q, problem = cv.joint_positions(JointState(name=names[:11], position=[0.0] * 11))
+    assert q is None and problem == "name has 11 entries, expected 12"
+
+
+def test_feet_in_odom_rotates_and_translates():
+    # Base at (1, 2, 0.5) yawed +90 deg: a foot at base (0.4, 0.2, -0.5) is at odom (1-0.2, 2+0.4, 0).
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    p = feet_in_odom([1.0, 2.0, 0.5], R, np.array([[0.4, 0.2, -0.5]] * 4))
+    np.testing.assert_allclose(p, [[0.8, 2.4, 0.0]] * 4)
+
+
+def _feed(sync, stamp_ns, keys=("joints", 0, 1, 2, 3, "odom")):
+    return [sync.update(k, stamp_ns) for k in keys]
+
+
+def test_input_sync_ticks_once_per_complete_stamp():
+    sync = InputSync(0.01, 0.03)
+    assert _feed(sync, 10_000_000) == [None] * 5 + [10_000_000]  # due when the last (odom) arrives
+    assert _feed(sync, 20_000_000) == [None] * 5 + [20_000_000]
+    assert sync.update("odom", 20_000_000) is None  # a repeat does not tick twice
+    # /odom of 30 ms and 40 ms lost: tick on the joints once they are 30 ms past the last tick.
+    assert _feed(sync, 30_000_000, ("joints", 0, 1, 2, 3)) == [None] * 5
+    assert _feed(sync, 40_000_000, ("joints", 0, 1, 2, 3)) == [None] * 5
+    assert sync.update("joints", 50_000_000) == 50_000_000 and sync.skewed_ticks == 1
+
+
+def test_input_sync_respects_the_control_period():
+    sync = InputSync(0.02, 0.05)
+    ticks = [t for k in range(1, 9) for t in _feed(sync, k * 10_000_000) if t is not None]
+    assert ticks == [10_000_000, 30_000_000, 50_000_000, 70_000_000]
+
+
+def test_plan_trigger_first_plan_then_one_per_completed_set_and_retry():
+    trig = PlanTrigger(retry_s=2.0)
+    st = lambda t, busy, done, ready=True: {"t": t, "ready": ready, "busy": busy, "completed_sets": done}  # noqa: E731
+    assert not trig.due(st(0.0, False, 0, ready=False))
+    assert trig.due(st(0.1, False, 0))
+    trig.mark_sent(st(0.1, False, 0))
+    assert not trig.due(st(0.2, False, 0))  # a status from before the plan arrived
+    assert not trig.due(st(1.0, True, 0))
+    assert trig.due(st(6.0, False, 1))  # set complete
+    trig.mark_sent(st(6.0, False, 1))
+    assert not trig.due(st(7.9, False, 1))
+    assert trig.due(st(8.1, False, 1))  # still idle 2 s later: the plan was lost or refused
+    trig.done = True
+    assert not trig.due(st(20.0, False, 5))
+
+
+# ---------------------------------------------------------------------- the node's callbacks
+@pytest.fixture
+def controller_node():
+    from gail_footstep.nodes.swing_controller_node import SwingControllerNode
+
+    rclpy.init()
+    node = SwingControllerNode()
+    sent = {"cmd": [], "status": []}
+    node.pub_cmd.publish = sent["cmd"].append
+    node.pub_status.publish = lambda m: sent["status"].append(json.loads(m.data))
+    yield node, sent
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _state(node, t_s, q, p_base):
+    stamp = cv.stamp(t_s)
+    node._on_joints(JointState(header=_hdr(stamp), name=list(JOINT_NAMES), position=[float(v) for v in q]))
+    for i, _ in enumerate(LEG_NAMES):
+        w = WrenchStamped(header=_hdr(stamp))
+        w.wrench.force.z = 100.0
+        node._on_contact(i, w)
+    odom = Odometry(header=_hdr(stamp))
+    odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = map(float, p_base)
+    odom.pose.pose.orientation.w = 1.0
+    node._on_odom(odom)
+
+
+def _hdr(stamp):
+    from std_msgs.msg import Header
+
+    return Header(stamp=stamp, frame_id="odom")
+
+
+def test_node_refuses_malformed_plans_holds_stance_and_keeps_commanding(controller_node):
+    node, sent = controller_node
+    q0 = ANYMAL_B.nominal_joint_positions()
+    p_base = np.array([1.0, 0.0, 0.5])
+    _state(node, 0.01, q0, p_base)
+    assert len(sent["cmd"]) == 1 and sent["status"][-1]["ready"] is True
+    feet = feet_in_odom(p_base, np.eye(3), fk_all(q0, ANYMAL_B))
+    bad = []
+    for mutate in (lambda m: m.poses.pop(), lambda m: setattr(m.poses[0].position, "x", math.nan),
+                   lambda m: setattr(m.header, "frame_id", "base")):
+        msg = cv.plan_msg(feet + [0.1, 0.0, 0.0], 0.01)
+        mutate(msg)
+        bad.append(msg)
+        node._on_plan(msg)
+    for k in range(2, 40):
+        _state(node, 0.01 * k, q0, p_base)
+    assert len(sent["cmd"]) == 39  # one command per state stamp, malformed plans or not
+    assert node.plans_refused == 3 and not node.ctrl.busy
+    refused = [e["reason"] for s in sent["status"] for e in s["events"] if e["event"] == "plan_refused"]
+    assert refused == ["poses has 3 entries, expected 4 (LF RF LH RH)", "poses[0].position.x (LF) is nan",
+                       "header.frame_id is 'base', expected 'odom'"]
+    last = sent["status"][-1]
+    assert (last["phase"], last["busy"], last["plans_refused"]) == ("idle", False, 3)
+    # Holding the stance: the commands stay at the standing posture.
+    np.testing.assert_allclose(sent["cmd"][-1].position, q0, atol=1e-6)
+    assert list(sent["cmd"][-1].name) == list(JOINT_NAMES)
+    # A good plan is accepted after all and starts the first leg's base shift.
+    node._on_plan(cv.plan_msg(feet + [0.1, 0.0, 0.0], 0.4))
+    _state(node, 0.40, q0, p_base)
+    _state(node, 0.45, q0, p_base)  # the next periodic status (every 0.1 s: the last was at 0.31 s)
+    assert node.ctrl.busy and sent["status"][-1]["phase"] == "shift" and sent["status"][-1]["set_index"] == 0
