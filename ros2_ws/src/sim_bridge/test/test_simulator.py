@@ -300,3 +300,23 @@ def test_bench_core_reports_its_figures():
     figures = bench_sim_core(sim_seconds=0.2, repeats=1)
     assert set(figures) == {"sim_rtf", "sim_rtf_cpu"}
     assert all(v > 0.0 for v in figures.values())
+
+
+def test_set_robot_state_puts_base_and_joints_where_asked():
+    world = load_suite(resolve_suite_path("smoke")).worlds[0]
+    with Simulator(world, SimConfig(laser_enabled=False, settle_time_s=0.0)) as sim:
+        q = ANYMAL_B.nominal_joint_positions() + 0.1
+        p = np.array([1.2, 0.05, 0.8])
+        yaw = 0.3
+        quat = np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
+        sim.set_robot_state(p, quat, q)
+        p_got, q_got = sim.base_pose()
+        np.testing.assert_allclose(p_got, p, atol=1e-6)
+        np.testing.assert_allclose(np.abs(q_got @ quat), 1.0, atol=1e-6)
+        np.testing.assert_allclose(sim.joint_positions(), q, atol=1e-6)
+        # The feet are where FK of the joint angles puts them under that base pose.
+        T = sim.T_world_base()
+        expected = fk_all(q) @ T[:3, :3].T + T[:3, 3]
+        np.testing.assert_allclose(sim.foot_positions_world(), expected, atol=1e-5)
+        with pytest.raises(ValueError, match="q_joints"):
+            sim.set_robot_state(p, quat, np.full(12, np.nan))

@@ -45,6 +45,10 @@ from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.model import LEG_NAMES
 
 
+QUEUE_DEPTH = 2000
+"""Publisher history [messages]: 10 s of /clock at 200 Hz."""
+
+
 class SimNode(Node):
     def __init__(self):
         super().__init__("sim_node")
@@ -62,11 +66,14 @@ class SimNode(Node):
         self._bad_commands = 0
         self._fall_reported = False
 
-        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
-        self.pub_contacts = [self.create_publisher(WrenchStamped, f"/contact_forces/{leg}", 10) for leg in LEG_NAMES]
-        self.pub_odom = self.create_publisher(Odometry, "/odom", 10)
-        self.pub_scan = self.create_publisher(LaserScan, "/scan", 10)
+        # A deep history: a reliable subscriber that lags (the bag recorder with the physics as fast
+        # as it goes) can still get every sample resent; depth 10 lost up to 2.7 s of /clock.
+        depth = QUEUE_DEPTH
+        self.pub_clock = self.create_publisher(Clock, "/clock", depth)
+        self.pub_joints = self.create_publisher(JointState, "/joint_states", depth)
+        self.pub_contacts = [self.create_publisher(WrenchStamped, f"/contact_forces/{leg}", depth) for leg in LEG_NAMES]
+        self.pub_odom = self.create_publisher(Odometry, "/odom", depth)
+        self.pub_scan = self.create_publisher(LaserScan, "/scan", depth)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_status = self.create_publisher(String, "/sim_status", latched)
         self.create_subscription(JointState, "/joint_commands", self._on_command, 10)

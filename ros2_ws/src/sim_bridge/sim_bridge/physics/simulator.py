@@ -324,6 +324,17 @@ class Simulator:
         pb.resetBasePositionAndOrientation(self.robot_id, p_com.tolist(), q.tolist(), physicsClientId=cid)
         pb.resetBaseVelocity(self.robot_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=cid)
 
+    def set_robot_state(self, p_world_base: np.ndarray, q_world_base: np.ndarray, q_joints: np.ndarray) -> None:
+        """Put the robot in a recorded state (base pose + 12 joint angles [rad]) at rest, to replay
+        or render it; the joint targets follow, so a later step() holds the pose."""
+        q_joints = np.asarray(q_joints, dtype=float)
+        if q_joints.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q_joints)):
+            raise ValueError(f"q_joints: expected 12 finite angles, got {q_joints!r}")
+        self.set_base_pose(p_world_base, q_world_base)
+        for j, q in zip(self._joint_idx, q_joints):
+            pb.resetJointState(self.robot_id, j, float(q), 0.0, physicsClientId=self._client)
+        self.set_joint_targets(q_joints)
+
     def T_world_base(self) -> np.ndarray:
         """Homogeneous transform world <- base (4, 4)."""
         p, q = self.base_pose()
