@@ -73,3 +73,24 @@ def clamp_to_workspace(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, craw
                 hi = mid
         out[leg] = feet[leg] + lo * (t[leg] - feet[leg])
     return out
+
+
+def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
+                        model: RobotModel = ANYMAL_B) -> np.ndarray:
+    """Targets (4, 3) with z raised to at least the mapped surface + foot radius where the map cell
+    under (x, y) is known: z' = max(z, h_map(x, y) + r). A learned z a centimetre low would
+    otherwise be refused as "inside a riser" by the controller (riser tolerance 1 cm); the map is
+    the robot's own sensing, not privileged geometry."""
+    t = np.asarray(p_odom_targets, dtype=float).copy()
+    E = np.asarray(map_elevation, dtype=float)
+    n = E.shape[0]
+    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
+    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
+    r = np.floor((t[:, 0] - x_min) / resolution_m).astype(int)
+    c = np.floor((t[:, 1] - y_min) / resolution_m).astype(int)
+    inside = (r >= 0) & (r < n) & (c >= 0) & (c < n) & np.isfinite(t).all(axis=1)
+    h = np.full(4, np.nan)
+    h[inside] = E[r[inside], c[inside]]
+    ok = np.isfinite(h)
+    t[ok, 2] = np.maximum(t[ok, 2], h[ok] + model.foot_radius_m)
+    return t

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from gail_footstep.learning.footholds import clamp_to_workspace, targets_from_action
+from gail_footstep.learning.footholds import clamp_to_workspace, lift_to_map_surface, targets_from_action
 from gail_footstep.learning.models import ActorCritic
 from gail_footstep.learning.observation import ViewConfig, feet_vector, policy_view
 from gail_footstep.learning.runners.checkpoint import load_policy
@@ -48,7 +48,8 @@ class FootstepPolicy:
         a = self.action(view)
         if not np.isfinite(a).all():
             return feet.copy()
-        targets = clamp_to_workspace(targets_from_action(a, feet, yaw_rad), feet)
+        targets = lift_to_map_surface(targets_from_action(a, feet, yaw_rad), map_elevation, map_centre_xy, self.view.resolution_m)
+        targets = clamp_to_workspace(targets, feet)
         return np.where(np.isfinite(targets), targets, feet)
 
 

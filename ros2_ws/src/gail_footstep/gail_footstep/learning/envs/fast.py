@@ -33,7 +33,7 @@ from gail_footstep.gait.controller import ControllerConfig
 from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.feasibility import FeasibilityConfig, check_set
-from gail_footstep.learning.footholds import targets_from_action
+from gail_footstep.learning.footholds import lift_to_map_surface, targets_from_action
 from gail_footstep.learning.observation import ACTION_DIM, FEET_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
@@ -59,6 +59,9 @@ class FastEnvConfig:
     """Sim time one swing adds to the map stamps [s]."""
     max_abs_action_m: float = 0.5
     """action_space bound per coordinate [m]."""
+    lift_to_map: bool = True
+    """Raise each target's z to the mapped surface under it (footholds.lift_to_map_surface, as the
+    policy node does) before the feasibility check [-]."""
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
     view: ViewConfig = field(default_factory=ViewConfig)
 
@@ -177,6 +180,10 @@ class FastFootstepEnv(FootstepEnv):
     def step(self, action):
         a = np.asarray(action, dtype=float).reshape(ACTION_DIM)
         targets = targets_from_action(a, self.feet, self.yaw_rad, self.expert_config)
+        if self.config.lift_to_map:
+            L = self.map_config.length_cells * self.map_config.resolution_m
+            centre = (self.map.x_min + 0.5 * L, self.map.y_min + 0.5 * L)
+            targets = lift_to_map_surface(targets, self.map.elevation, centre, self.map_config.resolution_m)
         res = check_set(self.geometry, self.feet, targets, self.config.feasibility, self.crawl, self.controller)
         self.n_sets += 1
         if not res.ok:
