@@ -111,7 +111,7 @@ def test_toy_env_passes_checker():
 def fast_env():
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
 
-    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8))
+    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False))
 
 
 def test_fast_env_passes_checker(fast_env):
