@@ -1,0 +1,3 @@
+"""Pictures and videos of recorded episodes (core, no rclpy)."""
+
+__all__ = ["replay"]
