@@ -2,12 +2,14 @@
 
     gail-footstep evaluate --suite worlds/test.yaml --policy expert --json OUT [--plots DIR]
                            [--via inproc|ros] [--worlds NAME ...] [--max-sim-time S]
+                           [--real-time-factor R]
 
 --via inproc (the default here, for speed) runs the cores in this process
-(gail_footstep.evaluation.inproc); --via ros is meant to start sim_node, elevation_mapping_node,
-swing_controller_node and expert_planner_node as processes on sim time (not finished yet, see
-README). JSON: {"suite", "policy", "via", "worlds": [per-world records], "summary": {...}} with the
-keys and definitions of gail_footstep.evaluation.metrics.
+(gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
+swing_controller_node and expert_planner_node as processes on sim time and monitors the episode
+from this process (gail_footstep.evaluation.ros_runner). Both feed the same EpisodeMonitor, so the
+per-world records and the summary have the same keys and definitions. JSON: {"suite", "policy",
+"via", "worlds": [per-world records], "summary": {...}} (gail_footstep.evaluation.metrics).
 """
 
 from __future__ import annotations
@@ -15,23 +17,63 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--suite", required=True, help="suite YAML file")
-    parser.add_argument("--policy", default="expert", choices=["expert"], help="footstep policy")
+    parser.add_argument(
+        "--policy", default="expert",
+        help="footstep policy: 'expert', or (--via ros) a policy file / shipped name for footstep_policy_node",
+    )
     parser.add_argument("--json", required=True, metavar="OUT", help="write the metrics JSON here")
     parser.add_argument("--plots", metavar="DIR", help="write a side-profile PNG per world here")
     parser.add_argument("--via", default="inproc", choices=["inproc", "ros"], help="in one process or through the ROS graph")
     parser.add_argument("--worlds", nargs="+", metavar="NAME", help="only these worlds")
     parser.add_argument("--max-sim-time", type=float, default=600.0, help="sim-time limit per world [s]")
+    parser.add_argument(
+        "--real-time-factor", type=float, default=None,
+        help="--via ros: sim_node's pacing (0 = as fast as possible; default: RosEpisodeConfig's, see ros_runner)",
+    )
+
+
+def _planner_spec(policy: str):
+    """The /footstep_plan publisher of the ROS graph for --policy (the GAIL policy node plugs in here)."""
+    from gail_footstep.evaluation.ros_runner import expert_planner, policy_planner
+
+    return expert_planner() if policy == "expert" else policy_planner(policy)
+
+
+def _episode_runner(args: argparse.Namespace, suite_path: str):
+    """name -> (record, EpisodeMonitor), for --via inproc or ros."""
+    if args.via == "inproc":
+        if args.policy != "expert":
+            raise SystemExit(f"[evaluate] --via inproc runs only --policy expert (got {args.policy!r}); use --via ros")
+        from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
+
+        config = EpisodeConfig(max_sim_time_s=args.max_sim_time)
+        return lambda world: run_episode_inproc(world, config)
+    from dataclasses import replace
+
+    from gail_footstep.evaluation.ros_runner import RosEpisodeConfig, run_episode_ros
+
+    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    config = RosEpisodeConfig(max_sim_time_s=args.max_sim_time)
+    if args.real_time_factor is not None:
+        config = replace(config, real_time_factor=args.real_time_factor)
+    planner = _planner_spec(args.policy)
+    return lambda world: run_episode_ros(suite_path, world.name, config, planner=planner, log=tqdm_write)
+
+
+def tqdm_write(text: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(text)
 
 
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
     from gail_footstep.evaluation.metrics import summarize
     from sim_bridge.worlds.spec import load_suite
 
@@ -39,15 +81,13 @@ def run(args: argparse.Namespace) -> int:
     names = list(args.worlds) if args.worlds else list(suite.names)
     for n in names:
         suite.world(n)  # KeyError listing the names
-    if args.via == "ros":
-        print("[evaluate] --via ros is not implemented yet; use --via inproc", file=sys.stderr)
-        return 2
+    run_episode = _episode_runner(args, os.path.abspath(args.suite))
     records, distances = [], []
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
     for name in tqdm(names, desc="worlds", unit="world"):
         world = suite.world(name)
-        rec, mon = run_episode_inproc(world, EpisodeConfig(max_sim_time_s=args.max_sim_time))
+        rec, mon = run_episode(world)
         records.append(rec)
         distances.extend(t["edge_distance_m"] for t in mon.touchdowns)
         if args.plots:

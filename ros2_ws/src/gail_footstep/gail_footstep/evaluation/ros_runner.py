@@ -1,0 +1,332 @@
+"""One episode through the ROS graph: every node its own process, a monitor node in this process.
+
+    rec, mon = run_episode_ros(suite_path, world_name, RosEpisodeConfig(), planner=expert_planner())
+
+The graph (gail_footstep.launch.NodeProcess, `ros2 run` per node, always stopped):
+  elevation_mapping_node, swing_controller_node (given the world for its terrain height), the
+  footstep planner (a NodeSpec: expert_planner_node by default; footstep_policy_node with
+  `policy:=PATH` later), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
+  (real_time_factor as configured, 0 = as fast as it goes). Every node but sim_node runs with
+  use_sim_time. sim_node starts only once the other nodes are in the graph, so the robot is not left
+  standing for long while they start; the episode clock starts at the controller's first "ready"
+  /gait_status (sim_time_s and max_sim_time_s count from there; inproc counts from its first tick).
+
+The monitor (this process) subscribes /joint_states, /odom, /contact_forces/<LEG> (one sample per
+state stamp, closed_loop.InputSync), /sim_status (the simulator's latched fall flag), /gait_status
+(touchdown events) and /planner_status ("done"), and feeds the same EpisodeMonitor that
+evaluation/inproc.py feeds, so `record()` has the same keys and definitions. The episode ends when
+the robot fell or stalled, after max_sim_time_s, hold_after_done_s after the planner said done, or
+traversed_grace_s after traversing (for planners that never say done). The node processes'
+environment (ROS_DOMAIN_ID ...) is this process's.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from gail_footstep import conversions as cv
+from gail_footstep.closed_loop import InputSync, feet_in_odom
+from gail_footstep.evaluation.metrics import EpisodeMonitor, MonitorConfig
+from gail_footstep.launch import NodeProcess, wait_for
+from sim_bridge.physics.runner import resolve_world
+from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
+from sim_bridge.robot.transforms import quat_to_matrix
+from sim_bridge.worlds.geometry import TerrainGeometry
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """A node process of the graph: `ros2 run package executable --ros-args -p k:=v ...`."""
+
+    package: str
+    executable: str
+    params: dict = field(default_factory=dict)
+    node_name: str = ""
+    """Wait for this node name in the graph before starting sim_node ("" = do not wait)."""
+    nice: int = 0
+    """Niceness added to the process (its threads inherit it) [-]."""
+
+
+def expert_planner(**params) -> NodeSpec:
+    """The scripted expert as the graph's planner (suite and world are added by the runner)."""
+    return NodeSpec("gail_footstep", "expert_planner_node", dict(params), node_name="expert_planner_node")
+
+
+def policy_planner(policy: str, **params) -> NodeSpec:
+    """The learned policy (footstep_policy_node, `policy:=` a path or a shipped name) as the planner."""
+    return NodeSpec("gail_footstep", "footstep_policy_node", {"policy": policy, **params}, node_name="footstep_policy_node")
+
+
+def demo_recorder(out: str, suite: str = "", world: str = "", seed: int = 0, **params) -> NodeSpec:
+    """demo_recorder writing the episode's bag to `out` (must not exist), for `extra_nodes`; sim_node
+    starts once it is in the graph (it subscribes topics as they appear, polling every 0.2 s)."""
+    return NodeSpec(
+        "gail_footstep", "demo_recorder", {"out": out, "suite": suite, "world": world, "seed": seed, **params},
+        node_name="demo_recorder",
+    )
+
+
+@dataclass(frozen=True)
+class RosEpisodeConfig:
+    """Limits and settings of one episode through the ROS graph."""
+
+    real_time_factor: float = 1.0
+    """sim_node's pacing [-]; 0 = as fast as possible. Default 1: sim_node does not wait for the
+    controller, and on a loaded 2-core machine at 0 (measured ~2.5x real time) or 1.5 the commands
+    arrive up to ~0.1-0.3 s of sim time late (p95) and the crawl fell on a 3-step world that it
+    climbs in process and at 1.0 through the graph."""
+    max_sim_time_s: float = 600.0
+    """The episode ends after this much sim time from the controller's first ready status [s]."""
+    hold_after_done_s: float = 1.0
+    """Sim time the robot keeps standing after the planner reported done [s] (as inproc)."""
+    traversed_grace_s: float = 20.0
+    """End this long after traversing even when the planner never reports done [s of sim time]."""
+    background_nice: int = 10
+    """Niceness of sim_node and elevation_mapping_node: with real_time_factor 0 the simulator then
+    only runs ahead on CPU the controller and the planner do not need (fewer late commands) [-]."""
+    laser_enabled: bool = True
+    """sim_node's laser (the mapper needs it; the expert does not)."""
+    startup_timeout_s: float = 90.0
+    """Wall time for the nodes to appear and the controller to report ready [s]."""
+    wall_timeout_s: float = 3600.0
+    """Wall-time limit of the episode after startup [s]; the record then ends where it is."""
+    controller_params: dict = field(default_factory=dict)
+    """Extra -p parameters of swing_controller_node (e.g. CrawlConfig values, given the planner too)."""
+    log_dir: str | None = None
+    """Directory for the node logs (None: the system temp dir)."""
+
+    def __post_init__(self) -> None:
+        for name in ("max_sim_time_s", "startup_timeout_s", "wall_timeout_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if not self.real_time_factor >= 0.0:
+            raise ValueError(f"real_time_factor: must be >= 0, got {self.real_time_factor}")
+
+
+class GraphFailure(RuntimeError):
+    """A node died or the graph did not come up; the message carries the node's log tail."""
+
+
+class _Monitor:
+    """The evaluate process's node: state samples -> EpisodeMonitor (see the module docstring)."""
+
+    def __init__(self, context: Context, geometry, monitor: MonitorConfig):
+        self.node = rclpy.create_node("episode_monitor", context=context)
+        self.mon = EpisodeMonitor(geometry, monitor)
+        self.lock = threading.Lock()
+        self.sync = InputSync(0.01, 0.03)
+        self.q = self.p_base = self.q_base = None
+        self.forces = np.zeros(len(LEG_NAMES))
+        self.sim_fell, self.fall_reason = False, ""
+        self.t_ready: float | None = None
+        self.t_now = 0.0
+        self.t_done: float | None = None
+        self.t_traversed: float | None = None
+        self.status_count = 0
+        deep = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        n = self.node
+        n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
+        n.create_subscription(Odometry, "/odom", self._on_odom, 50)
+        for i, leg in enumerate(LEG_NAMES):
+            n.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_contact(i, m), 50)
+        n.create_subscription(String, "/sim_status", self._on_sim_status, latched)
+        n.create_subscription(String, "/gait_status", self._on_gait_status, deep)
+        n.create_subscription(String, "/planner_status", self._on_planner_status, latched)
+        n.create_subscription(JointState, "/joint_commands", self._on_command, 50)
+        self.command_lags_s: list[float] = []
+
+    def _on_command(self, msg):
+        # Sim time between the state a command was computed from and the newest state seen here.
+        self.command_lags_s.append(self.t_now - 1e-9 * _ns(msg.header.stamp))
+
+    def _on_joints(self, msg):
+        q, _ = cv.joint_positions(msg)
+        if q is not None:
+            self.q = q
+            self._maybe_sample(self.sync.update("joints", _ns(msg.header.stamp)))
+
+    def _on_odom(self, msg):
+        self.p_base, self.q_base = cv.odom_pose(msg)
+        self._maybe_sample(self.sync.update("odom", _ns(msg.header.stamp)))
+
+    def _on_contact(self, leg, msg):
+        self.forces[leg] = msg.wrench.force.z
+        self._maybe_sample(self.sync.update(leg, _ns(msg.header.stamp)))
+
+    def _on_sim_status(self, msg):
+        if msg.data.startswith("fell"):
+            self.sim_fell, self.fall_reason = True, msg.data.partition(":")[2].strip()
+
+    def _on_gait_status(self, msg):
+        status, _ = cv.parse_gait_status(msg)
+        if status is None:
+            return
+        with self.lock:
+            self.status_count += 1
+            if self.t_ready is None and status["ready"]:
+                self.t_ready = float(status["t"])
+            for ev in status["events"]:
+                if ev.get("event") == "touchdown" and self.t_ready is not None:
+                    self.mon.touchdown(ev["leg"], ev["p_world_foot"], float(ev["t"]) - self.t_ready)
+
+    def _on_planner_status(self, msg):
+        body = cv.parse_planner_status(msg)
+        if body and body["done"] and self.t_done is None:
+            self.t_done = self.t_now
+
+    def _maybe_sample(self, t_ns):
+        if t_ns is None:
+            return
+        with self.lock:
+            self.t_now = 1e-9 * t_ns
+            if self.t_ready is None:
+                return
+            t = self.t_now - self.t_ready
+            p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
+            self.mon.sample(t, self.p_base, self.q_base, p_feet, self.forces.copy(), self.sim_fell, self.fall_reason)
+            if self.mon.traversed and self.t_traversed is None:
+                self.t_traversed = self.t_now
+
+    def ended(self, cfg: RosEpisodeConfig) -> str:
+        """'' while the episode runs, else why it ended."""
+        with self.lock:
+            m = self.mon
+            if self.t_ready is None:
+                return ""
+            if m.fell:
+                return f"fell ({m.fall_reason})"
+            if m.stalled:
+                return "stalled"
+            if m.sim_time_s >= cfg.max_sim_time_s:
+                return "max sim time"
+            if self.t_done is not None and self.t_now - self.t_done >= cfg.hold_after_done_s:
+                return "planner done"
+            if self.t_traversed is not None and self.t_now - self.t_traversed >= cfg.traversed_grace_s:
+                return "traversed (planner not done)"
+            return ""
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def run_episode_ros(
+    suite_path: str,
+    world_name: str,
+    config: RosEpisodeConfig = RosEpisodeConfig(),
+    planner: NodeSpec | None = None,
+    extra_nodes: list[NodeSpec] | tuple = (),
+    monitor: MonitorConfig = MonitorConfig(),
+    log=print,
+) -> tuple[dict, EpisodeMonitor]:
+    """Run one world of a suite through the graph; returns (the per-world record, the monitor).
+
+    `planner` publishes /footstep_plan (default: expert_planner(), given suite and world);
+    `extra_nodes` start with the graph (before sim_node) and stop with it, e.g.
+    NodeSpec("gail_footstep", "demo_recorder", {"out": bag_dir, "suite": ..., "world": ...}).
+    Raises GraphFailure when a node dies or the graph does not come up in startup_timeout_s.
+    """
+    wall0 = time.perf_counter()
+    suite_path = os.fspath(suite_path)
+    world = resolve_world(suite_path, world_name)
+    geometry = TerrainGeometry.from_spec(world)
+    where = {"suite": suite_path, "world": world.name}
+    planner = planner or expert_planner()
+    specs = [
+        NodeSpec("elevation_map", "elevation_mapping_node", node_name="elevation_mapping_node", nice=config.background_nice),
+        NodeSpec("gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node"),
+        NodeSpec(planner.package, planner.executable, {**where, **planner.params}, planner.node_name),
+        *extra_nodes,
+    ]
+    sim_spec = NodeSpec(
+        "sim_bridge", "sim_node",
+        {**where, "real_time_factor": config.real_time_factor, "laser_enabled": config.laser_enabled},
+        nice=config.background_nice,
+    )
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    procs: list[NodeProcess] = []
+    mon = None
+    try:
+        mon = _Monitor(context, geometry, monitor)
+        executor.add_node(mon.node)
+        spin = threading.Thread(target=_spin, args=(executor,), daemon=True)
+        spin.start()
+        for s in specs:
+            procs.append(_start(s, {"use_sim_time": True, **s.params}, config.log_dir))
+        wanted = {s.node_name for s in specs if s.node_name}
+        _wait(lambda: wanted <= set(mon.node.get_node_names()), config.startup_timeout_s, procs, f"nodes {sorted(wanted)}")
+        procs.append(_start(sim_spec, sim_spec.params, config.log_dir))
+        _wait(lambda: mon.t_ready is not None, config.startup_timeout_s, procs, "the controller's first ready /gait_status")
+        log(f"[ros] {world.name}: graph up after {time.perf_counter() - wall0:.1f} s wall, controller ready at sim t = {mon.t_ready:.2f} s")
+        deadline = time.monotonic() + config.wall_timeout_s
+        reason = ""
+        while not reason:
+            time.sleep(0.1)
+            _check_alive(procs)
+            reason = mon.ended(config)
+            if time.monotonic() > deadline:
+                reason = f"wall timeout ({config.wall_timeout_s} s)"
+        lags = np.asarray(mon.command_lags_s[10:] or [np.nan])
+        log(f"[ros] {world.name}: episode ended: {reason} at sim t = {mon.mon.sim_time_s:.2f} s; "
+            f"command lag (sim time) median {np.median(lags):.3f} s, p95 {np.percentile(lags, 95):.3f} s, "
+            f"{len(mon.command_lags_s)} commands")
+    finally:
+        for p in reversed(procs):
+            p.stop()
+        executor.shutdown()
+        if mon is not None:
+            mon.node.destroy_node()
+        context.try_shutdown()
+    with mon.lock:
+        return mon.mon.record(time.perf_counter() - wall0), mon.mon
+
+
+def _start(spec: NodeSpec, params: dict, log_dir: str | None) -> NodeProcess:
+    proc = NodeProcess(spec.package, spec.executable, params, log_dir=log_dir)
+    if spec.nice:
+        # The `ros2 run` stand-in execs the node in this pid; threads created later inherit the value.
+        try:
+            os.setpriority(os.PRIO_PROCESS, proc.proc.pid, os.getpriority(os.PRIO_PROCESS, 0) + spec.nice)
+        except OSError:
+            pass
+    return proc
+
+
+def _spin(executor) -> None:
+    try:
+        executor.spin()
+    except Exception:  # noqa: BLE001  (context shut down under the spinning thread)
+        pass
+
+
+def _check_alive(procs: list[NodeProcess]) -> None:
+    for p in procs:
+        if not p.alive():
+            raise GraphFailure(f"{p.name} exited with {p.proc.returncode}; log tail:\n{p.output()[-3000:]}")
+
+
+def _wait(predicate, timeout_s: float, procs: list[NodeProcess], what: str) -> None:
+    def ok():
+        _check_alive(procs)
+        return predicate()
+
+    if not wait_for(ok, timeout_s, period_s=0.1):
+        logs = "\n".join(f"--- {p.name}:\n{p.output()[-1500:]}" for p in procs)
+        raise GraphFailure(f"timed out after {timeout_s} s waiting for {what}\n{logs}")
