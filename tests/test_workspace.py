@@ -56,3 +56,15 @@ def test_ros2_standin_never_shadows_a_real_ros2(tmp_path):
     res = _clean_shell("ros2 run sim_bridge sim_node", extra_path=str(tmp_path))
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "real-ros2 run sim_bridge sim_node"
+
+
+def test_params_lists_every_node_with_documented_defaults():
+    res = _clean_shell("gail-footstep params")
+    assert res.returncode == 0, res.stderr
+    blocks = [b for b in res.stdout.split("\n\n") if b.strip() and not b.startswith("pybullet")]
+    nodes = {b.strip().splitlines()[0].split()[-1] for b in blocks if not b.startswith(" ")}
+    assert {"sim_node", "elevation_mapping_node", "demo_recorder"} <= nodes
+    assert "real_time_factor" in res.stdout and "time_step_s                  0.0025" in res.stdout
+    # Every parameter line carries a meaning (the config field's docstring).
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith("  ")]
+    assert lines and all(len(ln.split(None, 2)) == 3 for ln in lines)

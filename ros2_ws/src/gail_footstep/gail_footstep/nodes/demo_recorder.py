@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import signal
+from dataclasses import dataclass
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -22,8 +23,9 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gail_footstep.bags.recorder import BagRecorder, RecorderConfig
+from sim_bridge.params import declare_config
 
-DEFAULT_TOPICS = [
+DEFAULT_TOPICS = (
     "/joint_states",
     "/contact_forces/LF",
     "/contact_forces/RF",
@@ -35,7 +37,7 @@ DEFAULT_TOPICS = [
     "/footstep_plan",
     "/gait_status",
     "/clock",
-]
+)
 
 
 def message_class(type_name: str):
@@ -44,24 +46,36 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
+@dataclass(frozen=True)
+class RecorderNodeConfig:
+    """What demo_recorder records and the metadata it stores with the bag."""
+
+    out: str = "bags/demo"
+    """Bag directory to create (must not exist yet)."""
+    topics: tuple[str, ...] = DEFAULT_TOPICS
+    """Topics to record, subscribed as they appear in the graph."""
+    suite: str = ""
+    """Suite file of the episode (stored in the bag's metadata and sidecar)."""
+    world: str = ""
+    """World name of the episode (stored likewise)."""
+    seed: int = 0
+    """Seed of the episode (stored likewise)."""
+
+    def __post_init__(self) -> None:
+        if not self.out:
+            raise ValueError("out: a bag directory is required")
+        if not self.topics or not all(t.startswith("/") for t in self.topics):
+            raise ValueError(f"topics: expected absolute topic names, got {list(self.topics)}")
+
+
 class DemoRecorder(Node):
     def __init__(self) -> None:
         super().__init__("demo_recorder")
-        self.declare_parameter("out", "bags/demo")
-        self.declare_parameter("topics", DEFAULT_TOPICS)
-        self.declare_parameter("suite", "")
-        self.declare_parameter("world", "")
-        self.declare_parameter("seed", 0)
-        self.declare_parameter("storage", RecorderConfig.storage)
-        self.declare_parameter("flush_period_s", RecorderConfig.flush_period_s)
-        self.declare_parameter("compression", RecorderConfig.compression)
-        p = lambda name: self.get_parameter(name).value  # noqa: E731
-        self._wanted = list(p("topics"))
-        self._out = str(p("out"))
-        self._metadata = {"suite": p("suite"), "world": p("world"), "seed": int(p("seed"))}
-        self._config = RecorderConfig(
-            storage=str(p("storage")), flush_period_s=float(p("flush_period_s")), compression=str(p("compression"))
-        )
+        node_config = declare_config(self, RecorderNodeConfig)
+        self._config = declare_config(self, RecorderConfig)
+        self._wanted = list(node_config.topics)
+        self._out = node_config.out
+        self._metadata = {"suite": node_config.suite, "world": node_config.world, "seed": node_config.seed}
         self._recorder: BagRecorder | None = None
         self._subs = {}
         self._qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
