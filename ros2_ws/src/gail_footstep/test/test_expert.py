@@ -74,9 +74,11 @@ def test_expert_on_suite_worlds_keeps_5cm():
         assert np.min(g.edge_distance(holds[:, 0])) >= 0.05, name
 
 
-@pytest.mark.xfail(reason="known: lateral steering converges too slowly (y 0.14 m after 25 sets)", strict=False)
 def test_expert_steers_back_to_centre():
-    w = WorldSpec(name="f", width=1.6, segments=(FlatSpec(6.0),), start=StartPose(0.6, 0.2, 0.2))
+    # A long first flat before one step: on a flat-only world the whole world is the "final flat"
+    # and the expert is done after 0.7 m (that, not slow steering, was the old xfail's cause).
+    w = WorldSpec(name="f", width=1.6, segments=(FlatSpec(6.0), StairsSpec(steps=1, rise=0.1, tread=0.3), FlatSpec(1.5)),
+                  start=StartPose(0.6, 0.2, 0.2))
     g = TerrainGeometry.from_spec(w)
     _, feet = _walk_kinematically(g, n_sets=25)
     assert abs(feet[:, 1].mean()) < 0.03

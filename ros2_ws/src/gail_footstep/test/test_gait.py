@@ -182,3 +182,21 @@ def test_fk_consistency_of_standing_state():
     q, p, _ = _standing_state()
     feet = fk_all(q) + p
     assert np.all(np.abs(feet[:, 2] - 0.0) < 0.01)
+
+
+def test_whole_body_com_at_zero_configuration_hand_computed():
+    from gail_footstep.gait.crawl import com_base_from_q
+
+    # q = 0: legs hang straight down; x and y of the legs cancel by symmetry (hind flips x, right
+    # flips y); z: thigh CoM at -0.215, shank CoM at -0.25 - 0.098 below the HFE (z 0).
+    total = 16.7935 + 0.21 + 4 * (1.4246 + 1.635 + 0.3474)
+    x = (16.7935 * -0.0020 + 0.21 * 0.30) / total
+    y = (16.7935 * -0.0014) / total
+    z = (16.7935 * 0.0502 + 0.21 * 0.10 + 4 * (1.635 * -0.215 + 0.3474 * -0.348)) / total
+    np.testing.assert_allclose(com_base_from_q(np.zeros(12)), [x, y, z], atol=1e-9)
+    # Hind KFE +1 rad swings both hind shanks backward about their knees (z 0.25 below the HFE):
+    # shank CoM x goes from -0.059 to cos(1) (-0.059) + sin(1) (-0.098).
+    q = np.zeros(12)
+    q[[8, 11]] = 1.0
+    dx = np.cos(1.0) * -0.059 + np.sin(1.0) * -0.098 + 0.059
+    assert com_base_from_q(q)[0] == pytest.approx(x + 2 * 0.3474 * dx / total, abs=1e-9)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gail_footstep.gait.clearance import shank_clearance_m
-from gail_footstep.gait.crawl import CrawlConfig, pre_swing_base_pose
+from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds, pre_swing_base_pose
 from sim_bridge.robot.kinematics import ik_leg, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
 
@@ -51,15 +51,22 @@ class ExpertConfig:
     """Fraction of the base's yaw removed per set [-]."""
     max_yaw_step_rad: float = 0.12
     """Most yaw correction per set [rad]."""
-    max_foot_step_m: float = 0.30
+    max_foot_step_m: float = 0.38
     """A foot moves at most this far forward in one step [m]."""
     back_step_m: float = 0.04
     """A foot may be placed at most this far behind its current x to avoid an edge [m]."""
-    stance_shorten_per_slope_m: float = 0.12
-    """Front and hind feet each move this much x toward the base per unit stair slope [m]."""
+    stance_shorten_per_slope_m: float = 0.19
+    """Front and hind feet each move this much x toward the base per unit stair slope (slope
+    clipped at 0.8) [m]."""
     min_shank_clearance_m: float = 0.03
     """Each shank must clear the terrain by this much at the base pose fitted to the new footholds
     (else the foot is moved to the nearest safe x that clears) [m]."""
+    behind_cost_factor: float = 2.0
+    """A candidate foothold behind the desired x costs this many times its distance (ahead: 1x) [-]."""
+    max_span_slack_m: float = 0.10
+    """A front foot may be at most 2 half-span + this ahead of its side's hind foot [m]."""
+    max_candidates: int = 40
+    """Most alternative footholds (1 cm grid) tried per leg in the crawl replay [-]."""
     goal_into_final_flat_m: float = 0.7
     """The expert stops when the base is this far into the final flat (traversed needs 0.5) [m]."""
 
@@ -72,6 +79,12 @@ class ExpertConfig:
         for name in ("side_margin_m", "back_step_m", "stance_shorten_per_slope_m", "max_lateral_step_m", "max_yaw_step_rad"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        if not self.behind_cost_factor >= 1.0:
+            raise ValueError(f"behind_cost_factor: must be >= 1, got {self.behind_cost_factor}")
+        if not self.max_span_slack_m >= 0.0:
+            raise ValueError(f"max_span_slack_m: must be >= 0, got {self.max_span_slack_m}")
+        if not self.max_candidates >= 1:
+            raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
         for name in ("lateral_gain", "yaw_gain"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name}: must be in [0, 1], got {getattr(self, name)}")
@@ -161,46 +174,55 @@ class ExpertPlanner:
         nom = self.p_base_nominal[:, :2].copy()
         half = 0.5 * (np.max(nom[:, 0]) - np.min(nom[:, 0]))
         slope = self._slope(x_ref - half, x_ref + half + cfg.stride_m)
-        stride = cfg.steep_stride_m if slope > 0.5 else cfg.stride_m
+        stride = cfg.steep_stride_m if slope > 0.3 else cfg.stride_m
         x_next = min(x_ref + stride, self.goal_x + 0.5 * stride)
         y_next = y_ref + dy
-        # 2. stance offsets, shortened on stairs.
-        shorten = cfg.stance_shorten_per_slope_m * min(slope, 1.0)
-        nom[:, 0] -= np.sign(nom[:, 0]) * shorten
+        # 2. stance offsets, shortened on stairs (front and hind pair closer together, so that the
+        # legs of the pitched base stay mid-range: half-span 0.45 m on flat, ~0.30 m at slope 0.8).
+        shorten = cfg.stance_shorten_per_slope_m * min(slope, 0.8)
+        half_x = half - shorten
+        nom[:, 0] = np.sign(nom[:, 0]) * half_x
         c, s = np.cos(yaw_next), np.sin(yaw_next)
         desired = np.array([x_next, y_next]) + nom @ np.array([[c, s], [-s, c]])
-        # 3. snap to safe treads.
         half_w = 0.5 * float(self.geometry.width) - cfg.side_margin_m
+        # 3. + 4. each leg in crawl order: the safe x (on a tread, off the edges) nearest to its
+        # desired x -- a point behind costs behind_cost_factor times more than one ahead, so a foot
+        # whose desired x lies in an edge's unsafe band steps over it rather than back -- that passes
+        # the crawl replay: at the base pose the controller moves to before this leg lifts, every
+        # foot reachable and every shank clear of the terrain. A front foot stays within
+        # 2 half_x + max_span_slack_m of its own side's (new) hind foot.
         targets = feet.copy()
-        candidates: list[list[float]] = []
-        for leg in range(4):
+        stance = feet.copy()
+        for leg in self.crawl.order:
             x_cur = float(feet[leg, 0])
             lo, hi = x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m
-            x = nearest_in_intervals(desired[leg, 0], self.intervals, lo, hi)
-            # Alternatives for the shank check: safe x on a 1 cm grid, nearest to the desired first.
+            if leg < 2:  # front: LF pairs with LH (2), RF with RH (3)
+                hi = min(hi, float(stance[leg + 2, 0]) + 2.0 * half_x + cfg.max_span_slack_m)
             grid = np.arange(lo, hi + 1e-9, 0.01)
             ok = np.zeros(grid.shape, dtype=bool)
             for a, b in self.intervals:
                 ok |= (grid >= a) & (grid <= b)
-            alt = sorted(grid[ok].tolist(), key=lambda v: abs(v - desired[leg, 0]))
-            candidates.append(alt)
-            if x is None:  # nothing safe in reach: keep the foot
-                continue
-            targets[leg] = self._foothold(x, desired[leg, 1], half_w)
-        # 4. replay the crawl: before each leg lifts, the base moves to its pre-swing pose; there
-        # every foot must be reachable and every shank clear of the terrain. A leg whose target
-        # fails takes the nearest safe alternative that passes (or keeps its foot).
-        # Without a passing candidate the one with the best worst-case shank clearance is taken
-        # (keeping a foot that the body has outrun only makes the next set harder).
-        stance = feet.copy()
-        for leg in self.crawl.order:
-            best, best_score = stance[leg], -np.inf
-            for x in [None] + candidates[leg][:40]:
-                cand = targets[leg] if x is None else self._foothold(x, targets[leg, 1], half_w)
+            d = grid[ok] - desired[leg, 0]
+            # Desired x inside an edge's unsafe band (no safe point within 1 cm): step over the
+            # edge (onto the next tread) rather than stay behind it; else nearest, behind costlier.
+            in_band = not np.any(np.abs(d) <= 0.01)
+            factor = 10.0 * cfg.behind_cost_factor if in_band else cfg.behind_cost_factor
+            cost = np.where(d >= 0.0, d, -factor * d)
+            alt = grid[ok][np.argsort(cost, kind="stable")]
+            keep = stance[leg].copy()
+            best, best_score = keep, -np.inf
+            for x in list(alt[: cfg.max_candidates]) + [None]:
+                cand = keep if x is None else self._foothold(float(x), desired[leg, 1], half_w)
                 p_base, R_base, _ = pre_swing_base_pose(stance, leg, cand, self.p_base_nominal, self.crawl)
                 after = stance.copy()
                 after[leg] = cand
-                if all(self._clear(after[i], i, p_base, R_base, strict=i == leg) for i in range(4)):
+                # ... and at the pose fitted to the feet after this step (where the next legs'
+                # shifts go), so that a foot that is clear only while it lands (a hind shank over
+                # the nosing ahead once the base moves on) is not taken.
+                p_fit, R_fit = base_pose_for_footholds(after, self.p_base_nominal, self.crawl)
+                if all(self._clear(after[i], i, p_base, R_base, strict=i == leg) for i in range(4)) and all(
+                    self._clear(after[i], i, p_fit, R_fit, strict=False) for i in range(4)
+                ):
                     best = cand
                     break
                 score = min(
@@ -209,7 +231,7 @@ class ExpertPlanner:
                 if score > best_score:
                     best, best_score = cand, score
             targets[leg] = best
-            stance[leg] = targets[leg]
+            stance[leg] = best
         return targets
 
     def _foothold(self, x: float, y: float, half_w: float) -> np.ndarray:

@@ -44,7 +44,7 @@ import numpy as np
 
 from gail_footstep.gait.crawl import (
     CrawlConfig,
-    com_xy,
+    com_base_from_q,
     pre_swing_base_pose,
     shift_duration_s,
     shrink_triangle,
@@ -335,6 +335,7 @@ class StepController:
             self.p_des, self.R_des = p_meas.copy(), R_meas.copy()
             self.phase = _Phase("idle", t0=t)
         self._p_world_feet, self._contact = p_world_feet, contact
+        self._q_meas = np.asarray(q_meas, dtype=float)
         self._advance(t, p_meas, R_meas, p_world_feet, contact)
 
         q = np.empty(12)
@@ -365,7 +366,9 @@ class StepController:
             if t - ph.t0 >= ph.duration:
                 stance = [i for i in range(NUM_LEGS) if i != ph.leg]
                 tri = self.p_world_stance[stance, :2]
-                inside = signed_edge_distance(com_xy(p_meas, R_meas, self.crawl), tri) >= self.crawl.support_margin_m
+                # Whole-body CoM from the measured joint angles (gait/crawl.com_base_from_q).
+                c_meas = (p_meas + R_meas @ com_base_from_q(self._q_meas, self.model))[:2]
+                inside = signed_edge_distance(c_meas, tri) >= self.crawl.support_margin_m
                 if shrink_triangle(tri, self.crawl.support_margin_m) is None:
                     inside = False
                 waited = t - ph.t0 - ph.duration

@@ -26,6 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim_bridge.robot.kinematics import ik_leg
+from sim_bridge.robot.model import ANYMAL_B, LEG_SIGN_X, LEG_SIGN_Y, RobotModel
+
 # LH, LF, RH, RF as indices into LEG_NAMES = (LF, RF, LH, RH).
 CRAWL_ORDER: tuple[int, ...] = (2, 0, 3, 1)
 
@@ -191,8 +194,54 @@ def base_pose_for_footholds(
 
 
 def com_xy(p_world_base: np.ndarray, R_world_base: np.ndarray, config: CrawlConfig) -> np.ndarray:
-    """Horizontal CoM position (2,) for a base pose."""
+    """Horizontal CoM position (2,) for a base pose (fixed offset com_offset_base_m)."""
     return (np.asarray(p_world_base) + R_world_base @ np.asarray(config.com_offset_base_m))[:2]
+
+
+def com_base_from_q(q: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
+    """Whole-body CoM (3,) in the base frame for joint angles q (12,): base (+ laser payload) and
+    every leg's hip, thigh and shank+foot masses at their CoMs. The link CoMs (model.*_com_m, given
+    for the left-front leg at q = 0 relative to the link's parent joint) flip x for hind and y for
+    right legs like the leg vectors; chain (as fk_leg):
+        c_hip = r0 + Rx(q0) c_h,  c_thigh = r0 + Rx(q0) (r1 + Ry(q1) c_t),
+        c_shank = r0 + Rx(q0) (r1 + Ry(q1) (r2 + Ry(q2) c_s)).
+    On a 0.5 rad-pitched stair stance the legs (45 % of the mass) pull the CoM ~5 cm behind the
+    base origin, enough to tip the robot over a diagonal when a hind leg lifts."""
+    def rx(a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+    def ry(a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+    q = np.asarray(q, dtype=float)
+    m_base = model.base_mass_kg + model.laser_mass_kg
+    acc = model.base_mass_kg * np.asarray(model.base_com_m) + model.laser_mass_kg * np.asarray(model.laser_mount_xyz_m)
+    total = m_base
+    for leg in range(4):
+        r0, r1, r2, _ = model.leg_vectors(leg)
+        flip = np.array([LEG_SIGN_X[leg], LEG_SIGN_Y[leg], 1.0])
+        A = rx(q[3 * leg])
+        B = A @ ry(q[3 * leg + 1])
+        C = B @ ry(q[3 * leg + 2])
+        c_hip = r0 + A @ (np.asarray(model.hip_com_m) * flip)
+        c_thigh = r0 + A @ r1 + B @ (np.asarray(model.thigh_com_m) * flip)
+        c_shank = r0 + A @ r1 + B @ r2 + C @ (np.asarray(model.shank_com_m) * flip)
+        acc = acc + model.hip_mass_kg * c_hip + model.thigh_mass_kg * c_thigh + model.shank_mass_kg * c_shank
+        total += model.hip_mass_kg + model.thigh_mass_kg + model.shank_mass_kg
+    return acc / total
+
+
+def com_base_from_feet(p_base_feet: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
+    """Whole-body CoM (3,) in the base frame with the feet at p_base_feet (4, 3) (IK; a leg whose
+    foot is out of reach keeps its nominal angles)."""
+    q = model.nominal_joint_positions().copy()
+    for leg in range(4):
+        res = ik_leg(np.asarray(p_base_feet[leg], dtype=float), leg, model)
+        if res.ok:
+            q[3 * leg : 3 * leg + 3] = res.q
+    return com_base_from_q(q, model)
 
 
 def shift_base_into_support(
@@ -200,13 +249,25 @@ def shift_base_into_support(
     R_world_base: np.ndarray,
     stance_xy: np.ndarray,
     config: CrawlConfig,
+    p_world_feet: np.ndarray | None = None,
+    model: RobotModel = ANYMAL_B,
 ) -> tuple[np.ndarray, bool]:
     """Move the base horizontally (least distance) so the CoM projection lies in the stance triangle
     (3, 2) shrunk by support_margin + com_inset. Returns (p_world_base (3,), ok); ok is False when
     the triangle is too small for even the bare support margin (the base is then put at the
-    incentre, the safest point there is)."""
+    incentre, the safest point there is). With p_world_feet (4, 3) the CoM is the whole-body CoM
+    (com_base_from_feet) of the legs reaching those feet, else the base plus com_offset_base_m."""
     p = np.asarray(p_world_base, dtype=float).copy()
     c = com_xy(p, R_world_base, config)
+    if p_world_feet is not None:  # whole-body CoM with the legs at these feet (fixed point, 2 passes)
+        for _ in range(2):
+            off = R_world_base @ com_base_from_feet((np.asarray(p_world_feet) - p) @ R_world_base, model)
+            c = p[:2] + off[:2]
+            tri_t = shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
+            if tri_t is None:
+                break
+            p[:2] += closest_point_in_triangle(c, tri_t) - c
+        c = p[:2] + (R_world_base @ com_base_from_feet((np.asarray(p_world_feet) - p) @ R_world_base, model))[:2]
     tri = shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
     ok = True
     if tri is None:
@@ -232,10 +293,11 @@ def pre_swing_base_pose(
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """The base pose a crawl moves to before `leg` lifts: fitted to the footholds with that leg
     already at its target, then shifted so the CoM is inside the other three feet's shrunk
-    triangle. Returns (p_world_base, R_world_base, support_ok)."""
+    triangle (whole-body CoM, legs at the stance feet and the swing leg at its target).
+    Returns (p_world_base, R_world_base, support_ok)."""
     feet = np.asarray(p_world_stance, dtype=float).copy()
     feet[leg] = p_world_target
     p, R = base_pose_for_footholds(feet, p_base_nominal, config)
     stance = [i for i in range(4) if i != leg]
-    p, ok = shift_base_into_support(p, R, np.asarray(p_world_stance, dtype=float)[stance, :2], config)
+    p, ok = shift_base_into_support(p, R, np.asarray(p_world_stance, dtype=float)[stance, :2], config, feet)
     return p, R, ok
