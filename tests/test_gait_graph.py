@@ -84,12 +84,6 @@ class Saboteur:
         self.context.try_shutdown()
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="through the graph the crawl fell (rtf 1.5: roll at 53 s; rtf 1: pitch at 58 s) or stalled (rtf 1: 51 s) "
-    "on this world, which inproc traverses in 82-86 s sim; one- and two-tick command delays inproc still traverse, "
-    "so the cause is not found yet (see the report of the gait-graph change)",
-)
 def test_climbs_three_steps_through_the_graph_like_inproc(tmp_path):
     suite = tmp_path / "up3.yaml"
     suite.write_text(SUITE)

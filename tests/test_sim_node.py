@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import time
 import threading
 
+import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import WrenchStamped
@@ -200,3 +202,49 @@ def test_node_benchmark_measures_from_clock():
     figures = bench_sim_node(window_s=1.0, warmup_s=0.5)
     assert set(figures) == {"sim_node_rtf", "sim_node_rtf_cpu"}
     assert all(v > 0.5 for v in figures.values())  # as fast as possible: well above real time
+
+
+def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
+    """With lockstep, sim time advances only as fast as a controller answers each state stamp."""
+    from rclpy.context import Context
+
+    start_node(
+        "sim_bridge", "sim_node",
+        params={"real_time_factor": 0.0, "lockstep": True, "lockstep_timeout_s": 5.0, "laser_enabled": False},
+    )
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("lockstep_probe", context=context)
+    pub = node.create_publisher(JointState, "/joint_commands", 100)
+    stamps: list[float] = []
+    answer = threading.Event()
+    answer.set()
+    q = ANYMAL_B.nominal_joint_positions().tolist()
+
+    def on_state(msg: JointState) -> None:
+        stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        if answer.is_set():
+            cmd = JointState(name=list(JOINT_NAMES), position=q)
+            cmd.header.stamp = msg.header.stamp
+            pub.publish(cmd)
+
+    node.create_subscription(JointState, "/joint_states", on_state, 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        assert wait_for(lambda: len(stamps) > 50, 30.0), "no joint states"
+        answer.clear()  # the controller stops answering: sim_node holds each tick up to its time-out
+        time.sleep(0.5)
+        n_paused = len(stamps)
+        time.sleep(1.5)
+        assert len(stamps) - n_paused <= 1, f"sim stepped on without commands: {len(stamps) - n_paused} ticks"
+        answer.set()
+        assert wait_for(lambda: len(stamps) > n_paused + 50, 30.0), "did not resume"
+        dt = np.diff(stamps[-40:])
+        np.testing.assert_allclose(dt, 0.01, atol=1e-6)  # still one state per 10 ms of sim time
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()

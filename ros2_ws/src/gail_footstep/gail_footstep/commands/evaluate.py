@@ -34,6 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--real-time-factor", type=float, default=None,
         help="--via ros: sim_node's pacing (0 = as fast as possible; default: RosEpisodeConfig's, see ros_runner)",
     )
+    parser.add_argument(
+        "--no-lockstep", action="store_true",
+        help="--via ros: let sim_node free-run instead of waiting for each control tick's command",
+    )
 
 
 def _planner_spec(policy: str):
@@ -61,6 +65,8 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
     config = RosEpisodeConfig(max_sim_time_s=args.max_sim_time)
     if args.real_time_factor is not None:
         config = replace(config, real_time_factor=args.real_time_factor)
+    if args.no_lockstep:
+        config = replace(config, lockstep=False)
     planner = _planner_spec(args.policy)
     return lambda world: run_episode_ros(suite_path, world.name, config, planner=planner, log=tqdm_write)
 

@@ -84,11 +84,14 @@ def demo_recorder(out: str, suite: str = "", world: str = "", seed: int = 0, **p
 class RosEpisodeConfig:
     """Limits and settings of one episode through the ROS graph."""
 
-    real_time_factor: float = 1.0
-    """sim_node's pacing [-]; 0 = as fast as possible. Default 1: sim_node does not wait for the
-    controller, and on a loaded 2-core machine at 0 (measured ~2.5x real time) or 1.5 the commands
-    arrive up to ~0.1-0.3 s of sim time late (p95) and the crawl fell on a 3-step world that it
-    climbs in process and at 1.0 through the graph."""
+    lockstep: bool = True
+    """sim_node waits for the controller's command of each state tick before stepping on
+    (SimNodeConfig.lockstep): the graph then sees in-process command timing and runs as fast as its
+    slowest node allows. Off, sim_node free-runs at real_time_factor and commands arrive late in sim
+    time (without lockstep at real_time_factor 0, ~2.5x real time on a loaded 2-core machine,
+    commands were up to 0.1-0.3 s of sim time late (p95) and the crawl fell)."""
+    real_time_factor: float = 0.0
+    """sim_node's pacing [-]; 0 = as fast as possible (with lockstep: as fast as the controller)."""
     max_sim_time_s: float = 600.0
     """The episode ends after this much sim time from the controller's first ready status [s]."""
     hold_after_done_s: float = 1.0
@@ -255,7 +258,12 @@ def run_episode_ros(
     ]
     sim_spec = NodeSpec(
         "sim_bridge", "sim_node",
-        {**where, "real_time_factor": config.real_time_factor, "laser_enabled": config.laser_enabled},
+        {
+            **where,
+            "real_time_factor": config.real_time_factor,
+            "lockstep": config.lockstep,
+            "laser_enabled": config.laser_enabled,
+        },
         nice=config.background_nice,
     )
     context = Context()

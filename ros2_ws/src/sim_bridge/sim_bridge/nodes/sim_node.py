@@ -65,6 +65,10 @@ class SimNode(Node):
         self._commanded = self._applied = self.sim.joint_targets()
         self._bad_commands = 0
         self._fall_reported = False
+        # Lockstep: the stamp [ns] of the newest good command, and a condition to wait on it.
+        self._command_stamp_ns = -1
+        self._command_arrived = threading.Condition()
+        self._lockstep_timeouts = 0
 
         # A deep history: a reliable subscriber that lags (the bag recorder with the physics as fast
         # as it goes) can still get every sample resent; depth 10 lost up to 2.7 s of /clock.
@@ -103,7 +107,10 @@ class SimNode(Node):
                 throttle_duration_sec=1.0,
             )
             return
-        self._commanded = q
+        with self._command_arrived:
+            self._commanded = q
+            self._command_stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            self._command_arrived.notify()
 
     def _on_reset(self, request, response):
         # The physics thread does the reset between two chunks; this callback waits for it.
@@ -132,11 +139,30 @@ class SimNode(Node):
         if "clock" in due:
             self.msg_clock.clock = t
             self.pub_clock.publish(self.msg_clock)
-        if "state" in due:
-            self._publish_state(t)
         if "scan" in due:
             self.pub_scan.publish(cv.fill_laser_scan(self.msg_scan, t, sim.laser_scan()))
+        if "state" in due:
+            self._publish_state(t)
+            if self.node_config.lockstep:
+                self._wait_for_command(t.sec * 1_000_000_000 + t.nanosec)
         return self.pacer.wait_s(sim.time_s)
+
+    def _wait_for_command(self, t_ns: int) -> None:
+        """Lockstep: block until a command stamped >= t_ns arrived (engaged after the first one)."""
+        with self._command_arrived:
+            if self._command_stamp_ns < 0:
+                return
+            ok = self._command_arrived.wait_for(
+                lambda: self._command_stamp_ns >= t_ns or not rclpy.ok(), timeout=self.node_config.lockstep_timeout_s
+            )
+        if not ok:
+            self._lockstep_timeouts += 1
+            self.get_logger().warning(
+                f"lockstep: no /joint_commands for t = {t_ns * 1e-9:.3f} s within "
+                f"{self.node_config.lockstep_timeout_s} s; stepping on with the last command "
+                f"[{self._lockstep_timeouts} time-outs so far]",
+                throttle_duration_sec=1.0,
+            )
 
     def _reset(self) -> None:
         self._t_offset_s += self.sim.time_s + self.sim_config.time_step_s

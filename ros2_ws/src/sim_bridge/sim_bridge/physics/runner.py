@@ -27,10 +27,21 @@ class SimNodeConfig:
     """Sim seconds per wall second to run at [-]; 0 = as fast as possible."""
     gui: bool = False
     """Open PyBullet's own viewer (needs a display; headless otherwise)."""
+    lockstep: bool = False
+    """Wait, after each state publication (joint states, contacts, odometry at stamp t), for a
+    /joint_commands message stamped >= t before stepping on, like Gazebo's lockstep with its
+    controllers: a closed loop through ROS then sees the same command timing as in-process, at
+    whatever speed the slowest participant allows (with real_time_factor 0). It engages with the
+    first command, so the robot stands until a controller joins."""
+    lockstep_timeout_s: float = 2.0
+    """Wall seconds to wait for the controller in lockstep before stepping on anyway (with the last
+    command held, and a warning), so a dead controller cannot hang the simulator [s]."""
 
     def __post_init__(self) -> None:
         if not (self.real_time_factor >= 0.0):
             raise ValueError(f"real_time_factor: must be >= 0 (0 = as fast as possible), got {self.real_time_factor}")
+        if not (self.lockstep_timeout_s > 0.0):
+            raise ValueError(f"lockstep_timeout_s: must be > 0, got {self.lockstep_timeout_s}")
 
 
 def resolve_world(suite_path: str, world_name: str) -> WorldSpec:
