@@ -20,6 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from gail_footstep.cli import main as cli_main
 from gail_footstep.launch import wait_for
+from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS
 
 pytestmark = pytest.mark.system
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -30,6 +31,12 @@ META = {"suite": "test.yaml", "world": "up00_r160t277s3", "seed": 5}
 def bag_counts(bag: Path) -> dict[str, int]:
     with Reader(bag) as r:
         return {t: info.msgcount for t, info in r.topics.items()}
+
+
+def with_silent_topics(published: dict[str, int]) -> dict[str, int]:
+    """The recorder subscribes every default topic at start: those nobody published are in the bag
+    with 0 messages."""
+    return {**dict.fromkeys(DEFAULT_TOPICS, 0), **published}
 
 
 def custom_data(bag: Path) -> dict:
@@ -56,7 +63,7 @@ def test_nothing_lost_under_load_and_sigint_closes(start_node, tmp_path):
     time.sleep(0.5)
     assert rec.stop() in (0, -2, 130), rec.output()[-2000:]
     assert (bag / "metadata.yaml").exists()
-    assert bag_counts(bag) == published, rec.output()[-2000:]
+    assert bag_counts(bag) == with_silent_topics(published), rec.output()[-2000:]
     assert custom_data(bag) == {k: str(v) for k, v in META.items()}
     # The independent reader (mcap + mcap-ros2-support) decodes every recorded type.
     decoded = {}
@@ -80,7 +87,7 @@ def test_sigkill_then_repair_keeps_everything_before_the_kill(start_node, tmp_pa
     rec.proc.wait(timeout=10)
     assert not (bag / "metadata.yaml").exists()
     assert cli_main(["bag", "repair", str(bag)]) == 0
-    assert bag_counts(bag) == published
+    assert bag_counts(bag) == with_silent_topics(published)
     assert custom_data(bag) == {k: str(v) for k, v in META.items()}
 
 
@@ -120,5 +127,7 @@ def test_sim_node_as_fast_as_it_goes_sigterm_mid_episode(start_node, tmp_path):
         # (KEEP_LAST 10), so a sample the DDS transport dropped on the way to a lagging recorder is
         # gone before the reliable repair asks for it; the publishers need a deep history.
         assert np.all(np.abs(gaps - period) <= 1_000), (topic, np.unique(gaps)[:10])
+    # The recorder subscribed before sim_node existed: the bag starts at the first physics step.
+    assert _stamps(bag, "/clock")[0] == 5_000_000 and _stamps(bag, "/joint_states")[0] == 10_000_000
     sim_s = (_stamps(bag, "/clock")[-1] - _stamps(bag, "/clock")[0]) * 1e-9
     print(f"recorded {sim_s:.1f} s of sim time in ~4 s of wall time")

@@ -1,15 +1,27 @@
-"""`gail-footstep record --suite FILE --out DIR [--episodes N] [--seed S] [--worlds ...]`: demonstrations.
+"""`gail-footstep record --suite FILE --out DIR [--episodes N] [--seed S] [--worlds ...] [--via ros|inproc]`.
 
 Runs the scripted expert on every world of the suite (N episodes each; episode e of world w gets
 seed S + (index of w) * N + e, which drives the laser noise and so the maps), one rosbag2 bag per
-episode under DIR/<world>/ep<e>, and DIR/manifest.json:
-  {"suite", "episodes": [{"world", "episode", "seed", "bag" (relative to DIR), "ok", "outcome"
-   (the evaluation metrics record: traversed, fell, stalled, ascended, descended, touchdowns, ...),
-   "message_counts", "bytes"}]}
+episode under DIR/<world>/ep<e>_seed<seed>, and DIR/manifest.json (rewritten after every episode):
+  {"suite", "via", "map_rate_hz", "episodes": [{"world", "episode", "seed", "bag" (relative to DIR),
+   "ok", "outcome" (the evaluation metrics record: traversed, fell, stalled, ascended, descended,
+   touchdowns, sim_time_s, wall_time_s, ...), "message_counts" (read back from the bag), "bytes"}]}
 "ok" = traversed without a fall: `gail-footstep dataset --bags DIR` uses only the ok episodes
-unless --include-failed. --via inproc (the only path so far) records from the cores in this process
-(gail_footstep.bags.inproc_record); the ROS-graph path waits for swing_controller_node and
-expert_planner_node.
+unless --include-failed.
+
+--via ros (the default) runs the ROS graph per episode (gail_footstep.evaluation.ros_runner:
+sim_node in lockstep with swing_controller_node at real_time_factor 0, elevation_mapping_node,
+expert_planner_node) with demo_recorder as an extra node; sim_node gets `seed` (laser noise), the
+recorder stores suite, world and seed in the bag, the mapper publishes at --map-rate. The recorder
+subscribes the default topics at start, before sim_node exists, so the bag starts at the first
+physics step; besides the simulator's topics it holds /footstep_plan and /gait_status.
+The outcome comes from the runner's EpisodeMonitor (the same metrics as `evaluate`). A graph that
+fails to come up or a node that dies marks the episode failed with outcome["error"]; a bag whose
+recorder had to be killed is repaired (outcome["bag_repaired"]). Node logs: DIR/logs/<bag>/.
+
+--via inproc is the fast alternative (about 3-4x quicker on a loaded 2-core machine): the same
+cores in this process (gail_footstep.bags.inproc_record), the same simulator topics, types, rates
+and manifest; it has no /footstep_plan and /gait_status (no nodes publish them).
 """
 
 from __future__ import annotations
@@ -27,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=1, help="episodes per world")
     parser.add_argument("--seed", type=int, default=0, help="first seed")
     parser.add_argument("--worlds", nargs="+", metavar="NAME", help="only these worlds")
-    parser.add_argument("--via", default="inproc", choices=["inproc"], help="how the episodes run")
+    parser.add_argument("--via", default="ros", choices=["ros", "inproc"], help="through the ROS graph (default) or in this process (faster)")
     parser.add_argument("--map-rate", type=float, default=1.0, help="elevation maps per second of sim time")
     parser.add_argument("--no-scan", action="store_true", help="do not record /scan")
     parser.add_argument("--max-sim-time", type=float, default=240.0, help="sim-time limit per episode [s]")
@@ -37,10 +49,62 @@ def _bytes(path: Path) -> int:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
 
 
+def bag_message_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic as the bag's metadata states them."""
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as r:
+        return {t: int(info.msgcount) for t, info in r.topics.items()}
+
+
+def _inproc_runner(args: argparse.Namespace, suite):
+    from gail_footstep.bags.inproc_record import RecordConfig, record_episode
+
+    config = RecordConfig(map_rate_hz=args.map_rate, record_scan=not args.no_scan, max_sim_time_s=args.max_sim_time)
+
+    def run_one(name: str, episode: int, seed: int, bag: Path) -> dict:
+        meta = {"suite": str(args.suite), "world": name, "episode": episode}
+        record, _counts = record_episode(suite.world(name), bag, seed, meta, config)
+        return record
+
+    return run_one
+
+
+def _ros_runner(args: argparse.Namespace, out: Path, log):
+    from gail_footstep.bags.repair import repair_bag
+    from gail_footstep.evaluation.ros_runner import GraphFailure, RosEpisodeConfig, demo_recorder, run_episode_ros
+    from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS
+
+    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    topics = [t for t in DEFAULT_TOPICS if not (args.no_scan and t == "/scan")]
+    suite_path = os.path.abspath(args.suite) if os.path.exists(args.suite) else str(args.suite)
+
+    def run_one(name: str, episode: int, seed: int, bag: Path) -> dict:
+        logs = out / "logs" / bag.relative_to(out)
+        logs.mkdir(parents=True, exist_ok=True)
+        config = RosEpisodeConfig(
+            max_sim_time_s=args.max_sim_time,
+            sim_params={"seed": seed},
+            mapper_params={"publish_rate_hz": args.map_rate},
+            log_dir=str(logs),
+        )
+        recorder = demo_recorder(str(bag.resolve()), suite=str(args.suite), world=name, seed=seed, topics=topics)
+        try:
+            record, _mon = run_episode_ros(suite_path, name, config, extra_nodes=[recorder], log=log)
+        except GraphFailure as exc:
+            record = {"world": name, "traversed": False, "fell": False, "stalled": False, "error": str(exc)[:2000]}
+        if bag.exists() and not (bag / "metadata.yaml").exists():  # the recorder was killed: repair
+            repair_bag(bag)
+            record["bag_repaired"] = True
+        return record
+
+    return run_one
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from gail_footstep.bags.inproc_record import RecordConfig, record_episode
     from sim_bridge.worlds.spec import load_suite
 
     if args.episodes < 1:
@@ -55,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
     if manifest_path.exists():
         print(f"gail-footstep record: error: {manifest_path} exists; choose a new --out", file=sys.stderr)
         return 2
-    config = RecordConfig(map_rate_hz=args.map_rate, record_scan=not args.no_scan, max_sim_time_s=args.max_sim_time)
+    out.mkdir(parents=True, exist_ok=True)
+    run_one = _inproc_runner(args, suite) if args.via == "inproc" else _ros_runner(args, out, tqdm.write)
     manifest = {"suite": str(args.suite), "via": args.via, "map_rate_hz": args.map_rate, "episodes": []}
     jobs = [(wi, name, e) for wi, name in enumerate(names) for e in range(args.episodes)]
     for wi, name, e in tqdm(jobs, desc="episodes", unit="ep"):
@@ -63,12 +128,15 @@ def run(args: argparse.Namespace) -> int:
         rel = f"{name}/ep{e:03d}_seed{seed}"
         bag = out / rel
         bag.parent.mkdir(parents=True, exist_ok=True)
-        record, counts = record_episode(suite.world(name), bag, seed, {"suite": str(args.suite), "world": name, "episode": e}, config)
-        ok = bool(record["traversed"] and not record["fell"])
+        record = run_one(name, e, seed, bag)
+        ok = bool(record["traversed"] and not record["fell"] and "error" not in record)
+        counts = bag_message_counts(bag) if (bag / "metadata.yaml").exists() else {}
+        size = _bytes(bag) if bag.exists() else 0
         manifest["episodes"].append({"world": name, "episode": e, "seed": seed, "bag": rel, "ok": ok,
-                                     "outcome": record, "message_counts": counts, "bytes": _bytes(bag)})
+                                     "outcome": record, "message_counts": counts, "bytes": size})
         tqdm.write(f"[record] {rel}: {'ok' if ok else 'FAILED'} traversed={record['traversed']} fell={record['fell']} "
-                   f"stalled={record['stalled']} sim={record['sim_time_s']} s, {_bytes(bag) / 1e6:.1f} MB")
+                   f"stalled={record['stalled']} sim={record.get('sim_time_s')} s, wall={record.get('wall_time_s')} s, "
+                   f"{size / 1e6:.1f} MB" + (f"; error: {record['error'][:300]}" if "error" in record else ""))
         tmp = manifest_path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(manifest, indent=2))
         os.replace(tmp, manifest_path)  # the manifest is complete after every episode

@@ -73,7 +73,8 @@ def policy_planner(policy: str, **params) -> NodeSpec:
 
 def demo_recorder(out: str, suite: str = "", world: str = "", seed: int = 0, **params) -> NodeSpec:
     """demo_recorder writing the episode's bag to `out` (must not exist), for `extra_nodes`; sim_node
-    starts once it is in the graph (it subscribes topics as they appear, polling every 0.2 s)."""
+    starts once it is in the graph. The recorder subscribes its topics of known type (the default
+    list) at start, so sim_node's publishers match it as they are created (see demo_recorder)."""
     return NodeSpec(
         "gail_footstep", "demo_recorder", {"out": out, "suite": suite, "world": world, "seed": seed, **params},
         node_name="demo_recorder",
@@ -109,6 +110,10 @@ class RosEpisodeConfig:
     """Wall-time limit of the episode after startup [s]; the record then ends where it is."""
     controller_params: dict = field(default_factory=dict)
     """Extra -p parameters of swing_controller_node (e.g. CrawlConfig values, given the planner too)."""
+    sim_params: dict = field(default_factory=dict)
+    """Extra -p parameters of sim_node (e.g. `seed`: the laser noise seed of the episode)."""
+    mapper_params: dict = field(default_factory=dict)
+    """Extra -p parameters of elevation_mapping_node (e.g. `publish_rate_hz` when recording)."""
     log_dir: str | None = None
     """Directory for the node logs (None: the system temp dir)."""
 
@@ -251,7 +256,7 @@ def run_episode_ros(
     where = {"suite": suite_path, "world": world.name}
     planner = planner or expert_planner()
     specs = [
-        NodeSpec("elevation_map", "elevation_mapping_node", node_name="elevation_mapping_node", nice=config.background_nice),
+        NodeSpec("elevation_map", "elevation_mapping_node", dict(config.mapper_params), "elevation_mapping_node", config.background_nice),
         NodeSpec("gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node"),
         NodeSpec(planner.package, planner.executable, {**where, **planner.params}, planner.node_name),
         *extra_nodes,
@@ -263,6 +268,7 @@ def run_episode_ros(
             "real_time_factor": config.real_time_factor,
             "lockstep": config.lockstep,
             "laser_enabled": config.laser_enabled,
+            **config.sim_params,
         },
         nice=config.background_nice,
     )

@@ -2,9 +2,14 @@
 
 Subscriptions are raw (rclpy `raw=True`): the recorded bytes are exactly the CDR that was published
 (shared/reference/ros2_wheels.md: re-serialising with rclpy can add padding that rosbags rejects).
-Topics are subscribed as they appear in the graph (polled every 0.2 s), with reliable QoS and a deep
-queue, so with the simulator as fast as it goes every message published on a recorded topic lands
-in the bag. The bag is closed cleanly on SIGINT and SIGTERM; a SIGKILL loses at most one flush
+Topics of known type (KNOWN_TYPES: the default list) are subscribed when the node starts, before
+any publisher exists: a publisher created later (sim_node, started after the recorder is in the
+graph) matches the recorder's reader as it is created, so the bag holds its messages from the first
+one (the first /clock of the first physics step). Other topics are subscribed as they appear in
+the graph (polled every 0.2 s; their first messages can be missed). A topic whose publishers use
+another type than its known one is logged as an error (no match, nothing recorded). Reliable QoS
+and a deep queue: with the simulator as fast as it goes every message published on a recorded
+topic lands in the bag. The bag is closed cleanly on SIGINT and SIGTERM; a SIGKILL loses at most one flush
 period (bags/recorder.py), and `gail-footstep bag repair DIR` makes such a bag readable.
 
 Parameters: out (bag directory, must not exist), topics (list), suite, world, seed (stored in the
@@ -40,6 +45,22 @@ DEFAULT_TOPICS = (
 )
 
 
+KNOWN_TYPES = {
+    "/joint_states": "sensor_msgs/msg/JointState",
+    **{f"/contact_forces/{leg}": "geometry_msgs/msg/WrenchStamped" for leg in ("LF", "RF", "LH", "RH")},
+    "/scan": "sensor_msgs/msg/LaserScan",
+    "/odom": "nav_msgs/msg/Odometry",
+    "/elevation_map": "sensor_msgs/msg/PointCloud2",
+    "/footstep_plan": "geometry_msgs/msg/PoseArray",
+    "/gait_status": "std_msgs/msg/String",
+    "/planner_status": "std_msgs/msg/String",
+    "/sim_status": "std_msgs/msg/String",
+    "/joint_commands": "sensor_msgs/msg/JointState",
+    "/clock": "rosgraph_msgs/msg/Clock",
+}
+"""The graph's topic types (the publishers' docstrings): subscribed at start, before they appear."""
+
+
 def message_class(type_name: str):
     """'sensor_msgs/msg/LaserScan' -> the rclpy message class."""
     package, kind, name = type_name.split("/")
@@ -53,7 +74,7 @@ class RecorderNodeConfig:
     out: str = "bags/demo"
     """Bag directory to create (must not exist yet)."""
     topics: tuple[str, ...] = DEFAULT_TOPICS
-    """Topics to record, subscribed as they appear in the graph."""
+    """Topics to record: those in KNOWN_TYPES subscribed at start, the others as they appear."""
     suite: str = ""
     """Suite file of the episode (stored in the bag's metadata and sidecar)."""
     world: str = ""
@@ -79,6 +100,10 @@ class DemoRecorder(Node):
         self._recorder: BagRecorder | None = None
         self._subs = {}
         self._qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        self._type_errors: set[str] = set()
+        for topic in self._wanted:
+            if topic in KNOWN_TYPES:
+                self._subscribe(topic, KNOWN_TYPES[topic])
         self.create_timer(0.2, self._discover)
         # Flush also when no message arrives (write() flushes only when one does): wall-time timer.
         self.create_timer(self._config.flush_period_s, self._flush)
@@ -87,23 +112,32 @@ class DemoRecorder(Node):
     def _discover(self) -> None:
         available = dict(self.get_topic_names_and_types())
         for topic in self._wanted:
-            if topic in self._subs or topic not in available:
+            if topic not in available:
                 continue
-            type_name = available[topic][0]
-            try:
-                cls = message_class(type_name)
-            except (ImportError, AttributeError, ValueError) as exc:
-                self.get_logger().error(f"{topic}: cannot record type {type_name!r}: {exc}")
-                self._subs[topic] = None
+            types = available[topic]
+            if topic in self._subs:
+                known = self._recorder.topics.get(topic) if self._subs[topic] is not None else None
+                if known is not None and known not in types and topic not in self._type_errors:
+                    self._type_errors.add(topic)
+                    self.get_logger().error(f"{topic}: published as {types}, recorded as {known!r}: not recorded")
                 continue
-            if self._recorder is None:
-                self._recorder = BagRecorder(self._out, {topic: type_name}, self._metadata, self._config)
-            else:
-                self._recorder.add_topic(topic, type_name)
-            self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), self._qos, raw=True
-            )
-            self.get_logger().info(f"recording {topic} [{type_name}]")
+            self._subscribe(topic, types[0])
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        try:
+            cls = message_class(type_name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            self.get_logger().error(f"{topic}: cannot record type {type_name!r}: {exc}")
+            self._subs[topic] = None
+            return
+        if self._recorder is None:
+            self._recorder = BagRecorder(self._out, {topic: type_name}, self._metadata, self._config)
+        else:
+            self._recorder.add_topic(topic, type_name)
+        self._subs[topic] = self.create_subscription(
+            cls, topic, lambda data, t=topic: self._on_message(t, data), self._qos, raw=True
+        )
+        self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _flush(self) -> None:
         if self._recorder is not None:
