@@ -127,6 +127,11 @@ class EpisodeMonitor:
         )
 
     @property
+    def progress_x_m(self) -> float:
+        """The farthest base x reached so far [m] (for progress displays)."""
+        return float(self._best_x) if np.isfinite(self._best_x) else 0.0
+
+    @property
     def finished(self) -> bool:
         return self.fell or self.stalled or self.traversed
 

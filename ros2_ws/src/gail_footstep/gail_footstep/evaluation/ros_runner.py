@@ -241,12 +241,15 @@ def run_episode_ros(
     extra_nodes: list[NodeSpec] | tuple = (),
     monitor: MonitorConfig = MonitorConfig(),
     log=print,
+    on_progress=None,
 ) -> tuple[dict, EpisodeMonitor]:
     """Run one world of a suite through the graph; returns (the per-world record, the monitor).
 
     `planner` publishes /footstep_plan (default: expert_planner(), given suite and world);
     `extra_nodes` start with the graph (before sim_node) and stop with it, e.g.
     NodeSpec("gail_footstep", "demo_recorder", {"out": bag_dir, "suite": ..., "world": ...}).
+    `on_progress(monitor)`, if given, is called about every 0.1 s of wall time during the episode
+    (under the monitor's lock) for progress displays.
     Raises GraphFailure when a node dies or the graph does not come up in startup_timeout_s.
     """
     wall0 = time.perf_counter()
@@ -295,6 +298,9 @@ def run_episode_ros(
             time.sleep(0.1)
             _check_alive(procs)
             reason = mon.ended(config)
+            if on_progress is not None:
+                with mon.lock:
+                    on_progress(mon.mon)
             if time.monotonic() > deadline:
                 reason = f"wall timeout ({config.wall_timeout_s} s)"
         lags = np.asarray(mon.command_lags_s[10:] or [np.nan])
