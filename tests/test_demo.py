@@ -1,0 +1,34 @@
+"""`gail-footstep demo` end to end on a short episode: the graph runs and every output is written."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import imageio.v2 as imageio
+import pytest
+
+pytestmark = pytest.mark.system
+
+
+def test_demo_writes_bag_json_plots_and_video(tmp_path):
+    out = tmp_path / "demo"
+    res = subprocess.run(
+        ["gail-footstep", "demo", "--out", str(out), "--suite", "smoke", "--max-sim-time", "12", "--frame-period", "2"],
+        capture_output=True, text=True, timeout=300, env=os.environ.copy(),
+    )
+    # 12 s of sim time is not enough to traverse: exit code 1 says so, and everything is written.
+    assert res.returncode == 1, res.stdout[-3000:] + res.stderr[-3000:]
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    assert evaluation["via"] == "ros" and evaluation["policy"] == "expert"
+    (world,) = evaluation["worlds"]
+    assert world["traversed"] is False and world["fell"] is False and world["touchdowns"] >= 1
+    assert 11.0 <= world["sim_time_s"] <= 14.0
+    assert set(evaluation["summary"]) >= {"worlds", "traversed_rate", "fall_rate", "edge_distance_p01_m"}
+    assert (out / "bag" / "metadata.yaml").exists()
+    for png in ("footsteps.png", "elevation_map.png"):
+        assert (out / png).stat().st_size > 5000
+    frames = imageio.mimread(out / "climb.gif")
+    assert len(frames) >= 5
+    assert "[demo] wrote" in res.stdout
