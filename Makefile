@@ -16,13 +16,14 @@ WS := ros2_ws
 ROS := source $(WS)/install/setup.bash &&
 PYTEST_ARGS ?=
 
-.PHONY: setup build test demo bench clean help
+.PHONY: setup build test demo bench docs clean help
 
 help:
 	@echo "make setup  - venv (.venv) with pinned deps + colcon build into ros2_ws/install (idempotent)"
 	@echo "make test   - setup, then the whole test suite (unit + system tests starting real nodes)"
 	@echo "make demo   - setup, then the main job (writes outputs/demo/)"
 	@echo "make bench  - setup, then gail-footstep bench --json outputs/bench.json"
+	@echo "make docs   - regenerate docs/PARAMETERS.md from the nodes' config dataclasses"
 
 $(VPY):
 	$(PYTHON) -m venv $(VENV_FLAGS) $(VENV)
@@ -50,6 +51,10 @@ demo: setup
 
 bench: setup
 	$(ROS) gail-footstep bench --json outputs/bench.json
+
+# docs/PARAMETERS.md is generated from the nodes' config dataclasses (a test checks it is current).
+docs: setup
+	$(ROS) tools/make_parameter_docs.sh > docs/PARAMETERS.md
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log outputs

@@ -68,3 +68,10 @@ def test_params_lists_every_node_with_documented_defaults():
     # Every parameter line carries a meaning (the config field's docstring).
     lines = [ln for ln in res.stdout.splitlines() if ln.startswith("  ")]
     assert lines and all(len(ln.split(None, 2)) == 3 for ln in lines)
+
+
+def test_parameter_docs_are_current():
+    """docs/PARAMETERS.md is what `make docs` generates from the code today."""
+    res = _clean_shell("tools/make_parameter_docs.sh")
+    assert res.returncode == 0, res.stderr
+    assert (ROOT / "docs/PARAMETERS.md").read_text() == res.stdout, "docs/PARAMETERS.md is stale: run `make docs`"

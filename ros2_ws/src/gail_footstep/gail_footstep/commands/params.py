@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
                 default = _fmt_default(f.default)
                 doc = docs.get(f.name, "")
                 if args.markdown:
-                    print(f"| `{f.name}` | `{default}` | {doc.replace('|', '/')} ({cls.__name__}) |")
+                    print(f"| `{f.name}` | `{default}` | {doc.replace('|', chr(92) + '|')} ({cls.__name__}) |")
                 else:
                     print(f"  {f.name:28s} {default:18s} {doc}")
         print()
