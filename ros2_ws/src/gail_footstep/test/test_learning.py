@@ -102,6 +102,42 @@ def test_policy_view_interpolates_a_ramp_exactly_and_masks_unknown():
         policy_view(E, (1.0, 0.0), np.array([np.nan, 0, 0]), np.zeros(8), cfg)
 
 
+def _step_map(profile) -> np.ndarray:
+    """(200, 200) map centred on (1, 0) (x_min = -1), height profile(x of the row centre) per row."""
+    xs = -1.0 + (np.arange(200) + 0.5) * 0.02
+    return np.repeat(np.asarray([profile(x) for x in xs], dtype=float)[:, None], 200, axis=1)
+
+
+def test_map_edges_and_edge_avoid_hand_values():
+    from gail_footstep.learning.footholds import EdgeAvoidConfig, avoid_map_edges, map_edges_x
+
+    # Up step at x = 1.30 (a cell boundary: row 115 starts there).
+    E = _step_map(lambda x: 0.15 if x > 1.30 else 0.0)
+    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.28, 0.0, 0.2, 0.04), [1.30])
+    t = np.array([[1.28, 0.0, 0.03], [1.00, 0.1, 0.03], [0.5, 0.0, 0.03], [1.37, 0.0, 0.18]])
+    out = avoid_map_edges(t, E, (1.0, 0.0), config=EdgeAvoidConfig(margin_m=0.06))
+    # 1.28 is 2 cm from the edge -> nearest x on the 1 cm grid >= 6 cm away: 1.24 (backward 4 cm
+    # beats forward 8 cm); 1.00, 0.5 and 1.37 (7 cm) are left alone; z is never changed.
+    assert np.allclose(out[:, 0], [1.24, 1.00, 0.5, 1.37]) and np.array_equal(out[:, 1:], t[:, 1:])
+    # Down step with the laser's shadow: known 0.15 up to 1.30, unknown 1.30-1.40, 0 beyond: the
+    # whole band 1.30..1.40 is avoided; 1.35 -> 1.24 or 1.46 (tie, backward first).
+    E = _step_map(lambda x: 0.15 if x < 1.30 else (np.nan if x < 1.40 else 0.0))
+    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.35, 0.0, 0.2, 0.04), np.arange(1.30, 1.401, 0.02))
+    out = avoid_map_edges(t[[0]] * 0 + [1.35, 0.0, 0.1], E, (1.0, 0.0))
+    assert np.isclose(out[0, 0], 1.24)
+    assert np.array_equal(avoid_map_edges(t, E, (1.0, 0.0), config=EdgeAvoidConfig(enabled=False)), t)
+
+
+def test_lift_to_map_surface_known_and_unknown_cells():
+    from gail_footstep.learning.footholds import TargetHeightConfig, lift_to_map_surface
+
+    E = _step_map(lambda x: 0.2 if x < 1.5 else np.nan)
+    t = np.array([[1.0, 0.0, 0.5], [1.2, 0.0, 0.1], [1.6, 0.0, 0.1], [np.nan, 0.0, 0.1]])
+    out = lift_to_map_surface(t, E, (1.0, 0.0), config=TargetHeightConfig(known_margin_m=0.01, unknown_bias_m=0.03))
+    # known: z = 0.2 + r (0.031) + 0.01 (high or low z alike); unknown: z + 0.03; NaN rows untouched.
+    assert np.allclose(out[:3, 2], [0.241, 0.241, 0.13]) and np.isnan(out[3, 0]) and out[3, 2] == 0.1
+
+
 # ----------------------------------------------------------------------------- envs
 def test_toy_env_passes_checker():
     check_env(LinearExpertEnv())

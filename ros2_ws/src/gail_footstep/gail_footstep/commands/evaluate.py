@@ -1,14 +1,17 @@
 """`gail-footstep evaluate`: run a policy on every world of a suite and write the metrics JSON.
 
     gail-footstep evaluate --suite worlds/test.yaml --policy expert --json OUT [--plots DIR]
-                           [--via inproc|ros] [--worlds NAME ...] [--max-sim-time S]
+                           [--via inproc|ros|fast] [--worlds NAME ...] [--max-sim-time S]
                            [--real-time-factor R]
 
 --via inproc (the default here, for speed) runs the cores in this process
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
 swing_controller_node and expert_planner_node as processes on sim time and monitors the episode
-from this process (gail_footstep.evaluation.ros_runner). Both feed the same EpisodeMonitor, so the
-per-world records and the summary have the same keys and definitions. JSON: {"suite", "policy",
+from this process (gail_footstep.evaluation.ros_runner). --via fast runs the kinematic fast footstep
+env (gail_footstep.learning.fast_eval; no dynamics, an infeasible set ends the episode) with the
+expert or a policy file; --via inproc with a policy file runs it with an in-process mapper
+(gail_footstep.learning.envs.physics). All feed the same EpisodeMonitor, so the per-world records and the
+summary have the same keys and definitions. JSON: {"suite", "policy",
 "via", "worlds": [per-world records], "summary": {...}} (gail_footstep.evaluation.metrics).
 """
 
@@ -27,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", required=True, metavar="OUT", help="write the metrics JSON here")
     parser.add_argument("--plots", metavar="DIR", help="write a side-profile PNG per world here")
-    parser.add_argument("--via", default="inproc", choices=["inproc", "ros"], help="in one process or through the ROS graph")
+    parser.add_argument("--via", default="inproc", choices=["inproc", "ros", "fast"],
+                        help="in one process, through the ROS graph, or in the kinematic fast env")
     parser.add_argument("--worlds", nargs="+", metavar="NAME", help="only these worlds")
     parser.add_argument("--max-sim-time", type=float, default=600.0, help="sim-time limit per world [s]")
     parser.add_argument(
@@ -49,9 +53,11 @@ def _planner_spec(policy: str):
 
 def _episode_runner(args: argparse.Namespace, suite_path: str):
     """name -> (record, EpisodeMonitor), for --via inproc or ros."""
+    if args.via == "fast":
+        return _fast_runner(args)
     if args.via == "inproc":
         if args.policy != "expert":
-            raise SystemExit(f"[evaluate] --via inproc runs only --policy expert (got {args.policy!r}); use --via ros")
+            return _inproc_policy_runner(args)
         from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
 
         config = EpisodeConfig(max_sim_time_s=args.max_sim_time)
@@ -69,6 +75,37 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
         config = replace(config, lockstep=False)
     planner = _planner_spec(args.policy)
     return lambda world: run_episode_ros(suite_path, world.name, config, planner=planner, log=tqdm_write)
+
+
+def _fast_runner(args: argparse.Namespace):
+    """--via fast: the fast footstep env on the suite, planner = expert or FootstepPolicy."""
+    from gail_footstep.learning import fast_eval
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+    from gail_footstep.learning.policy import FootstepPolicy
+
+    env = FastFootstepEnv(FastEnvConfig(suite_path=args.suite, max_sets=100000))
+    if args.policy == "expert":
+        planner = fast_eval.expert_planner
+    else:
+        import torch
+
+        torch.set_num_threads(1)
+        planner = fast_eval.policy_planner(FootstepPolicy.from_file(args.policy))
+    return lambda world: fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
+
+
+def _inproc_policy_runner(args: argparse.Namespace):
+    """--via inproc with a policy file: physics + controller + in-process mapper + FootstepPolicy
+    (gail_footstep.learning.envs.physics.run_episode_physics)."""
+    import torch
+
+    from gail_footstep.learning.envs.physics import PhysicsEnvConfig, run_episode_physics
+    from gail_footstep.learning.policy import FootstepPolicy
+
+    torch.set_num_threads(1)
+    policy = FootstepPolicy.from_file(args.policy)
+    config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
+    return lambda world: run_episode_physics(world, policy, config)
 
 
 def tqdm_write(text: str) -> None:

@@ -42,6 +42,68 @@ class EpisodeConfig:
             raise ValueError(f"max_sim_time_s: must be > 0, got {self.max_sim_time_s}")
 
 
+def episode_ticks(
+    world,
+    episode: EpisodeConfig = EpisodeConfig(),
+    controller: ControllerConfig = ControllerConfig(),
+    swing: SwingConfig = SwingConfig(),
+    crawl: CrawlConfig = CrawlConfig(),
+    sim_config: SimConfig | None = None,
+    monitor: MonitorConfig = MonitorConfig(),
+    on_tick: Callable | None = None,
+    on_scan: Callable | None = None,
+):
+    """The episode loop as a generator, for callers that plan step by step (the physics footstep
+    env of gail_footstep.learning): yields (sim, ctrl, mon) whenever a set of steps is due and is
+    sent the next targets (4, 3) or None (the planner is done); returns (record, monitor) when the
+    episode ends (StopIteration.value). on_scan(sim), when given, runs after every physics step at
+    the laser's rate (SimConfig.scan_rate_hz; the laser must be enabled)."""
+    wall0 = time.perf_counter()
+    sim_config = sim_config or replace(SimConfig(), laser_enabled=False)
+    sim = Simulator(world, sim_config)
+    try:
+        geometry = sim.geometry
+        ctrl = StepController(controller, swing, crawl, height_fn=geometry.height_at)
+        mon = EpisodeMonitor(geometry, monitor)
+        n_sub = max(1, int(round(1.0 / (episode.control_rate_hz * sim_config.time_step_s))))
+        scan_period = sim_config.period_steps("scan_rate_hz") if on_scan is not None else 0
+        t_done = None
+        while True:
+            t = sim.time_s
+            q = sim.joint_positions()
+            p_base, q_base = sim.base_pose()
+            forces = sim.foot_contact_forces()
+            if not ctrl.busy and ctrl.p_world_stance is not None and t_done is None:
+                targets = yield sim, ctrl, mon
+                if targets is None:
+                    t_done = t
+                else:
+                    ctrl.set_plan(targets)
+            q_cmd, events = ctrl.update(t, q, p_base, q_base, forces)
+            for ev in events:
+                if ev["event"] == "touchdown":
+                    mon.touchdown(ev["leg"], ev["p_world_foot"], ev["t"])
+            sim.set_joint_targets(q_cmd)
+            if scan_period:
+                for _ in range(n_sub):
+                    sim.step(1)
+                    if sim.step_count % scan_period == 0:
+                        on_scan(sim)
+            else:
+                sim.step(n_sub)
+            fell, reason = sim.fall_status()
+            mon.sample(sim.time_s, *sim.base_pose(), sim.foot_positions_world(), sim.foot_contact_forces(), fell, reason)
+            if on_tick is not None:
+                on_tick(sim, ctrl, events)
+            if mon.fell or mon.stalled or sim.time_s >= episode.max_sim_time_s:
+                break
+            if t_done is not None and sim.time_s - t_done >= episode.hold_after_done_s:
+                break
+        return mon.record(time.perf_counter() - wall0), mon
+    finally:
+        sim.close()
+
+
 def run_episode_inproc(
     world,
     episode: EpisodeConfig = EpisodeConfig(),
@@ -54,42 +116,15 @@ def run_episode_inproc(
     on_tick: Callable | None = None,
 ) -> tuple[dict, EpisodeMonitor]:
     """Run the expert on one WorldSpec; returns (the per-world record, the monitor)."""
-    wall0 = time.perf_counter()
-    sim_config = sim_config or replace(SimConfig(), laser_enabled=False)
-    sim = Simulator(world, sim_config)
+    ticks = episode_ticks(world, episode, controller, swing, crawl, sim_config, monitor, on_tick)
+    planner = None
     try:
-        geometry = sim.geometry
-        ctrl = StepController(controller, swing, crawl, height_fn=geometry.height_at)
-        planner = ExpertPlanner(geometry, expert)
-        mon = EpisodeMonitor(geometry, monitor)
-        n_sub = max(1, int(round(1.0 / (episode.control_rate_hz * sim_config.time_step_s))))
-        t_done = None
+        sim, _, _ = next(ticks)
         while True:
-            t = sim.time_s
-            q = sim.joint_positions()
+            if planner is None:
+                planner = ExpertPlanner(sim.geometry, expert, crawl=crawl)
             p_base, q_base = sim.base_pose()
-            forces = sim.foot_contact_forces()
-            if not ctrl.busy and ctrl.p_world_stance is not None and t_done is None:
-                feet = sim.foot_positions_world()
-                targets = planner.plan(feet, p_base, yaw_from_quat(q_base))
-                if targets is None:
-                    t_done = t
-                else:
-                    ctrl.set_plan(targets)
-            q_cmd, events = ctrl.update(t, q, p_base, q_base, forces)
-            for ev in events:
-                if ev["event"] == "touchdown":
-                    mon.touchdown(ev["leg"], ev["p_world_foot"], ev["t"])
-            sim.set_joint_targets(q_cmd)
-            sim.step(n_sub)
-            fell, reason = sim.fall_status()
-            mon.sample(sim.time_s, *sim.base_pose(), sim.foot_positions_world(), sim.foot_contact_forces(), fell, reason)
-            if on_tick is not None:
-                on_tick(sim, ctrl, events)
-            if mon.fell or mon.stalled or sim.time_s >= episode.max_sim_time_s:
-                break
-            if t_done is not None and sim.time_s - t_done >= episode.hold_after_done_s:
-                break
-        return mon.record(time.perf_counter() - wall0), mon
-    finally:
-        sim.close()
+            targets = planner.plan(sim.foot_positions_world(), p_base, yaw_from_quat(q_base))
+            sim, _, _ = ticks.send(targets)
+    except StopIteration as stop:
+        return stop.value

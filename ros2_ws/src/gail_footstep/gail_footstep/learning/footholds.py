@@ -12,6 +12,8 @@ Arrays: feet / targets (4, 3) in `odom`, leg order LF RF LH RH, foot-sphere cent
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from gail_footstep.expert.planner import ExpertConfig
@@ -75,22 +77,147 @@ def clamp_to_workspace(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, craw
     return out
 
 
+@dataclass(frozen=True)
+class TargetHeightConfig:
+    """How a learned target's z is set from the robot's own map (lift_to_map_surface).
+
+    The step controller accepts a target whose sphere bottom lies at most riser_tolerance_m (1 cm)
+    below the surface (else "inside a riser": the foot is kept) and up to touchdown_search_depth_m
+    (8 cm) above it (the foot searches down to the contact), so the window is [-1 cm, +8 cm]
+    around the true surface: errs high, never low."""
+
+    known_margin_m: float = 0.01
+    """Where the map cell under the target is known: z = h_map + r + this (map noise stays inside
+    the window) [m]."""
+    unknown_bias_m: float = 0.03
+    """Where it is unknown (the start flat is never under the scan line; occlusions): z =
+    z_policy + this, near the window's centre (+3.5 cm) [m]."""
+
+    def __post_init__(self) -> None:
+        for name in ("known_margin_m", "unknown_bias_m"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0.0 <= v <= 0.08):
+                raise ValueError(f"{name}: must be in [0, 0.08] m, got {v}")
+
+
 def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
-                        model: RobotModel = ANYMAL_B) -> np.ndarray:
-    """Targets (4, 3) with z raised to at least the mapped surface + foot radius where the map cell
-    under (x, y) is known: z' = max(z, h_map(x, y) + r). A learned z a centimetre low would
-    otherwise be refused as "inside a riser" by the controller (riser tolerance 1 cm); the map is
-    the robot's own sensing, not privileged geometry."""
+                        model: RobotModel = ANYMAL_B, config: TargetHeightConfig = TargetHeightConfig()) -> np.ndarray:
+    """Targets (4, 3) with z from the robot's map (TargetHeightConfig): where the map cell under
+    (x, y) is known, z' = h_map(x, y) + r + known_margin; else z' = z + unknown_bias. A
+    learned z a centimetre low would otherwise be refused as "inside a riser" by the controller;
+    the map is the robot's own sensing, not privileged geometry."""
     t = np.asarray(p_odom_targets, dtype=float).copy()
     E = np.asarray(map_elevation, dtype=float)
     n = E.shape[0]
     x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
     y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
-    r = np.floor((t[:, 0] - x_min) / resolution_m).astype(int)
-    c = np.floor((t[:, 1] - y_min) / resolution_m).astype(int)
-    inside = (r >= 0) & (r < n) & (c >= 0) & (c < n) & np.isfinite(t).all(axis=1)
+    finite = np.isfinite(t).all(axis=1)
+    r = np.floor((np.where(finite, t[:, 0], x_min) - x_min) / resolution_m).astype(int)
+    c = np.floor((np.where(finite, t[:, 1], y_min) - y_min) / resolution_m).astype(int)
+    inside = (r >= 0) & (r < n) & (c >= 0) & (c < n) & finite
     h = np.full(4, np.nan)
     h[inside] = E[r[inside], c[inside]]
     ok = np.isfinite(h)
-    t[ok, 2] = np.maximum(t[ok, 2], h[ok] + model.foot_radius_m)
+    t[ok, 2] = h[ok] + model.foot_radius_m + config.known_margin_m
+    t[~ok & finite, 2] += config.unknown_bias_m
     return t
+
+
+@dataclass(frozen=True)
+class EdgeAvoidConfig:
+    """Map-based foothold refinement (avoid_map_edges): keep learned footholds off the step edges
+    that the robot's own map shows (the report's footholds "extremely close to step edges").
+    The feasibility check refuses foot centres < 4 cm from an edge (the sphere, r = 3.1 cm, would
+    touch the riser or hang over the nosing); map edges are located to about one cell (2 cm)."""
+
+    enabled: bool = True
+    """Apply the refinement (off: the raw learned x, for ablations) [-]."""
+    margin_m: float = 0.06
+    """Least distance of a foot centre from a detected edge (4 cm check + 1 cell + noise) [m]."""
+    step_threshold_m: float = 0.04
+    """Height jump between neighbouring map cells (along x) that marks an edge [m]."""
+    window_m: float = 0.16
+    """Edges are searched and x moved within +- this of the learned x [m]."""
+
+    def __post_init__(self) -> None:
+        for name in ("margin_m", "step_threshold_m", "window_m"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0, got {v}")
+        if self.margin_m >= self.window_m:
+            raise ValueError(f"margin_m: must be < window_m ({self.window_m}), got {self.margin_m}")
+
+
+def map_edges_x(map_elevation: np.ndarray, map_centre_xy, x_m: float, y_m: float, half_width_m: float,
+                step_threshold_m: float, resolution_m: float = 0.02, p_odom_feet: np.ndarray | None = None,
+                foot_radius_m: float = ANYMAL_B.foot_radius_m) -> np.ndarray:
+    """x [m] of the step edges within +- half_width_m of x_m seen in the map row through y_m (mean
+    of the column and its two neighbours, known cells only): height jumps of more than
+    step_threshold_m between consecutive known rows (comments below); the feet (4, 3), when given,
+    fill the cells under them with their contact height; (K,) possibly empty."""
+    E = np.asarray(map_elevation, dtype=float)
+    n = E.shape[0]
+    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
+    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
+    c = int(np.floor((y_m - y_min) / resolution_m))
+    r0 = int(np.floor((x_m - half_width_m - x_min) / resolution_m))
+    r1 = int(np.floor((x_m + half_width_m - x_min) / resolution_m)) + 1
+    r0, r1, c0, c1 = max(r0, 0), min(r1, n), max(c - 1, 0), min(c + 2, n)
+    if r1 - r0 < 2 or c1 <= c0:
+        return np.zeros(0)
+    block = E[r0:r1, c0:c1]
+    known = np.isfinite(block)
+    cnt = known.sum(axis=1)
+    h = np.where(cnt > 0, np.where(known, block, 0.0).sum(axis=1) / np.maximum(cnt, 1), np.nan)
+    if p_odom_feet is not None:  # proprioception: the cells under the stance feet are known
+        for f in np.asarray(p_odom_feet, dtype=float):
+            rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
+            if 0 <= rf < h.size and abs(f[1] - y_m) < 0.2 and not np.isfinite(h[rf]):
+                h[rf] = f[2] - foot_radius_m
+    # Consecutive KNOWN rows k_j, k_{j+1} (unknown rows between them skipped) whose heights differ
+    # by more than the threshold: an edge lies between them. With no gap it is their boundary; with
+    # a gap (the laser's shadow beyond a downward edge, or unscanned cells) it can be anywhere in
+    # it, so every boundary from k_j + 1 to k_{j+1} is returned (the whole band is avoided).
+    k = np.nonzero(np.isfinite(h))[0]
+    if k.size < 2:
+        return np.zeros(0)
+    big = np.nonzero(np.abs(np.diff(h[k])) > step_threshold_m)[0]
+    rows = np.concatenate([np.arange(k[j] + 1, k[j + 1] + 1) for j in big]) if big.size else np.zeros(0, int)
+    return x_min + (r0 + rows) * resolution_m
+
+
+def avoid_map_edges(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
+                    config: EdgeAvoidConfig = EdgeAvoidConfig(), p_odom_feet: np.ndarray | None = None) -> np.ndarray:
+    """Targets (4, 3) whose x lies closer than margin_m to an edge of the map (map_edges_x) moved
+    to the nearest x (1 cm grid, within the window) at least margin_m from every detected edge;
+    unchanged when no edge is near, when none such x exists, or when disabled. z is not changed
+    (lift_to_map_surface after this sets it for the new x)."""
+    t = np.asarray(p_odom_targets, dtype=float).copy()
+    if not config.enabled:
+        return t
+    for leg in range(t.shape[0]):
+        x, y = float(t[leg, 0]), float(t[leg, 1])
+        if not (np.isfinite(x) and np.isfinite(y)):
+            continue
+        edges = map_edges_x(map_elevation, map_centre_xy, x, y, config.window_m + config.margin_m,
+                            config.step_threshold_m, resolution_m, p_odom_feet)
+        if edges.size == 0 or np.min(np.abs(edges - x)) >= config.margin_m:
+            continue
+        shifts = np.arange(-config.window_m, config.window_m + 1e-9, 0.01)
+        cand = x + shifts[np.argsort(np.round(np.abs(shifts), 9), kind="stable")]  # ties: backward first
+        ok = np.min(np.abs(cand[:, None] - edges[None, :]), axis=1) >= config.margin_m - 1e-9  # float grid
+        if ok.any():
+            t[leg, 0] = cand[int(np.argmax(ok))]
+    return t
+
+
+def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_elevation: np.ndarray, map_centre_xy,
+                  resolution_m: float = 0.02, edge: EdgeAvoidConfig = EdgeAvoidConfig(),
+                  height: TargetHeightConfig = TargetHeightConfig()) -> np.ndarray:
+    """The one post-processing of learned targets (4, 3), used by FootstepPolicy (the node, the
+    physics env) and the fast env alike: avoid_map_edges (x off the mapped edges) ->
+    clamp_to_workspace (reach, step length, NaN) -> lift_to_map_surface (z from the map at the
+    final x). Everything here reads the robot's own map, nothing privileged."""
+    t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge)
+    t = clamp_to_workspace(t, p_odom_feet)
+    return lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height)

@@ -1,8 +1,9 @@
 """FootstepPolicy: a trained RUN/policy.pt turned into foothold targets (no ROS; used by the node,
 the bench and evaluation).
 
-act(): view = observation.policy_view(map, base, feet) -> deterministic mean action (8,) [m] ->
-footholds.targets_from_action -> footholds.clamp_to_workspace. A non-finite network output keeps
+act(): view = observation.policy_view(map, base, feet) -> deterministic mean action (8,) [m] (the
+mean, not a sample, at evaluation) -> footholds.targets_from_action -> footholds.refine_on_map (off
+the mapped edges, clamped to the workspace, z from the map). A non-finite network output keeps
 every foot where it is (a NaN never leaves this class).
 """
 
@@ -14,25 +15,28 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from gail_footstep.learning.footholds import clamp_to_workspace, lift_to_map_surface, targets_from_action
+from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
 from gail_footstep.learning.models import ActorCritic
 from gail_footstep.learning.observation import ViewConfig, feet_vector, policy_view
 from gail_footstep.learning.runners.checkpoint import load_policy
 
 
 class FootstepPolicy:
-    def __init__(self, payload: dict):
+    def __init__(self, payload: dict, target_height: TargetHeightConfig = TargetHeightConfig(),
+                 edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig()):
         self.view = ViewConfig(**payload["view"]) if payload.get("view") else ViewConfig()
         map_shape = tuple(payload["map_shape"]) if payload.get("map_shape") else None
         self.ac = ActorCritic(int(payload["feet_dim"]), int(payload["action_dim"]), map_shape, int(payload["hidden"]))
         self.ac.load_state_dict(payload["actor_critic"])
         self.ac.eval()
         self.algo = payload.get("algo", "")
+        self.target_height, self.edge_avoid = target_height, edge_avoid
 
     @classmethod
-    def from_file(cls, path: str) -> "FootstepPolicy":
+    def from_file(cls, path: str, target_height: TargetHeightConfig = TargetHeightConfig(),
+                  edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig()) -> "FootstepPolicy":
         """Load RUN/policy.pt (CheckpointError on a corrupt or foreign file)."""
-        return cls(load_policy(path))
+        return cls(load_policy(path), target_height, edge_avoid)
 
     @torch.no_grad()
     def action(self, view: dict) -> np.ndarray:
@@ -48,8 +52,8 @@ class FootstepPolicy:
         a = self.action(view)
         if not np.isfinite(a).all():
             return feet.copy()
-        targets = lift_to_map_surface(targets_from_action(a, feet, yaw_rad), map_elevation, map_centre_xy, self.view.resolution_m)
-        targets = clamp_to_workspace(targets, feet)
+        targets = refine_on_map(targets_from_action(a, feet, yaw_rad), feet, map_elevation, map_centre_xy,
+                                self.view.resolution_m, self.edge_avoid, self.target_height)
         return np.where(np.isfinite(targets), targets, feet)
 
 

@@ -33,7 +33,7 @@ from gail_footstep.gait.controller import ControllerConfig
 from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.feasibility import FeasibilityConfig, check_set
-from gail_footstep.learning.footholds import lift_to_map_surface, targets_from_action
+from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
 from gail_footstep.learning.observation import ACTION_DIM, FEET_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
@@ -60,8 +60,12 @@ class FastEnvConfig:
     max_abs_action_m: float = 0.5
     """action_space bound per coordinate [m]."""
     lift_to_map: bool = True
-    """Raise each target's z to the mapped surface under it (footholds.lift_to_map_surface, as the
-    policy node does) before the feasibility check [-]."""
+    """Post-process each action's targets with footholds.refine_on_map (off the mapped edges,
+    workspace clamp, z from the map), exactly as FootstepPolicy / the policy node do [-]."""
+    edge_avoid: EdgeAvoidConfig = field(default_factory=EdgeAvoidConfig)
+    """The map edge refinement (footholds.EdgeAvoidConfig, shared with FootstepPolicy)."""
+    target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
+    """The map lift's margins (footholds.TargetHeightConfig, shared with FootstepPolicy)."""
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
     view: ViewConfig = field(default_factory=ViewConfig)
 
@@ -145,9 +149,7 @@ class FastFootstepEnv(FootstepEnv):
         return float(matrix_to_rpy(self.R_base)[2])
 
     def _obs(self) -> dict:
-        L = self.map_config.length_cells * self.map_config.resolution_m
-        centre = (self.map.x_min + 0.5 * L, self.map.y_min + 0.5 * L)
-        return policy_view(self.map.elevation, centre, self.p_base, feet_vector(self.feet, self.p_base), self.config.view)
+        return policy_view(self.map.elevation, self.map_centre_xy(), self.p_base, feet_vector(self.feet, self.p_base), self.config.view)
 
     def _info(self, reason: str = "", success: bool = False) -> dict:
         return {"reason": reason, "success": success, "world": self.world_name}
@@ -177,14 +179,25 @@ class FastFootstepEnv(FootstepEnv):
         targets = self.planner.plan(self.feet, self.p_base, self.yaw_rad)
         return None if targets is None else action_from_targets(targets, self.feet).astype(np.float32)
 
+    def map_centre_xy(self) -> tuple[float, float]:
+        L = self.map_config.length_cells * self.map_config.resolution_m
+        return (self.map.x_min + 0.5 * L, self.map.y_min + 0.5 * L)
+
     def step(self, action):
         a = np.asarray(action, dtype=float).reshape(ACTION_DIM)
         targets = targets_from_action(a, self.feet, self.yaw_rad, self.expert_config)
         if self.config.lift_to_map:
-            L = self.map_config.length_cells * self.map_config.resolution_m
-            centre = (self.map.x_min + 0.5 * L, self.map.y_min + 0.5 * L)
-            targets = lift_to_map_surface(targets, self.map.elevation, centre, self.map_config.resolution_m)
+            targets = refine_on_map(targets, self.feet, self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m,
+                                    self.config.edge_avoid, self.config.target_height)
+        return self.step_targets(targets)
+
+    def step_targets(self, p_world_targets: np.ndarray):
+        """step() from four foothold targets (4, 3) in `odom`, used as given (no action
+        conversion, no map lift): for planners that produce targets (the expert, FootstepPolicy.act).
+        The checked set is kept in self.last_result (envs.feasibility.SetResult)."""
+        targets = np.asarray(p_world_targets, dtype=float).reshape(4, 3)
         res = check_set(self.geometry, self.feet, targets, self.config.feasibility, self.crawl, self.controller)
+        self.last_result = res
         self.n_sets += 1
         if not res.ok:
             return self._obs(), 0.0, True, False, self._info(res.reason)

@@ -11,9 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 
-def collect_expert_pairs(env, episodes: int, seed: int = 0, stall_sets: int = 3, worlds: list | None = None) -> dict:
-    """Arrays (module doc) from `episodes` expert episodes of env (reset seeds seed + i)."""
+def collect_expert_pairs(env, episodes: int, seed: int = 0, stall_sets: int = 3, worlds: list | None = None,
+                         noise_std: np.ndarray | float = 0.0) -> dict:
+    """Arrays (module doc) from `episodes` expert episodes of env (reset seeds seed + i).
+
+    noise_std > 0 (per action coordinate, [m]): DART-style noise injection (Laskey et al. 2017):
+    the executed action is the expert's plus N(0, noise_std^2) (rng seeded by `seed`; the clean
+    action when the noisy set is infeasible), the recorded label is always the expert's clean
+    action, so the pairs cover the states a slightly wrong learner drifts into."""
     maps, feet, acts, eps, names = [], [], [], [], []
+    rng = np.random.default_rng(seed)
+    noise = np.broadcast_to(np.asarray(noise_std, dtype=float), (np.asarray(env.action_space.shape).prod(),))
     for i in range(episodes):
         options = {"world": worlds[i % len(worlds)]} if worlds else None
         obs, info = env.reset(seed=seed + i, options=options)
@@ -24,7 +32,13 @@ def collect_expert_pairs(env, episodes: int, seed: int = 0, stall_sets: int = 3,
                 break
             buf.append((obs, a))
             x0 = float(getattr(env, "p_base", np.zeros(1))[0])
-            obs, r, term, trunc, info = env.step(a)
+            if np.any(noise > 0.0):
+                obs2, r, term, trunc, info = env.step(a + rng.normal(0.0, 1.0, a.shape) * noise)
+                if term:  # an infeasible noisy set changes nothing in the fast env: run the clean one
+                    obs2, r, term, trunc, info = env.step(a)
+                obs = obs2
+            else:
+                obs, r, term, trunc, info = env.step(a)
             if term:
                 buf.pop()  # the failing set is not a demonstration
                 break

@@ -1,0 +1,202 @@
+"""The physics footstep env: the same Gym API as envs/fast.py over PyBullet + the step controller.
+
+No ROS. The loop is evaluation.inproc.episode_ticks (the one `gail-footstep evaluate --via inproc`
+runs), driven one set of steps per `step`; the laser (at its 40 Hz, with noise) is fused into an
+elevation_map.core.ElevationMap re-centred on the base after every scan, at the simulator's exact
+base pose (the ROS mapper interpolates /odom to the scan stamp: the same pose up to that
+interpolation). Per step:
+1. action (8,) -> targets (footholds.targets_from_action) -> footholds.refine_on_map (off the
+   mapped edges, workspace clamp, z from the map; as FootstepPolicy / the policy node);
+2. the controller executes the set in physics until the next set is due or the episode ends;
+3. observation = observation.policy_view of the map, base and measured feet at that moment.
+Reward: base progress along x [m]. terminated: a fall (evaluation.metrics rules). truncated: the
+base traversed, a stall, the sim-time limit or max_sets. reset() stands warm_up_s before the
+first observation (the policy node waits for the first published map; the mapper publishes at
+5 Hz).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from elevation_map.core import ElevationMap, ElevationMapConfig
+from gail_footstep.evaluation.inproc import EpisodeConfig, episode_ticks
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
+from gail_footstep.learning.envs.base import FootstepEnv
+from gail_footstep.learning.envs.fast import footstep_spaces
+from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
+from gail_footstep.learning.observation import ACTION_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
+from sim_bridge.physics.simulator import SimConfig
+from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.robot.transforms import yaw_from_quat
+from sim_bridge.sensors.laser import LaserConfig
+from sim_bridge.worlds.spec import load_suite
+
+
+@dataclass(frozen=True)
+class PhysicsEnvConfig:
+    """Physics footstep env parameters (controller, swing, crawl, map: their own defaults)."""
+
+    suite_path: str = "worlds/smoke.yaml"
+    """Suite file whose worlds reset() samples from [path]."""
+    max_sets: int = 200
+    """Step limit: sets of steps per episode [-]."""
+    max_sim_time_s: float = 600.0
+    """Sim-time limit of one episode [s]."""
+    warm_up_s: float = 0.3
+    """Standing time with the laser fused before the first observation [s]."""
+    max_abs_action_m: float = 0.5
+    """action_space bound per coordinate [m]."""
+    refine: bool = True
+    """Post-process each action's targets with footholds.refine_on_map (as the policy node) [-]."""
+    edge_avoid: EdgeAvoidConfig = field(default_factory=EdgeAvoidConfig)
+    target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
+    view: ViewConfig = field(default_factory=ViewConfig)
+
+    def __post_init__(self) -> None:
+        if int(self.max_sets) < 1:
+            raise ValueError(f"max_sets: must be >= 1, got {self.max_sets}")
+        for name in ("max_sim_time_s", "max_abs_action_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if not self.warm_up_s >= 0.0:
+            raise ValueError(f"warm_up_s: must be >= 0, got {self.warm_up_s}")
+
+
+class PhysicsFootstepEnv(FootstepEnv):
+    """See the module doc. One world per episode, sampled from the suite (or options["world"])."""
+
+    def __init__(self, config: PhysicsEnvConfig = PhysicsEnvConfig(), worlds: list | None = None,
+                 expert: ExpertConfig = ExpertConfig(), map_config: ElevationMapConfig = ElevationMapConfig()):
+        self.config, self.expert_config, self.map_config = config, expert, map_config
+        self.worlds = list(worlds) if worlds is not None else list(load_suite(config.suite_path).worlds)
+        if not self.worlds:
+            raise ValueError("PhysicsFootstepEnv: no worlds")
+        self.observation_space, self.action_space = footstep_spaces(config.view, config.max_abs_action_m)
+        self._angles = LaserConfig().angles()
+        self._ticks = None
+        self.world_name = ""
+        self.record: dict | None = None
+
+    # ------------------------------------------------------------------ loop
+    def _on_scan(self, sim) -> None:
+        T_world_base = sim.T_world_base()
+        self.map.move_to(float(T_world_base[0, 3]), float(T_world_base[1, 3]))
+        self.map.fuse_scan(sim.laser_scan(), self._angles, T_world_base @ ANYMAL_B.T_base_laser(), sim.time_s)
+
+    def _send(self, targets) -> bool:
+        """Advance the episode to the next due set; False when it ended (self.record set)."""
+        try:
+            self.sim, self.ctrl, self.mon = self._ticks.send(targets)
+            return True
+        except StopIteration as stop:
+            self.record, self.mon = stop.value
+            self._ticks = None
+            return False
+
+    def close(self) -> None:
+        if self._ticks is not None:
+            self._ticks.close()  # the generator's finally closes the simulator
+            self._ticks = None
+
+    def map_centre_xy(self) -> tuple[float, float]:
+        L = self.map_config.length_cells * self.map_config.resolution_m
+        return (self.map.x_min + 0.5 * L, self.map.y_min + 0.5 * L)
+
+    @property
+    def p_base(self) -> np.ndarray:
+        return np.asarray(self.sim.base_pose()[0], dtype=float)
+
+    @property
+    def yaw_rad(self) -> float:
+        return float(yaw_from_quat(self.sim.base_pose()[1]))
+
+    @property
+    def feet(self) -> np.ndarray:
+        return np.asarray(self.sim.foot_positions_world(), dtype=float)
+
+    def _obs(self) -> dict:
+        p = self.p_base
+        return policy_view(self.map.elevation, self.map_centre_xy(), p, feet_vector(self.feet, p), self.config.view)
+
+    def _info(self, reason: str = "", success: bool = False) -> dict:
+        return {"reason": reason, "success": success, "world": self.world_name}
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.close()
+        names = [w.name for w in self.worlds]
+        name = (options or {}).get("world") or names[int(self.np_random.integers(len(names)))]
+        world = next(w for w in self.worlds if w.name == name)
+        self.world_name, self.record, self.n_sets = name, None, 0
+        self.map = ElevationMap(self.map_config)
+        sim_config = replace(SimConfig(), seed=int(self.np_random.integers(2**31)))
+        ep = EpisodeConfig(max_sim_time_s=self.config.max_sim_time_s)
+        self._ticks = episode_ticks(world, ep, sim_config=sim_config, on_scan=self._on_scan)
+        self.sim, self.ctrl, self.mon = next(self._ticks)
+        self.planner = ExpertPlanner(self.sim.geometry, self.expert_config)
+        self.geometry = self.sim.geometry
+        # Stand (hold the current feet: an empty set) until warm_up_s, fusing scans.
+        while self.sim.time_s < self.config.warm_up_s and self._ticks is not None:
+            self._send(self.feet)
+        return self._obs(), self._info()
+
+    def expert_action(self) -> np.ndarray | None:
+        targets = self.planner.plan(self.feet, self.p_base, self.yaw_rad)
+        return None if targets is None else action_from_targets(targets, self.feet).astype(np.float32)
+
+    def targets(self, action) -> np.ndarray:
+        """The targets (4, 3) one action becomes (module doc, step 1)."""
+        a = np.asarray(action, dtype=float).reshape(ACTION_DIM)
+        feet = self.feet
+        t = targets_from_action(a, feet, self.yaw_rad, self.expert_config)
+        if self.config.refine:
+            t = refine_on_map(t, feet, self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m,
+                              self.config.edge_avoid, self.config.target_height)
+        return t
+
+    def step(self, action):
+        return self.step_targets(self.targets(action))
+
+    def step_targets(self, p_world_targets):
+        """step() from four targets (4, 3) in `odom` as given; None = the planner is done."""
+        if self._ticks is None:
+            raise RuntimeError("step: the episode has ended; call reset()")
+        x0 = float(self.p_base[0])
+        self.n_sets += 1
+        running = self._send(None if p_world_targets is None else np.asarray(p_world_targets, dtype=float))
+        obs = self._obs() if running else self._last_obs()
+        mon = self.mon
+        reward = float(self.p_base[0] - x0) if running else 0.0
+        terminated = bool(mon.fell)
+        success = bool(mon.traversed and not mon.fell)
+        truncated = not terminated and (not running or success or self.n_sets >= self.config.max_sets)
+        reason = mon.fall_reason if mon.fell else ("stalled" if mon.stalled else "")
+        if success and running:
+            self.close()
+            self.record = mon.record(0.0)
+        return obs, reward, terminated, bool(truncated), self._info(reason, success)
+
+    def _last_obs(self) -> dict:
+        # The simulator is closed once the episode ended: the observation at the last known state.
+        obs = self.observation_space.sample()
+        return {k: np.zeros_like(v) for k, v in obs.items()}
+
+
+def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConfig()) -> tuple[dict, object]:
+    """(record, EpisodeMonitor) of a learned FootstepPolicy on one WorldSpec in physics, through
+    exactly the node's path (FootstepPolicy.act on the env's own map); `gail-footstep evaluate
+    --via inproc --policy PATH`."""
+    env = PhysicsFootstepEnv(replace(config, max_sets=10**6), worlds=[world])
+    env.reset(seed=0, options={"world": world.name})
+    try:
+        while env._ticks is not None:
+            t = policy.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
+            env.step_targets(t)
+        return env.record, env.mon
+    finally:
+        env.close()
