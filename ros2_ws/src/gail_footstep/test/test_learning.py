@@ -132,10 +132,14 @@ def test_lift_to_map_surface_known_and_unknown_cells():
     from gail_footstep.learning.footholds import TargetHeightConfig, lift_to_map_surface
 
     E = _step_map(lambda x: 0.2 if x < 1.5 else np.nan)
-    t = np.array([[1.0, 0.0, 0.5], [1.2, 0.0, 0.1], [1.6, 0.0, 0.1], [np.nan, 0.0, 0.1]])
-    out = lift_to_map_surface(t, E, (1.0, 0.0), config=TargetHeightConfig(known_margin_m=0.01, unknown_bias_m=0.03))
-    # known: z = 0.2 + r (0.031) + 0.01 (high or low z alike); unknown: z + 0.03; NaN rows untouched.
-    assert np.allclose(out[:3, 2], [0.241, 0.241, 0.13]) and np.isnan(out[3, 0]) and out[3, 2] == 0.1
+    t = np.array([[1.0, 0.0, 0.28], [1.2, 0.0, 0.19], [1.6, 0.0, 0.1], [1.4, 0.0, 0.1]])
+    cfg = TargetHeightConfig(known_margin_m=0.01, unknown_bias_m=0.03, max_disagreement_m=0.06)
+    out = lift_to_map_surface(t, E, (1.0, 0.0), config=cfg)
+    # known and within 6 cm of the map surface 0.231: z = 0.2 + r (0.031) + 0.01, high or low z
+    # alike; unknown (x 1.6): z + 0.03; known but 13 cm off (x 1.4, unreliable): z + 0.03.
+    assert np.allclose(out[:, 2], [0.241, 0.241, 0.13, 0.13]) and np.array_equal(out[:, :2], t[:, :2])
+    nan = lift_to_map_surface(np.array([[np.nan, 0.0, 0.1]] * 4), E, (1.0, 0.0), config=cfg)
+    assert np.isnan(nan[:, 0]).all() and np.all(nan[:, 2] == 0.1)  # non-finite rows untouched
 
 
 # ----------------------------------------------------------------------------- envs
@@ -147,7 +151,11 @@ def test_toy_env_passes_checker():
 def fast_env():
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
 
-    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False))
+    from gail_footstep.learning.envs.feasibility import FeasibilityConfig
+
+    # Raw targets, strict checks (no controller fix-ups), so a riser target is infeasible.
+    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False,
+                                         feasibility=FeasibilityConfig(controller_rules=False)))
 
 
 def test_fast_env_passes_checker(fast_env):
@@ -164,6 +172,30 @@ def test_fast_env_expert_step_is_feasible_and_a_riser_step_is_not(fast_env):
     bad[0], bad[1] = 0.1, -0.05
     _, r, term, trunc, info = fast_env.step(bad)
     assert term and not trunc and "inside the terrain" in info["reason"] and r == 0.0
+
+
+def test_fast_env_controller_rules_keep_a_riser_target_like_physics():
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+
+    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False))
+    env.reset(seed=0)
+    feet0 = env.feet.copy()
+    bad = env.expert_action()
+    bad[1] = -0.05  # LF 5 cm below the surface: the controller keeps that foot, the others step
+    _, r, term, _, info = env.step(bad)
+    assert not term and info["reason"] == ""
+    assert np.array_equal(env.feet[0], feet0[0]) and np.all(env.feet[1:, 0] > feet0[1:, 0])
+
+
+@pytest.mark.slow
+def test_physics_env_passes_checker():
+    from gail_footstep.learning.envs.physics import PhysicsEnvConfig, PhysicsFootstepEnv
+
+    env = PhysicsFootstepEnv(PhysicsEnvConfig(suite_path="worlds/smoke.yaml", warm_up_s=0.05, max_sets=2))
+    try:
+        check_env(env, n_steps=1)
+    finally:
+        env.close()
 
 
 # ----------------------------------------------------------------------------- runner

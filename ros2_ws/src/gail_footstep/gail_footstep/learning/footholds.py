@@ -90,11 +90,16 @@ class TargetHeightConfig:
     """Where the map cell under the target is known: z = h_map + r + this (map noise stays inside
     the window) [m]."""
     unknown_bias_m: float = 0.03
-    """Where it is unknown (the start flat is never under the scan line; occlusions): z =
-    z_policy + this, near the window's centre (+3.5 cm) [m]."""
+    """Where it is unknown (the start flat is never under the scan line; occlusions) or
+    unreliable (below): z = z_policy + this, near the window's centre (+3.5 cm) [m]."""
+    max_disagreement_m: float = 0.06
+    """A known cell whose surface (h_map + r) differs from z_policy by more than this is taken as
+    unreliable: cells next to a riser are contaminated by the riser face's returns, and the first
+    mapped cell behind the unscanned start area can be one; the policy's z (errors ~1-2 cm) is used
+    there [m]."""
 
     def __post_init__(self) -> None:
-        for name in ("known_margin_m", "unknown_bias_m"):
+        for name in ("known_margin_m", "unknown_bias_m", "max_disagreement_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 0.08):
                 raise ValueError(f"{name}: must be in [0, 0.08] m, got {v}")
@@ -103,7 +108,8 @@ class TargetHeightConfig:
 def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
                         model: RobotModel = ANYMAL_B, config: TargetHeightConfig = TargetHeightConfig()) -> np.ndarray:
     """Targets (4, 3) with z from the robot's map (TargetHeightConfig): where the map cell under
-    (x, y) is known, z' = h_map(x, y) + r + known_margin; else z' = z + unknown_bias. A
+    (x, y) is known and |h_map + r - z| <= max_disagreement, z' = h_map(x, y) + r + known_margin;
+    else z' = z + unknown_bias. A
     learned z a centimetre low would otherwise be refused as "inside a riser" by the controller;
     the map is the robot's own sensing, not privileged geometry."""
     t = np.asarray(p_odom_targets, dtype=float).copy()
@@ -118,6 +124,7 @@ def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, m
     h = np.full(4, np.nan)
     h[inside] = E[r[inside], c[inside]]
     ok = np.isfinite(h)
+    ok[ok] = np.abs(h[ok] + model.foot_radius_m - t[ok, 2]) <= config.max_disagreement_m
     t[ok, 2] = h[ok] + model.foot_radius_m + config.known_margin_m
     t[~ok & finite, 2] += config.unknown_bias_m
     return t

@@ -17,6 +17,8 @@ with the stance S (earlier legs already at their footholds) and target t_k:
    ground during the shift, clamping its IK toward the nominal stance).
 6. fall-equivalent: that base pose's |pitch| and |roll| <= fall_max_tilt_rad and its height above
    the terrain below it >= fall_min_base_height_m (sim_bridge.robot.model).
+With controller_rules (default) each target first goes through the step controller's own refusal /
+shortening rules (FeasibilityConfig.controller_rules), so what physics would fix is fixed here too.
 Units: metres, radians; `odom` = world.
 """
 
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gail_footstep.gait.controller import ControllerConfig
+from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig, pre_swing_base_pose
 from sim_bridge.robot.kinematics import is_reachable, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES, RobotModel
@@ -41,6 +43,13 @@ class FeasibilityConfig:
     """A foot centre closer than this to a step edge is not a foothold (foot radius 0.031) [m]."""
     max_lift_m: float = 0.30
     """Most terrain rise under one swing above the higher of its end points [m]."""
+    controller_rules: bool = True
+    """Before the checks, pass each target through the step controller's own target rules
+    (gait.controller.StepController._feasible_target: NaN or inside a riser -> keep the foot;
+    longer than max_step_length_m -> shortened; swing leg out of reach from its pre-swing pose ->
+    shortened to the longest reachable fraction, on the surface), so the fast env accepts and
+    refuses what physics does instead of ending the episode on a target the controller would fix.
+    Off: such targets are infeasible (a stricter signal) [-]."""
 
     def __post_init__(self) -> None:
         if not self.min_edge_distance_m >= 0.0:
@@ -95,13 +104,25 @@ def check_set(
 ) -> SetResult:
     """Run checks 1-6 (module doc) leg by leg in crawl order; stops at the first failure."""
     feet = np.asarray(p_world_feet, dtype=float).copy()
-    targets = np.asarray(p_world_targets, dtype=float)
+    targets = np.asarray(p_world_targets, dtype=float).copy()
     p_nom = nominal_foot_positions(model)
     poses: list = []
-    if not np.isfinite(targets).all():
+    ctrl = None
+    if config.controller_rules:
+        ctrl = StepController(controller, crawl=crawl, model=model, height_fn=geometry.height_at)
+        ctrl._events = []  # update() creates it per tick; the rules below report refusals into it
+    elif not np.isfinite(targets).all():
         return SetResult(False, "non-finite target", feet, poses)
     for leg in crawl.order:
         name = LEG_NAMES[leg]
+        if ctrl is not None:  # the controller's own rules, from the stance the set has reached
+            ctrl.p_world_stance = feet.copy()
+            targets[leg] = ctrl._feasible_target(leg, targets[leg])[0]
+            if np.linalg.norm(targets[leg] - feet[leg]) < controller.min_step_length_m:
+                # Kept (or too short to swing): the foot stays; the base still shifts for it.
+                p_b, R_b, _ = pre_swing_base_pose(feet, leg, feet[leg], p_nom, crawl, geometry.height_at)
+                poses.append((p_b, R_b))
+                continue
         land, why = _landing(geometry, targets[leg], controller, config, model)
         if land is None:
             return SetResult(False, f"{name}: foothold {why}", feet, poses)
@@ -110,7 +131,7 @@ def check_set(
             return SetResult(False, f"{name}: step longer than {controller.max_step_length_m} m", feet, poses)
         if _max_terrain(geometry, start, land, model.foot_radius_m) - max(start[2], land[2]) > config.max_lift_m:
             return SetResult(False, f"{name}: swing cannot clear the risers", feet, poses)
-        p_b, R_b, support_ok = pre_swing_base_pose(feet, leg, land, p_nom, crawl)
+        p_b, R_b, support_ok = pre_swing_base_pose(feet, leg, land, p_nom, crawl, geometry.height_at)
         if not support_ok:
             return SetResult(False, f"{name}: CoM outside the support triangle", feet, poses)
         poses.append((p_b, R_b))
