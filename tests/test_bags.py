@@ -107,8 +107,11 @@ def test_sim_node_as_fast_as_it_goes_sigterm_mid_episode(start_node, tmp_path):
     bag: the stamps are gapless at the topic's period (sim_node stamps each output with sim time
     on a fixed schedule). The recorder is stopped by SIGTERM while the simulation still runs."""
     bag = tmp_path / "sim"
-    rec = recorder(start_node, bag)
-    sim = start_node("sim_bridge", "sim_node", params={"real_time_factor": 0.0, "laser_enabled": True, "suite": "test.yaml", "world": META["world"]})
+    sim_topics = ["/clock", "/joint_states", "/odom", "/scan"] + [f"/contact_forces/{leg}" for leg in ("LF", "RF", "LH", "RH")]
+    rec = recorder(start_node, bag, topics=str(sim_topics))
+    # The start gate: sim_node steps only once the recorder has matched all of its publishers.
+    sim = start_node("sim_bridge", "sim_node", params={"real_time_factor": 0.0, "laser_enabled": True, "suite": "test.yaml",
+                                                       "world": META["world"], "start_gate_topic": "/recorder_ready"})
     assert wait_for(lambda: (bag / "recording.yaml").exists() and "/scan" in (bag / "recording.yaml").read_text(), 60), rec.output()
     time.sleep(4.0)
     assert sim.alive()
@@ -127,7 +130,8 @@ def test_sim_node_as_fast_as_it_goes_sigterm_mid_episode(start_node, tmp_path):
         # (KEEP_LAST 10), so a sample the DDS transport dropped on the way to a lagging recorder is
         # gone before the reliable repair asks for it; the publishers need a deep history.
         assert np.all(np.abs(gaps - period) <= 1_000), (topic, np.unique(gaps)[:10])
-    # The recorder subscribed before sim_node existed: the bag starts at the first physics step.
+    # The recorder subscribed before sim_node existed and sim_node waited for its "ready": the bag
+    # starts at the first physics step.
     assert _stamps(bag, "/clock")[0] == 5_000_000 and _stamps(bag, "/joint_states")[0] == 10_000_000
     sim_s = (_stamps(bag, "/clock")[-1] - _stamps(bag, "/clock")[0]) * 1e-9
     print(f"recorded {sim_s:.1f} s of sim time in ~4 s of wall time")

@@ -36,6 +36,22 @@ def _expected_actions():
     return act.reshape(2, 8)
 
 
+def test_a_touchdown_needs_the_foot_to_have_moved(footstep_mcap):
+    """min_step_m: every swing of the synthetic bag lasts 0.3 s with the foot carried by the base at
+    V_BASE, so it moves 0.3 |V_BASE| = 0.030150 m between lift-off and touchdown; a threshold just
+    above drops all 13 steps (a stance foot unloaded and reloaded in place is not a step), just below
+    keeps them."""
+    from gail_footstep.data.extract import ExtractConfig, steps_and_sets
+
+    streams = read_bag(footstep_mcap, "footstep")
+    moved_m = 0.3 * np.linalg.norm(sb.V_BASE)
+    n_kept, sets_kept, _ = steps_and_sets(streams, ExtractConfig(min_step_m=moved_m - 1e-4))
+    n_dropped, sets_dropped, _ = steps_and_sets(streams, ExtractConfig(min_step_m=moved_m + 1e-4))
+    assert (n_kept, len(sets_kept), n_dropped, len(sets_dropped)) == (13, 3, 0, 0)
+    with pytest.raises(ValueError, match="min_step_m"):
+        ExtractConfig(min_step_m=-0.01)
+
+
 def test_footstep_pairs_hand_computed(footstep_mcap, tmp_path):
     arrays, summary = ds.build_dataset([footstep_mcap], "footstep", cache_dir=None)
     assert (summary.bags, summary.steps, summary.sets, summary.pairs) == (1, 13, 3, 2)

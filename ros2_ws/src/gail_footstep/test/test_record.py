@@ -17,7 +17,7 @@ def test_record_two_short_episodes_manifest_and_dataset(tmp_path):
     out = tmp_path / "demos"
     suite = str(resolve_suite_path("smoke.yaml"))
     # 3 s of sim time: far too short to traverse, so both episodes are failures.
-    assert cli_main(["record", "--suite", suite, "--out", str(out), "--episodes", "2", "--seed", "10", "--max-sim-time", "3", "--map-rate", "2", "--via", "inproc"]) == 0
+    assert cli_main(["record", "--suite", suite, "--out", str(out), "--episodes", "2", "--seed", "10", "--max-sim-time", "3", "--map-rate", "2", "--via", "inproc", "--scan"]) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     eps = manifest["episodes"]
     assert [e["seed"] for e in eps] == [10, 11] and len({e["bag"] for e in eps}) == 2

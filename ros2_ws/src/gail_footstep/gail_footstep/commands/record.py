@@ -12,12 +12,22 @@ unless --include-failed.
 --via ros (the default) runs the ROS graph per episode (gail_footstep.evaluation.ros_runner:
 sim_node in lockstep with swing_controller_node at real_time_factor 0, elevation_mapping_node,
 expert_planner_node) with demo_recorder as an extra node; sim_node gets `seed` (laser noise), the
-recorder stores suite, world and seed in the bag, the mapper publishes at --map-rate. The recorder
-subscribes the default topics at start, before sim_node exists, so the bag starts at the first
-physics step; besides the simulator's topics it holds /footstep_plan and /gait_status.
+recorder stores suite, world and seed in the bag, the mapper publishes at --map-rate. The bag
+starts at the first physics step: the recorder subscribes the default topics at start (before
+sim_node exists), announces on /recorder_ready once every one has a matched publisher, and sim_node
+(start_gate_topic) does not step before that. Besides the simulator's topics the bag holds
+/footstep_plan and /gait_status.
 The outcome comes from the runner's EpisodeMonitor (the same metrics as `evaluate`). A graph that
 fails to come up or a node that dies marks the episode failed with outcome["error"]; a bag whose
-recorder had to be killed is repaired (outcome["bag_repaired"]). Node logs: DIR/logs/<bag>/.
+recorder had to be killed is repaired (outcome["bag_repaired"]). outcome["bag_starts_at_first_step"]:
+the bag's first /clock is sim_node's first (one clock period after t = 0), i.e. nothing published
+before the recorder matched was missed (a warning is printed otherwise). Node logs: DIR/logs/<bag>/.
+
+Bag size: /scan (40 Hz, 1081 noisy float32 ranges: zstd barely shrinks them) is not recorded
+unless --scan: the datasets use the maps, and with /scan a bag is about 13.7 MB per sim minute
+(a 3-up-3-down world's 217 s episode: 49.4 MB) against about 7.6 MB without (27.6 MB), which keeps
+an up-and-down episode of 5 + 5 steps (about 230-300 s) under the issue's 50 MB. Maps at 1 Hz are
+about 9.5 MB of the 27.6 (640 KB each raw, 15x smaller in zstd chunks).
 
 --via inproc is the fast alternative (about 3-4x quicker on a loaded 2-core machine): the same
 cores in this process (gail_footstep.bags.inproc_record), the same simulator topics, types, rates
@@ -41,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--worlds", nargs="+", metavar="NAME", help="only these worlds")
     parser.add_argument("--via", default="ros", choices=["ros", "inproc"], help="through the ROS graph (default) or in this process (faster)")
     parser.add_argument("--map-rate", type=float, default=1.0, help="elevation maps per second of sim time")
-    parser.add_argument("--no-scan", action="store_true", help="do not record /scan")
+    parser.add_argument("--scan", action="store_true", help="also record /scan (see the module docstring for the size)")
     parser.add_argument("--max-sim-time", type=float, default=240.0, help="sim-time limit per episode [s]")
 
 
@@ -57,10 +67,30 @@ def bag_message_counts(bag: Path) -> dict[str, int]:
         return {t: int(info.msgcount) for t, info in r.topics.items()}
 
 
+def first_clock_s(bag: Path, n: int = 50) -> float | None:
+    """The earliest /clock stamp among the bag's first `n` /clock messages [s] (None: no /clock or no
+    .mcap file); reads only the first chunk(s)."""
+    from mcap.reader import make_reader
+
+    from gail_footstep.bags.recorder import TYPESTORE
+
+    files = sorted(bag.glob("*.mcap"))
+    if not files:
+        return None
+    stamps = []
+    with open(files[0], "rb") as f:
+        for _schema, _channel, message in make_reader(f).iter_messages(topics=["/clock"]):
+            c = TYPESTORE.deserialize_cdr(message.data, "rosgraph_msgs/msg/Clock").clock
+            stamps.append(c.sec + 1e-9 * c.nanosec)
+            if len(stamps) >= n:
+                break
+    return min(stamps) if stamps else None
+
+
 def _inproc_runner(args: argparse.Namespace, suite):
     from gail_footstep.bags.inproc_record import RecordConfig, record_episode
 
-    config = RecordConfig(map_rate_hz=args.map_rate, record_scan=not args.no_scan, max_sim_time_s=args.max_sim_time)
+    config = RecordConfig(map_rate_hz=args.map_rate, record_scan=args.scan, max_sim_time_s=args.max_sim_time)
 
     def run_one(name: str, episode: int, seed: int, bag: Path) -> dict:
         meta = {"suite": str(args.suite), "world": name, "episode": episode}
@@ -73,19 +103,21 @@ def _inproc_runner(args: argparse.Namespace, suite):
 def _ros_runner(args: argparse.Namespace, out: Path, log):
     from gail_footstep.bags.repair import repair_bag
     from gail_footstep.evaluation.ros_runner import GraphFailure, RosEpisodeConfig, demo_recorder, run_episode_ros
-    from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS
+    from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS, RecorderNodeConfig
+    from sim_bridge.physics.simulator import SimConfig
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    topics = [t for t in DEFAULT_TOPICS if not (args.no_scan and t == "/scan")]
+    topics = [t for t in DEFAULT_TOPICS if args.scan or t != "/scan"]
     suite_path = os.path.abspath(args.suite) if os.path.exists(args.suite) else str(args.suite)
+    first_clock = 1.0 / SimConfig.clock_rate_hz  # sim_node's first /clock: after one clock period
 
     def run_one(name: str, episode: int, seed: int, bag: Path) -> dict:
         logs = out / "logs" / bag.relative_to(out)
         logs.mkdir(parents=True, exist_ok=True)
         config = RosEpisodeConfig(
             max_sim_time_s=args.max_sim_time,
-            sim_params={"seed": seed},
+            sim_params={"seed": seed, "start_gate_topic": RecorderNodeConfig.ready_topic},
             mapper_params={"publish_rate_hz": args.map_rate},
             log_dir=str(logs),
         )
@@ -97,6 +129,14 @@ def _ros_runner(args: argparse.Namespace, out: Path, log):
         if bag.exists() and not (bag / "metadata.yaml").exists():  # the recorder was killed: repair
             repair_bag(bag)
             record["bag_repaired"] = True
+        if bag.exists():
+            # sim_node's first /clock is one clock period after t = 0: a bag that starts there holds
+            # everything sim_node published (see demo_recorder: subscribed before sim_node started).
+            t0 = first_clock_s(bag)
+            record["bag_first_clock_s"] = t0
+            record["bag_starts_at_first_step"] = t0 is not None and abs(t0 - first_clock) < 1e-6
+            if not record["bag_starts_at_first_step"]:
+                log(f"[record] WARNING {bag}: the bag's first /clock is {t0} s, not {first_clock} s: early messages missed")
         return record
 
     return run_one

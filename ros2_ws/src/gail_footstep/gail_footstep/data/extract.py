@@ -6,7 +6,10 @@ Touchdown rule: foot `leg` touches down at contact sample i when its normal forc
 /contact_forces/<LEG>) goes from "zero" to "non-zero": f[i-1] < contact_threshold_n <= f[i]
 (threshold = the swing controller's ControllerConfig.contact_threshold_n, 2 N; PyBullet reports
 exactly 0 N in swing), and the foot was off contact for at least min_swing_s (0.25 s) before i (the lift-off is the
-first sample of that below-threshold run; shorter dips are contact chatter, not steps).
+first sample of that below-threshold run; shorter dips are contact chatter, not steps), and the foot
+moved at least min_step_m (0.02 m) between lift-off and touchdown (a stance foot unloaded while the
+crawl shifts its weight away before the swing drops below the threshold for 0.3 s and reloads
+where it stood, 2-5 mm in the recorded episodes; real steps move 0.1-0.38 m).
 The foothold is the foot-sphere centre at the touchdown stamp, in odom:
     p_odom_foot = p_odom_base + R_odom_base @ fk_all(q)[leg]
 with q (/joint_states) and the base pose (/odom) the latest samples at or before that stamp.
@@ -56,6 +59,9 @@ class ExtractConfig:
     """A touchdown needs at least this long off contact before it [s]. The swing controller's swings
     last >= SwingConfig.min_duration_s (0.45 s) and an early contact counts after 75 % of it; shorter
     off-contact runs seen in recorded episodes (0.01-0.15 s) are chatter and slips in stance."""
+    min_step_m: float = 0.02
+    """A touchdown needs the foot-sphere centre to have moved at least this far (3-D, odom) since its
+    lift-off [m]; 0 = no displacement check."""
     period_s: float = 0.1
     """Joint mode: sampling period of states and of the action's horizon [s]."""
     history: int = 4
@@ -66,6 +72,8 @@ class ExtractConfig:
             raise ValueError(f"contact_threshold_n: must be > 0, got {self.contact_threshold_n}")
         if not self.min_swing_s >= 0.0:
             raise ValueError(f"min_swing_s: must be >= 0, got {self.min_swing_s}")
+        if not self.min_step_m >= 0.0:
+            raise ValueError(f"min_step_m: must be >= 0, got {self.min_step_m}")
         if not self.period_s > 0.0:
             raise ValueError(f"period_s: must be > 0, got {self.period_s}")
         if not (isinstance(self.history, int) and self.history >= 1):
@@ -77,10 +85,11 @@ def _at_or_before(t_samples: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.searchsorted(t_samples, np.asarray(t, dtype=float) + _EPS_S, side="right") - 1
 
 
-def touchdowns(t: np.ndarray, f: np.ndarray, config: ExtractConfig) -> np.ndarray:
-    """Stamps of one leg's touchdowns (the zero -> non-zero rule with the min_swing_s debounce)."""
+def swings(t: np.ndarray, f: np.ndarray, config: ExtractConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(lift-off stamps, touchdown stamps) of one leg's off-contact runs that pass the zero -> non-zero
+    rule with the min_swing_s debounce (no displacement check: that needs the poses)."""
     on = np.asarray(f, dtype=float) >= config.contact_threshold_n
-    out = []
+    out_lift, out_td = [], []
     liftoff = None
     for i in range(1, len(on)):
         if not on[i] and on[i - 1]:
@@ -89,9 +98,15 @@ def touchdowns(t: np.ndarray, f: np.ndarray, config: ExtractConfig) -> np.ndarra
             if liftoff is None:  # the stream began off contact: lift-off time unknown, take the start
                 liftoff = t[0]
             if t[i] - liftoff >= config.min_swing_s - _EPS_S:
-                out.append(t[i])
+                out_lift.append(liftoff)
+                out_td.append(t[i])
             liftoff = None
-    return np.asarray(out, dtype=float)
+    return np.asarray(out_lift, dtype=float), np.asarray(out_td, dtype=float)
+
+
+def touchdowns(t: np.ndarray, f: np.ndarray, config: ExtractConfig) -> np.ndarray:
+    """Stamps of one leg's touchdowns by the contact rule alone (see swings())."""
+    return swings(t, f, config)[1]
 
 
 def feet_odom(bag: BagStreams, t: np.ndarray, model: RobotModel = ANYMAL_B) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -110,11 +125,16 @@ def feet_odom(bag: BagStreams, t: np.ndarray, model: RobotModel = ANYMAL_B) -> t
 def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
     """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the rules above."""
     events = []
-    t0 = min(bag.t_joints[0], bag.t_odom[0])
+    t0 = max(bag.t_joints[0], bag.t_odom[0])
     for leg in range(4):
-        for t in touchdowns(bag.t_contact[leg], bag.f_contact[leg], config):
-            if t + _EPS_S >= t0:  # a foothold needs a joint state and a pose at or before it
-                events.append((t, leg))
+        t_lift, t_td = swings(bag.t_contact[leg], bag.f_contact[leg], config)
+        keep = t_td + _EPS_S >= t0  # a foothold needs a joint state and a pose at or before it
+        t_lift, t_td = np.maximum(t_lift[keep], t0), t_td[keep]
+        if config.min_step_m > 0.0 and len(t_td):
+            p_lift, _, _ = feet_odom(bag, t_lift, model)
+            p_td, _, _ = feet_odom(bag, t_td, model)
+            t_td = t_td[np.linalg.norm(p_td[:, leg] - p_lift[:, leg], axis=1) >= config.min_step_m]
+        events += [(t, leg) for t in t_td]
     events.sort()
     if not events:
         return 0, np.zeros(0), np.zeros((0, 4, 3))

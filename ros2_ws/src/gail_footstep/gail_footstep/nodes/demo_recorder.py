@@ -9,11 +9,14 @@ one (the first /clock of the first physics step). Other topics are subscribed as
 the graph (polled every 0.2 s; their first messages can be missed). A topic whose publishers use
 another type than its known one is logged as an error (no match, nothing recorded). Reliable QoS
 and a deep queue: with the simulator as fast as it goes every message published on a recorded
-topic lands in the bag. The bag is closed cleanly on SIGINT and SIGTERM; a SIGKILL loses at most one flush
+topic lands in the bag. A publisher matching late (discovery under load took seconds here) would
+still miss its first messages, so once every recorded topic has a matched publisher the recorder
+says so on ready_topic (latched); sim_node with start_gate_topic:=/recorder_ready does not step
+before that (`gail-footstep record` runs it so): the bag then starts at the first physics step. The bag is closed cleanly on SIGINT and SIGTERM; a SIGKILL loses at most one flush
 period (bags/recorder.py), and `gail-footstep bag repair DIR` makes such a bag readable.
 
 Parameters: out (bag directory, must not exist), topics (list), suite, world, seed (stored in the
-bag's metadata and sidecar), storage ('mcap' | 'sqlite3'), flush_period_s, compression ('zstd' | 'none').
+bag's metadata and sidecar), ready_topic, storage ('mcap' | 'sqlite3'), flush_period_s, compression ('zstd' | 'none').
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from dataclasses import dataclass
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from gail_footstep.bags.recorder import BagRecorder, RecorderConfig
 from sim_bridge.params import declare_config
@@ -81,6 +85,9 @@ class RecorderNodeConfig:
     """World name of the episode (stored likewise)."""
     seed: int = 0
     """Seed of the episode (stored likewise)."""
+    ready_topic: str = "/recorder_ready"
+    """Latched std_msgs/String published once every recorded topic has a matched publisher; sim_node
+    with start_gate_topic set to it starts stepping only then ("" = do not announce)."""
 
     def __post_init__(self) -> None:
         if not self.out:
@@ -101,6 +108,11 @@ class DemoRecorder(Node):
         self._subs = {}
         self._qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         self._type_errors: set[str] = set()
+        self._ready_pub = None
+        if node_config.ready_topic:
+            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+            self._ready_pub = self.create_publisher(String, node_config.ready_topic, latched)
+        self._ready_sent = False
         for topic in self._wanted:
             if topic in KNOWN_TYPES:
                 self._subscribe(topic, KNOWN_TYPES[topic])
@@ -122,6 +134,17 @@ class DemoRecorder(Node):
                     self.get_logger().error(f"{topic}: published as {types}, recorded as {known!r}: not recorded")
                 continue
             self._subscribe(topic, types[0])
+        self._announce_ready()
+
+    def _announce_ready(self) -> None:
+        """Once every topic has a matched publisher (a DDS match, not just discovery), say so."""
+        if self._ready_pub is None or self._ready_sent:
+            return
+        subs = [self._subs.get(t) for t in self._wanted]
+        if all(sub is not None and sub.get_publisher_count() >= 1 for sub in subs):
+            self._ready_sent = True
+            self._ready_pub.publish(String(data=f"ready: {len(subs)} topics matched"))
+            self.get_logger().info(f"every recorded topic has a publisher: announced on {self._ready_pub.topic_name}")
 
     def _subscribe(self, topic: str, type_name: str) -> None:
         try:

@@ -8,16 +8,19 @@ Publishes (stamps are sim time; /clock never goes backwards, also not across /re
   /scan                      sensor_msgs/LaserScan      scan_rate_hz (40 Hz), frame laser
   /sim_status                std_msgs/String            on events ("ready ...", "reset ...", "fell: ...");
                                                         transient local, so late joiners get the last
-Subscribes /joint_commands (sensor_msgs/JointState position targets by joint name, any subset).
+Subscribes /joint_commands (sensor_msgs/JointState position targets by joint name, any subset);
+           start_gate_topic when set (std_msgs/String, transient local): the first step waits for it.
 Service /reset (std_srvs/Trigger): back to the world's start pose in the nominal stance.
 Parameters: every field of SimConfig and SimNodeConfig, under the same name and default.
 
 The physics runs in the main thread on wall time (paced to real_time_factor); ROS callbacks run in
 an executor thread and hand their data over by reference (a new command array, a reset request
 that the physics thread carries out between two chunks). The node's own clock is wall time (it is
-the sim-time source); everything it stamps is sim time. Nothing waits for the other nodes: at
-real_time_factor 0 (or any factor they cannot keep up with) closed loops see their commands late in
-sim time, so closed-loop runs should use a factor the graph keeps up with.
+the sim-time source); everything it stamps is sim time. Without lockstep nothing waits for the
+other nodes: at real_time_factor 0 (or any factor they cannot keep up with) closed loops see their
+commands late in sim time, so closed-loop runs should use a factor the graph keeps up with or
+lockstep. With start_gate_topic the first step waits for a recorder's "ready" (its publishers are
+created before that, so the recorder can match them first).
 """
 
 from __future__ import annotations
@@ -81,6 +84,11 @@ class SimNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_status = self.create_publisher(String, "/sim_status", latched)
         self.create_subscription(JointState, "/joint_commands", self._on_command, 10)
+        self.start_gate = threading.Event()
+        if self.node_config.start_gate_topic:
+            self.create_subscription(String, self.node_config.start_gate_topic, self._on_start_gate, latched)
+        else:
+            self.start_gate.set()
         self.create_service(Trigger, "/reset", self._on_reset)
 
         self.msg_clock = Clock()
@@ -111,6 +119,22 @@ class SimNode(Node):
             self._commanded = q
             self._command_stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             self._command_arrived.notify()
+
+    def _on_start_gate(self, msg: String) -> None:
+        if not self.start_gate.is_set():
+            self.get_logger().info(f"{self.node_config.start_gate_topic}: '{msg.data[:200]}'; starting")
+            self.start_gate.set()
+
+    def wait_at_start_gate(self) -> None:
+        """Before the first step: wait for the start gate message (SimNodeConfig.start_gate_topic)."""
+        nc = self.node_config
+        deadline = time.monotonic() + nc.start_gate_timeout_s
+        while not self.start_gate.wait(timeout=0.05):
+            if not rclpy.ok():  # shut down (SIGINT/SIGTERM) while waiting
+                return
+            if time.monotonic() > deadline:
+                self.get_logger().warning(f"start gate: nothing on {nc.start_gate_topic} within {nc.start_gate_timeout_s} s; starting anyway")
+                return
 
     def _on_reset(self, request, response):
         # The physics thread does the reset between two chunks; this callback waits for it.
@@ -215,6 +239,7 @@ def main(args=None):
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         threading.Thread(target=_spin_quietly, args=(executor,), daemon=True).start()
+        node.wait_at_start_gate()
         while rclpy.ok():
             try:
                 wait = node.run_chunk()

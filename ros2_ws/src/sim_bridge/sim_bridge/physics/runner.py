@@ -36,8 +36,17 @@ class SimNodeConfig:
     lockstep_timeout_s: float = 2.0
     """Wall seconds to wait for the controller in lockstep before stepping on anyway (with the last
     command held, and a warning), so a dead controller cannot hang the simulator [s]."""
+    start_gate_topic: str = ""
+    """If set, the first physics step waits for a message on this topic (std_msgs/String, reliable,
+    transient local): a bag recorder announces there that it has matched the publishers of every
+    topic it records (demo_recorder's ready_topic), so the bag holds the simulation from its first
+    step. "" = start at once."""
+    start_gate_timeout_s: float = 30.0
+    """Wall seconds to wait at the start gate before starting anyway (with a warning) [s]."""
 
     def __post_init__(self) -> None:
+        if not (self.start_gate_timeout_s > 0.0):
+            raise ValueError(f"start_gate_timeout_s: must be > 0, got {self.start_gate_timeout_s}")
         if not (self.real_time_factor >= 0.0):
             raise ValueError(f"real_time_factor: must be >= 0 (0 = as fast as possible), got {self.real_time_factor}")
         if not (self.lockstep_timeout_s > 0.0):

@@ -1,0 +1,131 @@
+"""System test: `gail-footstep record` (default --via ros) records one short expert episode through
+the ROS graph (sim_node in lockstep, elevation_mapping_node, swing_controller_node,
+expert_planner_node, demo_recorder as processes), and `gail-footstep dataset` turns it into pairs.
+
+A 2-step up world, capped at 24 s of sim time after the controller is ready (a few sets of steps;
+the episode does not traverse, so it is marked failed and the dataset needs --include-failed).
+Checks (with --scan): the manifest; every default topic of demo_recorder in the bag; the bag starts at the first physics step and
+the simulator's streams are gapless (sim_node stamps every output on a fixed schedule, so a count
+equal to last stamp / period means nothing it published was lost); every touchdown and completed
+set the controller reported on /gait_status is in the bag; one /footstep_plan per set started (or
+refused); the number of footstep pairs = the sets whose four touchdowns /gait_status reported - 1
+(= completed sets - 1, or completed sets when the episode ended between a set's last touchdown
+and its completion).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from gail_footstep.cli import main as cli_main
+from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS
+
+pytestmark = pytest.mark.system
+TS = get_typestore(Stores.ROS2_JAZZY)
+SUITE = """\
+suite: up2
+description: one 2-step up-only world for the record system test
+worlds:
+  - name: up2
+    width: 1.5
+    seed: 0
+    segments:
+      - flat: 1.6
+      - stairs: {steps: 2, rise: 0.12, tread: 0.3}
+      - flat: 1.0
+    start: {x: 1.0, y: 0.0, yaw: 0.0}
+"""
+SEED = 7
+WALL_BOUND_S = 120.0
+PERIODS_NS = {"/clock": 5_000_000, "/joint_states": 10_000_000, "/odom": 10_000_000, "/scan": 25_000_000,
+              **{f"/contact_forces/{leg}": 10_000_000 for leg in ("LF", "RF", "LH", "RH")}}
+
+
+def read_all(bag):
+    """topic -> list of (bag time ns, decoded message)."""
+    out: dict[str, list] = {}
+    with Reader(bag) as r:
+        for c, t, raw in r.messages():
+            out.setdefault(c.topic, []).append((t, TS.deserialize_cdr(raw, c.msgtype)))
+    return out
+
+
+def _stamp_ns(topic, msg) -> int:
+    s = msg.clock if topic == "/clock" else msg.header.stamp
+    return s.sec * 1_000_000_000 + s.nanosec
+
+
+def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
+    suite = tmp_path / "up2.yaml"
+    suite.write_text(SUITE)
+    out = tmp_path / "demos"
+    wall0 = time.perf_counter()
+    assert cli_main(["record", "--suite", str(suite), "--out", str(out), "--seed", str(SEED), "--max-sim-time", "24", "--scan"]) == 0
+    wall_record = time.perf_counter() - wall0
+
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["via"] == "ros" and manifest["suite"] == str(suite) and manifest["map_rate_hz"] == 1.0
+    [ep] = manifest["episodes"]
+    assert (ep["world"], ep["episode"], ep["seed"], ep["bag"]) == ("up2", 0, SEED, f"up2/ep000_seed{SEED}")
+    outcome = ep["outcome"]
+    assert "error" not in outcome, outcome
+    assert ep["ok"] is False and outcome["traversed"] is False and outcome["fell"] is False  # capped, not fallen
+    assert 23.9 <= outcome["sim_time_s"] <= 30.0  # the graph stops a little after the cap (wall-time polling)
+    # The recorder matched every publisher before sim_node's first step (the start gate).
+    assert outcome["bag_first_clock_s"] == 0.005 and outcome["bag_starts_at_first_step"] is True
+    bag = out / ep["bag"]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"] == {"suite": str(suite), "world": "up2", "seed": str(SEED)}
+    assert ep["bytes"] == sum(f.stat().st_size for f in bag.rglob("*") if f.is_file())
+
+    msgs = read_all(bag)
+    counts = {t: len(v) for t, v in msgs.items()}
+    assert ep["message_counts"] == counts
+    assert set(DEFAULT_TOPICS) <= set(counts) and all(counts[t] > 0 for t in DEFAULT_TOPICS), counts
+
+    # The simulator's streams: from the first physics step on, gapless, up to the end of /clock.
+    last_clock = _stamp_ns("/clock", msgs["/clock"][-1][1])
+    for topic, period in PERIODS_NS.items():
+        t = np.array([_stamp_ns(topic, m) for _, m in msgs[topic]])
+        assert t[0] == period, (topic, t[0])  # the first one sim_node published
+        assert np.all(np.diff(t) == period), (topic, np.unique(np.diff(t))[:10])
+        assert last_clock - t[-1] < period, (topic, t[-1], last_clock)
+
+    # /gait_status: every touchdown and set completion the controller counted is in the bag.
+    status = [json.loads(m.data) for _, m in msgs["/gait_status"]]
+    events = [e for s in status for e in s["events"]]
+    last = status[-1]
+    assert sum(e["event"] == "touchdown" for e in events) == last["touchdowns"] >= 8
+    assert sum(e["event"] == "set_complete" for e in events) == last["completed_sets"] >= 3
+    # /footstep_plan: one per set the controller started or refused (+1 if one was in flight at the end).
+    sets_seen = last["set_index"] + 1 + last["plans_refused"]
+    assert counts["/footstep_plan"] - sets_seen in (0, 1), (counts["/footstep_plan"], last)
+    # /elevation_map at 1 Hz of scan time (the mapper's publish_rate_hz set by record).
+    t_map = np.array([_stamp_ns("/elevation_map", m) for _, m in msgs["/elevation_map"]]) * 1e-9
+    assert np.all(np.diff(t_map) >= 1.0 - 1e-6) and abs(len(t_map) - last_clock * 1e-9) <= 2.0
+    assert msgs["/elevation_map"][0][1].height == 200 and msgs["/elevation_map"][0][1].width == 200
+
+    npz = tmp_path / "demos.npz"
+    assert cli_main(["dataset", "--bags", str(out), "--out", str(npz), "--include-failed", "--no-cache"]) == 0
+    with np.load(npz) as d:
+        n_pairs = len(d["action"])
+        assert d["feet"].shape == (n_pairs, 8) and d["map_elevation"].shape[1:] == (200, 200)
+    # A set's last touchdown comes before the controller's set_complete (after its settle phase): the
+    # graph may stop in between, so the bag can hold one more contact-complete set than completed_sets.
+    touched = {}
+    for e in events:
+        if e["event"] == "touchdown":
+            touched.setdefault(e["set"], set()).add(e["leg"])
+    sets_touched = sum(legs == {"LF", "RF", "LH", "RH"} for legs in touched.values())
+    assert sets_touched in (last["completed_sets"], last["completed_sets"] + 1), (touched, last)
+    assert n_pairs == sets_touched - 1, (n_pairs, sets_touched, last["completed_sets"])
+    print(f"record {wall_record:.1f} s wall for {outcome['sim_time_s']} s of sim (from ready), {ep['bytes'] / 1e6:.2f} MB; "
+          f"{n_pairs} pairs, counts {counts}")
+    assert time.perf_counter() - wall0 < WALL_BOUND_S
