@@ -8,8 +8,9 @@ serialised by rosbags' ROS2_JAZZY typestore on the graph's topics and types:
   /elevation_map                                      map_rate_hz (default 1 Hz: a footstep decision
                                                       needs one map per set of steps, about 1 s)
 Bag timestamps and header stamps are sim time. Not recorded here: /footstep_plan, /gait_status
-(the dataset does not need them). This is the stand-in for recording through the ROS graph until
-swing_controller_node and expert_planner_node exist; the bags have the same topics and types.
+(the dataset does not need them). This is `gail-footstep record --via inproc`, the fast alternative
+to recording through the ROS graph (--via ros, the default); the simulator topics and types are the
+same.
 """
 
 from __future__ import annotations

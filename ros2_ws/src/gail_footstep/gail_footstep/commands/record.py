@@ -29,9 +29,10 @@ unless --scan: the datasets use the maps, and with /scan a bag is about 13.7 MB 
 an up-and-down episode of 5 + 5 steps (about 230-300 s) under the issue's 50 MB. Maps at 1 Hz are
 about 9.5 MB of the 27.6 (640 KB each raw, 15x smaller in zstd chunks).
 
---via inproc is the fast alternative (about 3-4x quicker on a loaded 2-core machine): the same
-cores in this process (gail_footstep.bags.inproc_record), the same simulator topics, types, rates
-and manifest; it has no /footstep_plan and /gait_status (no nodes publish them).
+--via inproc is the fast alternative (about 2x quicker: 0.63 wall s per sim s against 1.0-1.3
+through the graph on this loaded 2-core machine): the same cores in this process
+(gail_footstep.bags.inproc_record), the same simulator topics, types, rates and manifest; it has no
+/footstep_plan and /gait_status (no nodes publish them).
 """
 
 from __future__ import annotations
