@@ -3,17 +3,17 @@
 Subscriptions are raw (rclpy `raw=True`): the recorded bytes are exactly the CDR that was published
 (shared/reference/ros2_wheels.md: re-serialising with rclpy can add padding that rosbags rejects).
 Topics of known type (KNOWN_TYPES: the default list) are subscribed when the node starts, before
-any publisher exists: a publisher created later (sim_node, started after the recorder is in the
-graph) matches the recorder's reader as it is created, so the bag holds its messages from the first
-one (the first /clock of the first physics step). Other topics are subscribed as they appear in
-the graph (polled every 0.2 s; their first messages can be missed). A topic whose publishers use
-another type than its known one is logged as an error (no match, nothing recorded). Reliable QoS
-and a deep queue: with the simulator as fast as it goes every message published on a recorded
-topic lands in the bag. A publisher matching late (discovery under load took seconds here) would
-still miss its first messages, so once every recorded topic has a matched publisher the recorder
-says so on ready_topic (latched); sim_node with start_gate_topic:=/recorder_ready does not step
-before that (`gail-footstep record` runs it so): the bag then starts at the first physics step. The bag is closed cleanly on SIGINT and SIGTERM; a SIGKILL loses at most one flush
-period (bags/recorder.py), and `gail-footstep bag repair DIR` makes such a bag readable.
+any publisher exists; other topics as they appear in the graph (polled every 0.2 s; their first
+messages can be missed). A topic whose publishers use another type than its known one is logged as
+an error (no match, nothing recorded). Subscribing early is not enough on its own: a publisher
+created later can take seconds to match under load (bags started 1.4-5.5 s late here), so once
+every recorded topic has a matched publisher the recorder says so on ready_topic (latched), and
+sim_node with start_gate_topic:=/recorder_ready does not step before that (`gail-footstep record`
+runs it so): the bag then starts at the first physics step. Reliable QoS and a deep queue: with
+the simulator as fast as it goes every message published on a recorded topic lands in the bag.
+SIGINT and SIGTERM close the bag cleanly after writing what was already received (drain()); a
+SIGKILL loses at most one flush period (bags/recorder.py), and `gail-footstep bag repair DIR`
+makes such a bag readable.
 
 Parameters: out (bag directory, must not exist), topics (list), suite, world, seed (stored in the
 bag's metadata and sidecar), ready_topic, storage ('mcap' | 'sqlite3'), flush_period_s, compression ('zstd' | 'none').
@@ -23,11 +23,14 @@ from __future__ import annotations
 
 import importlib
 import signal
+import threading
+import time
 from dataclasses import dataclass
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
@@ -169,6 +172,9 @@ class DemoRecorder(Node):
     def _on_message(self, topic: str, data: bytes) -> None:
         self._recorder.write(topic, self.get_clock().now().nanoseconds, data)
 
+    def messages_written(self) -> int:
+        return sum(self._recorder.counts.values()) if self._recorder is not None else 0
+
     def close(self) -> None:
         if self._recorder is not None:
             self._recorder.close()
@@ -176,21 +182,44 @@ class DemoRecorder(Node):
             self.get_logger().info(f"closed {self._out}: {total} messages {self._recorder.counts}")
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+DRAIN_S = 3.0
+"""After SIGINT/SIGTERM, keep writing what is already queued for at most this long [s wall] (until
+0.3 s pass without a message): under load the reader queue holds samples DDS has acknowledged but
+the callbacks have not written yet. NodeProcess.stop() waits 5 s before SIGKILL."""
+
+
+def drain(node: DemoRecorder, executor, max_s: float = DRAIN_S) -> None:
+    """Run the callbacks of messages already received, then return."""
+    t_end = time.monotonic() + max_s
+    idle_since = time.monotonic()
+    while time.monotonic() < t_end:
+        before = node.messages_written()
+        executor.spin_once(timeout_sec=0.05)
+        if node.messages_written() > before:
+            idle_since = time.monotonic()
+        elif time.monotonic() - idle_since > 0.3:
+            return
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
+    # Our own SIGINT/SIGTERM handling: rclpy's would shut the context down at once, dropping the
+    # messages still queued; here the signal only ends the spin loop, then drain() writes the queue.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.set())
     node = DemoRecorder()
-    # SIGTERM closes the bag like SIGINT does (rclpy handles SIGINT itself).
-    signal.signal(signal.SIGTERM, _interrupt)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        drain(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         node.close()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
 
