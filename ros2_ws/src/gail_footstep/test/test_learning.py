@@ -176,8 +176,10 @@ def test_fast_env_expert_step_is_feasible_and_a_riser_step_is_not(fast_env):
 
 def test_fast_env_controller_rules_keep_a_riser_target_like_physics():
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+    from gail_footstep.learning.envs.feasibility import FeasibilityConfig
 
-    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False))
+    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False,
+                                        feasibility=FeasibilityConfig(controller_rules=True)))
     env.reset(seed=0)
     feet0 = env.feet.copy()
     bad = env.expert_action()

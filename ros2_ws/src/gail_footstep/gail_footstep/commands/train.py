@@ -26,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-steps", type=int, default=None, help="sets of steps per GAIL rollout")
     parser.add_argument("--bc-epochs", type=int, default=None, help="BC epochs (alone or as warm start)")
     parser.add_argument("--no-bc-warm-start", action="store_true", help="GAIL from a fresh generator")
+    parser.add_argument("--init-log-std", type=float, default=None,
+                        help="initial policy log std, normalised action units (default: TrainConfig's)")
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
     parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
     parser.add_argument("--no-tensorboard", action="store_true")
@@ -77,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = replace(cfg, num_steps=args.num_steps)
     if args.bc_epochs is not None:
         cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
+    if args.init_log_std is not None:
+        cfg = replace(cfg, init_log_std=args.init_log_std)
     if args.no_bc_warm_start:
         cfg = replace(cfg, bc_warm_start=False)
     env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view)) if args.algo == "gail" else None

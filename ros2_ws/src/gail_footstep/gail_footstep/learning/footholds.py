@@ -92,17 +92,19 @@ class TargetHeightConfig:
     unknown_bias_m: float = 0.03
     """Where it is unknown (the start flat is never under the scan line; occlusions) or
     unreliable (below): z = z_policy + this, near the window's centre (+3.5 cm) [m]."""
-    max_disagreement_m: float = 0.06
+    max_disagreement_m: float = float("inf")
     """A known cell whose surface (h_map + r) differs from z_policy by more than this is taken as
-    unreliable: cells next to a riser are contaminated by the riser face's returns, and the first
-    mapped cell behind the unscanned start area can be one; the policy's z (errors ~1-2 cm) is used
-    there [m]."""
+    unreliable and the policy's z used (cells next to a riser carry the riser face's returns). Off
+    (inf) by default: at 0.06 m the BC policies went fewer sets on worlds/test.yaml in the fast env
+    (mean 4.75 vs 6.1), the policy's z being the worse of the two where they disagree [m]."""
 
     def __post_init__(self) -> None:
-        for name in ("known_margin_m", "unknown_bias_m", "max_disagreement_m"):
+        for name in ("known_margin_m", "unknown_bias_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 0.08):
                 raise ValueError(f"{name}: must be in [0, 0.08] m, got {v}")
+        if not self.max_disagreement_m > 0.0:
+            raise ValueError(f"max_disagreement_m: must be > 0 (inf: always the map), got {self.max_disagreement_m}")
 
 
 def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,

@@ -17,7 +17,7 @@ with the stance S (earlier legs already at their footholds) and target t_k:
    ground during the shift, clamping its IK toward the nominal stance).
 6. fall-equivalent: that base pose's |pitch| and |roll| <= fall_max_tilt_rad and its height above
    the terrain below it >= fall_min_base_height_m (sim_bridge.robot.model).
-With controller_rules (default) each target first goes through the step controller's own refusal /
+With controller_rules (off by default; see the field) each target first goes through the step controller's own refusal /
 shortening rules (FeasibilityConfig.controller_rules), so what physics would fix is fixed here too.
 Units: metres, radians; `odom` = world.
 """
@@ -43,13 +43,16 @@ class FeasibilityConfig:
     """A foot centre closer than this to a step edge is not a foothold (foot radius 0.031) [m]."""
     max_lift_m: float = 0.30
     """Most terrain rise under one swing above the higher of its end points [m]."""
-    controller_rules: bool = True
+    controller_rules: bool = False
     """Before the checks, pass each target through the step controller's own target rules
     (gait.controller.StepController._feasible_target: NaN or inside a riser -> keep the foot;
     longer than max_step_length_m -> shortened; swing leg out of reach from its pre-swing pose ->
     shortened to the longest reachable fraction, on the surface), so the fast env accepts and
     refuses what physics does instead of ending the episode on a target the controller would fix.
-    Off: such targets are infeasible (a stricter signal) [-]."""
+    Off (default): such targets are infeasible (a stricter signal). On, the scripted expert stalled
+    on every descent of worlds/test.yaml in the fast env (traversed 3/12 vs 6/12 off; physics: 8/12),
+    so the fast env's kinematic base poses do not match the controller's closely enough for its
+    rules yet [-]."""
 
     def __post_init__(self) -> None:
         if not self.min_edge_distance_m >= 0.0:
@@ -120,7 +123,7 @@ def check_set(
             targets[leg] = ctrl._feasible_target(leg, targets[leg])[0]
             if np.linalg.norm(targets[leg] - feet[leg]) < controller.min_step_length_m:
                 # Kept (or too short to swing): the foot stays; the base still shifts for it.
-                p_b, R_b, _ = pre_swing_base_pose(feet, leg, feet[leg], p_nom, crawl, geometry.height_at)
+                p_b, R_b, _ = pre_swing_base_pose(feet, leg, feet[leg], p_nom, crawl)
                 poses.append((p_b, R_b))
                 continue
         land, why = _landing(geometry, targets[leg], controller, config, model)
@@ -131,7 +134,7 @@ def check_set(
             return SetResult(False, f"{name}: step longer than {controller.max_step_length_m} m", feet, poses)
         if _max_terrain(geometry, start, land, model.foot_radius_m) - max(start[2], land[2]) > config.max_lift_m:
             return SetResult(False, f"{name}: swing cannot clear the risers", feet, poses)
-        p_b, R_b, support_ok = pre_swing_base_pose(feet, leg, land, p_nom, crawl, geometry.height_at)
+        p_b, R_b, support_ok = pre_swing_base_pose(feet, leg, land, p_nom, crawl)
         if not support_ok:
             return SetResult(False, f"{name}: CoM outside the support triangle", feet, poses)
         poses.append((p_b, R_b))

@@ -45,8 +45,10 @@ class TrainConfig:
     """Transitions (sets of steps) per rollout [-]."""
     bc_warm_start: bool = True
     """GAIL only: start the generator from BC on the same pairs."""
-    init_log_std: float = -1.0
-    """Initial log std of the policy (normalised action units) [-]."""
+    init_log_std: float = -2.5
+    """Initial log std of the policy (normalised action units) [-]. exp(-2.5) = 0.08 std_a, about
+    1 cm in x: at exp(-1) = 0.37 (~4 cm) most sampled sets failed the 4 cm edge / 1 cm riser
+    checks at once, so GAIL saw ~2-set episodes and drifted away from the BC warm start."""
     hidden: int = 128
     """Width of the MLP layers [-]."""
     holdout_fraction: float = 0.15
