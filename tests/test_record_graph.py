@@ -96,7 +96,8 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
         t = np.array([_stamp_ns(topic, m) for _, m in msgs[topic]])
         assert t[0] == period, (topic, t[0])  # the first one sim_node published
         assert np.all(np.diff(t) == period), (topic, np.unique(np.diff(t))[:10])
-        assert last_clock - t[-1] < period, (topic, t[-1], last_clock)
+        # sim_node publishes /clock first in a chunk: stopped right after it, the chunk's other outputs are unsent.
+        assert last_clock - t[-1] <= period, (topic, t[-1], last_clock)
 
     # /gait_status: every touchdown and set completion the controller counted is in the bag.
     status = [json.loads(m.data) for _, m in msgs["/gait_status"]]
