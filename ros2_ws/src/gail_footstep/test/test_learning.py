@@ -120,11 +120,18 @@ def test_map_edges_and_edge_avoid_hand_values():
     # beats forward 8 cm); 1.00, 0.5 and 1.37 (7 cm) are left alone; z is never changed.
     assert np.allclose(out[:, 0], [1.24, 1.00, 0.5, 1.37]) and np.array_equal(out[:, 1:], t[:, 1:])
     # Down step with the laser's shadow: known 0.15 up to 1.30, unknown 1.30-1.40, 0 beyond: the
-    # whole band 1.30..1.40 is avoided; 1.35 -> 1.24 or 1.46 (tie, backward first).
+    # edge right after the higher run (1.30); 1.33 -> 1.24 (backward 9 cm beats forward 3 cm? no:
+    # the nearest x >= 6 cm away is 1.36, forward 3 cm).
     E = _step_map(lambda x: 0.15 if x < 1.30 else (np.nan if x < 1.40 else 0.0))
-    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.35, 0.0, 0.2, 0.04), np.arange(1.30, 1.401, 0.02))
-    out = avoid_map_edges(t[[0]] * 0 + [1.35, 0.0, 0.1], E, (1.0, 0.0))
-    assert np.isclose(out[0, 0], 1.24)
+    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.35, 0.0, 0.2, 0.04), [1.30])
+    out = avoid_map_edges(np.array([[1.33, 0.0, 0.1]] * 4), E, (1.0, 0.0))
+    assert np.allclose(out[:, 0], 1.36)
+    # Up step behind an unscanned area, the stance feet filling the cells under them: a foot at
+    # x 1.05 (contact height 0), unknown up to 1.30, 0.15 beyond -> edge 1.30 (before the higher run).
+    E = _step_map(lambda x: np.nan if x < 1.30 else 0.15)
+    feet = np.array([[1.05, 0.0, 0.031]] * 4)
+    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.2, 0.0, 0.2, 0.04, p_odom_feet=feet), [1.30])
+    assert map_edges_x(E, (1.0, 0.0), 1.2, 0.0, 0.2, 0.04).size == 0  # no feet: nothing known below
     assert np.array_equal(avoid_map_edges(t, E, (1.0, 0.0), config=EdgeAvoidConfig(enabled=False)), t)
 
 

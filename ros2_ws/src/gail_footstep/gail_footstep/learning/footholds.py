@@ -92,6 +92,10 @@ class TargetHeightConfig:
     unknown_bias_m: float = 0.03
     """Where it is unknown (the start flat is never under the scan line; occlusions) or
     unreliable (below): z = z_policy + this, near the window's centre (+3.5 cm) [m]."""
+    hold_behind_m: float = 0.4
+    """Unknown cell: use the nearest known height behind it (map or stance foot) within this; 0 =
+    off. The start flat is never mapped and there the learned z was off by up to 12 cm for hind
+    feet next to the first riser; 'the floor continues' is right there [m]."""
     max_disagreement_m: float = float("inf")
     """A known cell whose surface (h_map + r) differs from z_policy by more than this is taken as
     unreliable and the policy's z used (cells next to a riser carry the riser face's returns). Off
@@ -108,10 +112,12 @@ class TargetHeightConfig:
 
 
 def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
-                        model: RobotModel = ANYMAL_B, config: TargetHeightConfig = TargetHeightConfig()) -> np.ndarray:
+                        model: RobotModel = ANYMAL_B, config: TargetHeightConfig = TargetHeightConfig(),
+                        p_odom_feet: np.ndarray | None = None) -> np.ndarray:
     """Targets (4, 3) with z from the robot's map (TargetHeightConfig): where the map cell under
     (x, y) is known and |h_map + r - z| <= max_disagreement, z' = h_map(x, y) + r + known_margin;
-    else z' = z + unknown_bias. A
+    else, with feet given and a known height behind the target within hold_behind_m (a map cell or
+    a stance foot), z' = that height + r + known_margin; else z' = z + unknown_bias. A
     learned z a centimetre low would otherwise be refused as "inside a riser" by the controller;
     the map is the robot's own sensing, not privileged geometry."""
     t = np.asarray(p_odom_targets, dtype=float).copy()
@@ -128,8 +134,44 @@ def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, m
     ok = np.isfinite(h)
     ok[ok] = np.abs(h[ok] + model.foot_radius_m - t[ok, 2]) <= config.max_disagreement_m
     t[ok, 2] = h[ok] + model.foot_radius_m + config.known_margin_m
-    t[~ok & finite, 2] += config.unknown_bias_m
+    rest = ~ok & finite
+    if p_odom_feet is not None and config.hold_behind_m > 0.0:
+        # Unknown cell: the terrain is taken to continue from the nearest known height behind the
+        # target (a map cell or a stance foot's contact) within hold_behind_m, when there is one.
+        feet = np.asarray(p_odom_feet, dtype=float)
+        for leg in np.nonzero(rest)[0]:
+            hb = _height_behind(E, x_min, y_min, resolution_m, t[leg], feet, config.hold_behind_m, model.foot_radius_m)
+            if np.isfinite(hb):
+                t[leg, 2] = hb + model.foot_radius_m + config.known_margin_m
+                rest[leg] = False
+    t[rest, 2] += config.unknown_bias_m
     return t
+
+
+def _height_behind(E, x_min, y_min, res, target, feet, reach_m, foot_radius_m) -> float:
+    """The known height nearest behind target (3,) along its map row within reach_m: a map cell or
+    a stance foot's contact (z - r) at most 0.2 m aside; NaN when there is none."""
+    n = E.shape[0]
+    c = int(np.floor((target[1] - y_min) / res))
+    r1 = int(np.floor((target[0] - x_min) / res))
+    r0 = max(int(np.floor((target[0] - reach_m - x_min) / res)), 0)
+    best_x, best_h = -np.inf, np.nan
+    if 0 <= c < n and r1 > r0:
+        col = E[r0:min(r1, n), c]
+        k = np.nonzero(np.isfinite(col))[0]
+        if k.size:
+            best_x, best_h = x_min + (r0 + k[-1] + 0.5) * res, float(col[k[-1]])
+    for f in feet:
+        if target[0] - reach_m <= f[0] <= target[0] and abs(f[1] - target[1]) < 0.2 and f[0] > best_x:
+            best_x, best_h = float(f[0]), float(f[2]) - foot_radius_m
+    # A lower known cell ahead (within reach_m) means the target is in the laser's shadow beyond a
+    # downward edge: the floor does not continue there (NaN: the caller falls back to the policy).
+    if np.isfinite(best_h) and 0 <= c < n:
+        ahead = E[max(r1, 0):min(r1 + int(reach_m / res) + 1, n), c]
+        k = np.nonzero(np.isfinite(ahead))[0]
+        if k.size and float(ahead[k[0]]) < best_h - 0.04:
+            return np.nan
+    return best_h
 
 
 @dataclass(frozen=True)
@@ -184,14 +226,17 @@ def map_edges_x(map_elevation: np.ndarray, map_centre_xy, x_m: float, y_m: float
             if 0 <= rf < h.size and abs(f[1] - y_m) < 0.2 and not np.isfinite(h[rf]):
                 h[rf] = f[2] - foot_radius_m
     # Consecutive KNOWN rows k_j, k_{j+1} (unknown rows between them skipped) whose heights differ
-    # by more than the threshold: an edge lies between them. With no gap it is their boundary; with
-    # a gap (the laser's shadow beyond a downward edge, or unscanned cells) it can be anywhere in
-    # it, so every boundary from k_j + 1 to k_{j+1} is returned (the whole band is avoided).
+    # by more than the threshold: an edge lies between them. Going up (k_{j+1} higher) it is taken
+    # at the boundary before k_{j+1}: the laser sees the riser face, and the unknown rows before it
+    # are the unscanned start area or the floor behind the robot. Going down it is taken right
+    # after k_j: the unknown rows are the laser's shadow beyond the edge. (Avoiding the whole gap
+    # instead pushed the front feet at the start onto the first tread, which is not mapped yet.)
     k = np.nonzero(np.isfinite(h))[0]
     if k.size < 2:
         return np.zeros(0)
-    big = np.nonzero(np.abs(np.diff(h[k])) > step_threshold_m)[0]
-    rows = np.concatenate([np.arange(k[j] + 1, k[j + 1] + 1) for j in big]) if big.size else np.zeros(0, int)
+    dh = np.diff(h[k])
+    big = np.abs(dh) > step_threshold_m
+    rows = np.where(dh[big] > 0, k[1:][big], k[:-1][big] + 1)
     return x_min + (r0 + rows) * resolution_m
 
 
@@ -227,6 +272,6 @@ def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_eleva
     physics env) and the fast env alike: avoid_map_edges (x off the mapped edges) ->
     clamp_to_workspace (reach, step length, NaN) -> lift_to_map_surface (z from the map at the
     final x). Everything here reads the robot's own map, nothing privileged."""
-    t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge)
+    t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge, p_odom_feet)
     t = clamp_to_workspace(t, p_odom_feet)
-    return lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height)
+    return lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)

@@ -9,7 +9,8 @@
    gait.crawl functions the step controller uses); the laser (sim_bridge.sensors.laser, with its
    noise) scans from poses interpolated along that path every scan_spacing_m, each scan fused
    into an elevation_map.core.ElevationMap re-centred on the base (move_to), stamps advancing at
-   the crawl's base speed plus one swing time per leg;
+   the crawl's base speed plus one swing time per leg (one scan per scan_spacing_m of scan-line
+   motion: base x, height and pitch; see _scan_along);
 4. observation = observation.policy_view(map, base, feet) at the last pre-swing pose (where the
    physics base stands when the next plan is asked for).
 Ends: terminated on an infeasible set or a fall-equivalent; truncated at the world's end (the
@@ -37,7 +38,7 @@ from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig
 from gail_footstep.learning.observation import ACTION_DIM, FEET_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
-from sim_bridge.robot.transforms import make_T, matrix_to_rpy
+from sim_bridge.robot.transforms import make_T, matrix_to_rpy, rpy_to_matrix
 from sim_bridge.sensors.laser import LaserConfig, LaserScanner
 from sim_bridge.worlds.geometry import TerrainGeometry
 from sim_bridge.worlds.spec import load_suite
@@ -53,6 +54,9 @@ class FastEnvConfig:
     """Step limit: sets of steps per episode [-]."""
     scan_spacing_m: float = 0.02
     """One laser scan per this much base travel along x (one map cell) [m]."""
+    scan_lever_m: float = 0.9
+    """Distance from the laser to its ground line (~0.66-0.88 m ahead of the base): scan-line
+    motion per rad of base pitch [m/rad]."""
     initial_scans: int = 5
     """Scans fused at the start pose before the first observation [-]."""
     swing_time_s: float = 0.6
@@ -135,14 +139,21 @@ class FastFootstepEnv(FootstepEnv):
         self.map.fuse_scan(ranges, self._angles, T_world_base @ ANYMAL_B.T_base_laser(), self.t_s)
 
     def _scan_along(self, p0: np.ndarray, R0: np.ndarray, p1: np.ndarray, R1: np.ndarray) -> None:
-        # Linear in position, the nearer end's orientation; one scan per scan_spacing_m of travel
-        # along x (the scan line sweeps the ground along x; the sideways sway adds no new rows).
+        # Linear in position and in roll-pitch-yaw. One scan per scan_spacing_m of motion of the
+        # scan line: its ground intersection moves with the base's x, with its height (the tilted
+        # plane meets the ground farther ahead as the base rises) and with its pitch (about
+        # scan_lever_m per rad), so climbing a riser or pitching onto a flight sweeps it as far as
+        # walking does. Counting x alone left unmapped rows on the treads that physics (a scan per
+        # ~3 mm at 40 Hz) maps.
         d = float(np.linalg.norm(p1[:2] - p0[:2]))
-        n = max(1, math.ceil(abs(float(p1[0] - p0[0])) / self.config.scan_spacing_m))
+        rpy0, rpy1 = matrix_to_rpy(R0), matrix_to_rpy(R1)
+        sweep = max(abs(float(p1[0] - p0[0])), abs(float(p1[2] - p0[2])),
+                    self.config.scan_lever_m * float(np.max(np.abs(rpy1 - rpy0))))
+        n = max(1, math.ceil(sweep / self.config.scan_spacing_m))
         for k in range(1, n + 1):
             s = k / n
             self.t_s += d / n / self.crawl.base_speed_m_s
-            self._scan(p0 + s * (p1 - p0), R1 if s >= 0.5 else R0)
+            self._scan(p0 + s * (p1 - p0), rpy_to_matrix(*(rpy0 + s * (rpy1 - rpy0))))
 
     @property
     def yaw_rad(self) -> float:
