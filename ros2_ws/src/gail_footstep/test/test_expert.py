@@ -55,7 +55,6 @@ def _walk_kinematically(geometry, n_sets=80):
     return np.array(out), feet
 
 
-@pytest.mark.xfail(reason="known: the expert's reach/shank checks stall it at the top of the flight in a kinematic walk", strict=False)
 @pytest.mark.parametrize("nosing", [0.0, 0.02])
 def test_expert_footholds_off_edges_and_reaches_the_end(nosing):
     g = TerrainGeometry.from_spec(_world(nosing))
@@ -72,6 +71,17 @@ def test_expert_on_suite_worlds_keeps_5cm():
         g = TerrainGeometry.from_spec(suite.world(name))
         holds, _ = _walk_kinematically(g, n_sets=30)
         assert np.min(g.edge_distance(holds[:, 0])) >= 0.05, name
+
+
+@pytest.mark.parametrize("name", ["down01_r176t339s4", "updown02_r187t286s8"])
+def test_expert_walks_down_a_flight_kinematically(name):
+    # Both stalled at the top of the descent (front feet at the edge, hind feet far behind: the
+    # base could neither reach down nor keep the front shanks off the edge) before the hind pair
+    # led when stuck and the base was lowered for reach instead of crouched on descents.
+    g = TerrainGeometry.from_spec(load_suite(os.path.join(ROOT, "worlds", "test.yaml")).world(name))
+    holds, feet = _walk_kinematically(g, n_sets=70)
+    assert np.all(feet[:, 0] >= g.final_flat.x_start)
+    assert np.min(g.edge_distance(holds[:, 0])) >= 0.05
 
 
 def test_expert_steers_back_to_centre():

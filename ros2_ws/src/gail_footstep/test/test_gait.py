@@ -6,19 +6,65 @@ import pytest
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import (
     CrawlConfig,
+    base_pose_for_footholds,
+    lower_for_reach,
     closest_point_in_triangle,
     shrink_triangle,
     signed_edge_distance,
     support_margin_ok,
 )
 from gail_footstep.gait.swing import SwingConfig, SwingTrajectory, hermite_tangents, knot_times, swing_knots
-from sim_bridge.robot.kinematics import fk_all
+from sim_bridge.robot.kinematics import fk_all, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
 
 
 def test_square_knots_apex_above_higher_end():
     k = swing_knots([0, 0, 0.0], [0.2, 0, 0.15], "square", 0.08)
     np.testing.assert_allclose(k, [[0, 0, 0], [0, 0, 0.23], [0.2, 0, 0.23], [0.2, 0, 0.15]])
+
+
+def test_square_knots_along_a_tilted_up_direction():
+    # up = (-0.6, 0, 0.8): top = 0.15 + 0.08 = 0.23; a = 0.23 / 0.8 = 0.2875 -> (-0.1725, 0, 0.23);
+    # b = (0.23 - 0.15) / 0.8 = 0.1 -> (0.2 - 0.06, 0, 0.23).
+    k = swing_knots([0, 0, 0.0], [0.2, 0, 0.15], "square", 0.08, up=(-0.6, 0.0, 0.8))
+    np.testing.assert_allclose(k, [[0, 0, 0], [-0.1725, 0, 0.23], [0.14, 0, 0.23], [0.2, 0, 0.15]])
+    with pytest.raises(ValueError, match="up"):
+        swing_knots([0, 0, 0.0], [0.2, 0, 0.15], "square", 0.08, up=(1.0, 0.0, 0.0))
+    # SwingTrajectory.plan with lift_along_trunk = 0 ignores the trunk axis (free gait's square).
+    tr = SwingTrajectory.plan([0, 0, 0.0], [0.2, 0, 0.15], SwingConfig(height_m=0.08), z_trunk=(-0.6, 0, 0.8))
+    np.testing.assert_allclose(tr.knots[1], [0, 0, 0.23])
+
+
+def test_base_height_rule_above_terrain_near_the_base():
+    nom = nominal_foot_positions(ANYMAL_B)
+    feet = nom.copy()
+    feet[:, 2] = 0.031
+    cfg = CrawlConfig()
+    # Level footholds: r_z = 0.031 - z_nom (0.46580) + height_offset (-0.06) = 0.43680.
+    p, _ = base_pose_for_footholds(feet, nom, cfg)
+    assert p[2] == pytest.approx(0.031 + 0.4657996 - 0.06, abs=1e-6)
+    p_flat, _ = base_pose_for_footholds(feet, nom, cfg, height_fn=lambda x, y: np.zeros_like(x))
+    assert p_flat[2] == pytest.approx(p[2])
+    # A 0.3 m landing starting 3 cm ahead of the base (inside the 4 cm window): z >= 0.3 + 0.30.
+    step = lambda x, y: np.where(np.asarray(x) > 0.03, 0.3, 0.0)  # noqa: E731
+    p_step, _ = base_pose_for_footholds(feet, nom, cfg, height_fn=step)
+    assert p_step[2] == pytest.approx(0.6)
+    far = lambda x, y: np.where(np.asarray(x) > 0.05, 0.3, 0.0)  # noqa: E731  (outside the window)
+    assert base_pose_for_footholds(feet, nom, cfg, height_fn=far)[0][2] == pytest.approx(p[2])
+
+
+def test_lower_for_reach_hand_computed():
+    nom = nominal_foot_positions(ANYMAL_B)  # (+-0.45130, +-0.246, -0.46580); HFE at (+-0.3405, +-0.157, 0)
+    cfg = CrawlConfig()
+    # Nominal: sagittal length sqrt(0.11080^2 + 0.46580^2) = 0.4788 < 0.51: unchanged.
+    np.testing.assert_allclose(lower_for_reach(np.zeros(3), np.eye(3), nom, cfg), np.zeros(3))
+    # Hind feet 0.1 m lower: L = 0.5765; lowered by dz with sqrt(0.1108^2 + (0.5658 - dz)^2) = 0.51,
+    # dz = 0.5658 - sqrt(0.51^2 - 0.1108^2) = 0.5658 - 0.49782 = 0.06798.
+    feet = nom.copy()
+    feet[2:, 2] -= 0.1
+    p = lower_for_reach(np.zeros(3), np.eye(3), feet, cfg)
+    dz = 0.1 + 0.4657996 - np.sqrt(0.51**2 - (0.4512982 - 0.3405) ** 2)
+    np.testing.assert_allclose(p, [0.0, 0.0, -dz], atol=2e-4)
 
 
 def test_triangle_and_trapezoid_knots():

@@ -14,7 +14,14 @@ directly. The foothold rule, per set of steps:
    farther than max_foot_step_m ahead of (or back_step_m behind) the foot's current x; its y is
    kept within the width minus side_margin_m; its z is the tread height plus the foot radius
    (targets are foot-sphere centres).
-4. Done (None) once the base is goal_into_final_flat_m into the final flat.
+   Each candidate must pass a replay of the crawl (reach and shank clearance at the base pose the
+   controller moves to before the leg lifts and at the pose fitted to the feet after the step);
+   when the safe point nearest the desired x fails it, the foot steps over the edge instead of
+   creeping toward it. A descent within descent_lookahead_m shortens the stance early.
+4. Stuck (a set that moves the feet's centroid less than min_progress_m): replanned with the hind
+   pair leading, a stride ahead of where it stands (a hind foot stays min_same_side_gap_m behind
+   its side's front foot).
+5. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
@@ -67,6 +74,14 @@ class ExpertConfig:
     """A front foot may be at most 2 half-span + this ahead of its side's hind foot [m]."""
     max_candidates: int = 40
     """Most alternative footholds (1 cm grid) tried per leg in the crawl replay [-]."""
+    min_progress_m: float = 0.02
+    """A set that moves the feet's centroid less than this is stuck: replanned with the hind pair
+    leading [m]."""
+    min_same_side_gap_m: float = 0.25
+    """A hind foot stays at least this far (x) behind its own side's front foot [m]."""
+    descent_lookahead_m: float = 0.35
+    """A drop within this much ahead of the front feet's reference already shortens the stance
+    (by the slope from the feet's centroid to there) [m]."""
     goal_into_final_flat_m: float = 0.7
     """The expert stops when the base is this far into the final flat (traversed needs 0.5) [m]."""
 
@@ -152,6 +167,11 @@ class ExpertPlanner:
     def done(self, p_world_base: np.ndarray) -> bool:
         return float(p_world_base[0]) >= self.goal_x
 
+    def _drop(self, x0: float, x1: float) -> float:
+        """How much lower the profile is at x1 than at x0 [m]."""
+        z = np.asarray(self.geometry.profile(np.array([x0, x1])), dtype=float)
+        return float(z[0] - z[1])
+
     def _slope(self, x_hind: float, x_fore: float) -> float:
         xs = np.linspace(x_hind, x_fore, 9)
         zs = np.asarray(self.geometry.profile(xs), dtype=float)
@@ -174,6 +194,13 @@ class ExpertPlanner:
         nom = self.p_base_nominal[:, :2].copy()
         half = 0.5 * (np.max(nom[:, 0]) - np.min(nom[:, 0]))
         slope = self._slope(x_ref - half, x_ref + half + cfg.stride_m)
+        # A descent ahead shortens the stance early: the hind feet come up to the top edge before
+        # the front feet go down, so the base is over the flight (not held back over the landing,
+        # where a front foot on the first tread is either out of reach or rests its shank on the
+        # edge behind it).
+        x_far = x_ref + half + cfg.stride_m + cfg.descent_lookahead_m
+        if self._drop(x_ref, x_far) > 0.0:
+            slope = max(slope, self._slope(x_ref, x_far))
         stride = cfg.steep_stride_m if slope > 0.3 else cfg.stride_m
         x_next = min(x_ref + stride, self.goal_x + 0.5 * stride)
         y_next = y_ref + dy
@@ -185,12 +212,29 @@ class ExpertPlanner:
         c, s = np.cos(yaw_next), np.sin(yaw_next)
         desired = np.array([x_next, y_next]) + nom @ np.array([[c, s], [-s, c]])
         half_w = 0.5 * float(self.geometry.width) - cfg.side_margin_m
+        targets = self._choose(feet, desired, half_x, half_w)
+        # Stuck (the set moves the feet's centroid less than min_progress_m: the front pair at the
+        # last safe spot before a drop it cannot reach yet, or the hind pair before a riser): the
+        # hind pair leads -- its desired x a stride ahead of where it stands, the front pair's
+        # where it is -- instead of keeping every foot in place.
+        if float(np.mean(targets[:, 0] - feet[:, 0])) < cfg.min_progress_m:
+            lead = desired.copy()
+            lead[2:, 0] = feet[2:, 0] + stride
+            lead[:2, 0] = np.maximum(feet[:2, 0], desired[:2, 0])
+            alt = self._choose(feet, lead, half_x, half_w)
+            if float(np.mean(alt[:, 0])) > float(np.mean(targets[:, 0])):
+                targets = alt
+        return targets
+
+    def _choose(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
+        """The four footholds for desired points (4, 2), legs in crawl order (see plan)."""
         # 3. + 4. each leg in crawl order: the safe x (on a tread, off the edges) nearest to its
         # desired x -- a point behind costs behind_cost_factor times more than one ahead, so a foot
         # whose desired x lies in an edge's unsafe band steps over it rather than back -- that passes
         # the crawl replay: at the base pose the controller moves to before this leg lifts, every
         # foot reachable and every shank clear of the terrain. A front foot stays within
         # 2 half_x + max_span_slack_m of its own side's (new) hind foot.
+        cfg = self.config
         targets = feet.copy()
         stance = feet.copy()
         for leg in self.crawl.order:
@@ -198,41 +242,54 @@ class ExpertPlanner:
             lo, hi = x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m
             if leg < 2:  # front: LF pairs with LH (2), RF with RH (3)
                 hi = min(hi, float(stance[leg + 2, 0]) + 2.0 * half_x + cfg.max_span_slack_m)
+            else:  # hind: stays min_same_side_gap_m behind its side's front foot (knees, shins)
+                hi = min(hi, float(stance[leg - 2, 0]) - cfg.min_same_side_gap_m)
             grid = np.arange(lo, hi + 1e-9, 0.01)
             ok = np.zeros(grid.shape, dtype=bool)
             for a, b in self.intervals:
                 ok |= (grid >= a) & (grid <= b)
             d = grid[ok] - desired[leg, 0]
-            # Desired x inside an edge's unsafe band (no safe point within 1 cm): step over the
-            # edge (onto the next tread) rather than stay behind it; else nearest, behind costlier.
+            keep = stance[leg].copy()
+            # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
+            # nearest to it fails the replay (a hind shank against the riser ahead, a front shank
+            # on the nosing behind): step over the edge (onto the next tread) rather than creep
+            # toward it; else nearest, behind costlier.
             in_band = not np.any(np.abs(d) <= 0.01)
+            if not in_band:
+                nearest = self._foothold(float(grid[ok][np.argmin(np.abs(d))]), desired[leg, 1], half_w)
+                in_band = self._replay(stance, leg, nearest)[0] is False
             factor = 10.0 * cfg.behind_cost_factor if in_band else cfg.behind_cost_factor
             cost = np.where(d >= 0.0, d, -factor * d)
             alt = grid[ok][np.argsort(cost, kind="stable")]
-            keep = stance[leg].copy()
             best, best_score = keep, -np.inf
             for x in list(alt[: cfg.max_candidates]) + [None]:
                 cand = keep if x is None else self._foothold(float(x), desired[leg, 1], half_w)
-                p_base, R_base, _ = pre_swing_base_pose(stance, leg, cand, self.p_base_nominal, self.crawl)
-                after = stance.copy()
-                after[leg] = cand
-                # ... and at the pose fitted to the feet after this step (where the next legs'
-                # shifts go), so that a foot that is clear only while it lands (a hind shank over
-                # the nosing ahead once the base moves on) is not taken.
-                p_fit, R_fit = base_pose_for_footholds(after, self.p_base_nominal, self.crawl)
-                if all(self._clear(after[i], i, p_base, R_base, strict=i == leg) for i in range(4)) and all(
-                    self._clear(after[i], i, p_fit, R_fit, strict=False) for i in range(4)
-                ):
+                passed, score = self._replay(stance, leg, cand)
+                if passed:
                     best = cand
                     break
-                score = min(
-                    shank_clearance_m(after[i], i, p_base, R_base, self.geometry.height_at, self.model) for i in range(4)
-                )
                 if score > best_score:
                     best, best_score = cand, score
             targets[leg] = best
             stance[leg] = best
         return targets
+
+    def _replay(self, stance: np.ndarray, leg: int, cand: np.ndarray) -> tuple[bool, float]:
+        """(passed, score) of moving `leg` to cand: at the base pose the controller moves to before
+        the leg lifts, every foot reachable and every shank clear (the swing leg's strictly), and
+        at the pose fitted to the feet after this step (where the next legs' shifts go), so that
+        a foot that is clear only while it lands (a hind shank over the nosing ahead once the base
+        moves on) is not taken. score: the smallest shank clearance at the pre-swing pose."""
+        h = self.geometry.height_at
+        p_base, R_base, _ = pre_swing_base_pose(stance, leg, cand, self.p_base_nominal, self.crawl, h)
+        after = stance.copy()
+        after[leg] = cand
+        p_fit, R_fit = base_pose_for_footholds(after, self.p_base_nominal, self.crawl, h)
+        if all(self._clear(after[i], i, p_base, R_base, strict=i == leg) for i in range(4)) and all(
+            self._clear(after[i], i, p_fit, R_fit, strict=False) for i in range(4)
+        ):
+            return True, np.inf
+        return False, min(shank_clearance_m(after[i], i, p_base, R_base, h, self.model) for i in range(4))
 
     def _foothold(self, x: float, y: float, half_w: float) -> np.ndarray:
         y = float(np.clip(y, -half_w, half_w))

@@ -3,7 +3,8 @@
 One set of steps (`set_plan`) moves the four legs one at a time in the crawl order
 (gait/crawl.py). For each leg the controller runs three phases:
 
-1. SHIFT   the base moves (smoothstep in position and orientation) to the pose fitted to the
+1. SHIFT   the base moves (smoothstep in position and orientation; its height leads the smoothstep
+           on a climb and lags it on a descent, so a riser is crossed high) to the pose fitted to the
            footholds with the swing leg already at its target, moved horizontally so that the CoM
            projection lies in the triangle of the three stance feet shrunk by the support margin.
            The leg lifts only when the *measured* CoM is inside the shrunk triangle (or after
@@ -275,7 +276,7 @@ class StepController:
         return float(np.max(zs)) + r
 
     def _base_pose_for_leg(self, leg: int, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-        return pre_swing_base_pose(self.p_world_stance, leg, target, self.p_base_nominal, self.crawl)
+        return pre_swing_base_pose(self.p_world_stance, leg, target, self.p_base_nominal, self.crawl, self.height_fn)
 
     def _feasible_target(self, leg: int, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(target, p_base, R_base) after the refusal / shortening rules."""
@@ -360,8 +361,15 @@ class StepController:
     def _advance(self, t, p_meas, R_meas, p_world_feet, contact) -> None:
         ph, cfg = self.phase, self.config
         if ph.name == "shift":
-            s = _smoothstep((t - ph.t0) / ph.duration)
+            u = (t - ph.t0) / ph.duration
+            s = _smoothstep(u)
             self.p_des = ph.p_from + s * (ph.p_to - ph.p_from)
+            # Height leads on a climb (done at 60 % of the shift) and lags on a descent (starts at
+            # 40 %): the base origin crosses a riser high, as the fall rule (0.25 m above the
+            # terrain right below it) needs.
+            dz = ph.p_to[2] - ph.p_from[2]
+            s_z = _smoothstep(u / 0.6) if dz > 0.0 else _smoothstep((u - 0.4) / 0.6)
+            self.p_des[2] = ph.p_from[2] + s_z * dz
             self.R_des = _slerp_R(ph.R_from, ph.R_to, s)
             if t - ph.t0 >= ph.duration:
                 stance = [i for i in range(NUM_LEGS) if i != ph.leg]
@@ -398,7 +406,9 @@ class StepController:
 
     def _start_swing(self, t: float, leg: int, target: np.ndarray, p_world_feet: np.ndarray) -> None:
         start = p_world_feet[leg].copy()
-        traj = SwingTrajectory.plan(start, target, self.swing, z_obstacle_m=self._obstacle_z(start, target))
+        traj = SwingTrajectory.plan(
+            start, target, self.swing, z_obstacle_m=self._obstacle_z(start, target), z_trunk=self.R_des[:, 2]
+        )
         self.phase = _Phase("swing", leg=leg, t0=t, duration=traj.duration_s, traj=traj, target=target)
         self._events.append({"event": "swing", "leg": LEG_NAMES[leg], "set": self.plan_index, "t": t})
 

@@ -13,7 +13,11 @@ gait's base auto-motion does (shared/reference/free_gait.md):
   p_nom_i), then the horizontal part moved into the shrunk support triangle. Unlike free gait the
   fit uses the yaw-only rotation: with the pitched R the fit puts the base (and the CoM) behind the
   feet's centroid by |z_nom| sin(pitch) (about 0.2 m on a 27 deg stair), which a crawl cannot
-  balance; the gravity-aligned fit keeps the CoM over the centre of the four feet.
+  balance; the gravity-aligned fit keeps the CoM over the centre of the four feet;
+- height: that fit plus height_offset_m, crouched per unit slope on a climb (hind-leg reach), then
+  lowered until no foot is farther than max_leg_length_m from its HFE joint (lower_for_reach: the
+  hind legs going down a flight), then, with a terrain height function, raised to at least
+  min_base_height_m above the terrain near the base (the fall rule is 0.25 m below the base).
 
 The CoM is taken as the base origin plus a fixed offset in the base frame (com_offset_base_m),
 which on this robot is within 2 cm of the whole-body CoM for stance-like configurations.
@@ -53,8 +57,20 @@ class CrawlConfig:
     crawl puts one side a tread higher for half a set, which must not tilt the base [-]."""
     height_offset_m: float = -0.06
     """Added to the least-squares base height: negative crouches, leaving more reach [m]."""
-    crouch_per_slope_m: float = 0.12
-    """Further crouch per unit slope (tan) of the footholds: -crouch * |dz / dxy| [m]."""
+    crouch_per_slope_m: float = 0.08
+    """Further crouch per unit slope (tan) of the footholds on a climb (front feet higher):
+    -crouch * dz / dxy; gives the hind legs reach. 0.12 left a climbing hind foot no room to pass a
+    0.2 m nosing under its hip [m]."""
+    descent_crouch_per_slope_m: float = 0.0
+    """The same on a descent (front feet lower). 0: in a kinematic walk of test.yaml's descents
+    (planner replay) a crouch of 0.08-0.12 per slope, or a raise, left the front feet stuck at the
+    top edge: crouched, a front shank on the first tread down rests on the edge behind it once the
+    base shifts back for the next leg; raised, the front foot is out of reach [m]."""
+    max_leg_length_m: float = 0.51
+    """The fitted base is lowered until no foot is farther than this from its HFE joint in the
+    base's x-z plane (the IK reaches 0.55; the controller searches 2-8 cm below a target and the
+    base sways). Going down a flight the hind feet stand a tread or two above the front ones and
+    the plain fit leaves them at full extension [m]."""
     com_offset_base_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """CoM position in the base frame used for the support check [m]."""
     base_speed_m_s: float = 0.12
@@ -65,11 +81,19 @@ class CrawlConfig:
     """Lower bound of a base shift [s] (free gait: 0.1)."""
     max_tilt_rad: float = 0.55
     """Base pitch and roll are clipped to +- this (the fall threshold is 0.8 rad) [rad]."""
+    min_base_height_m: float = 0.30
+    """With a terrain height function, the base origin is kept at least this high above the
+    highest terrain within base_height_window_m (along x and y) of it: the fall rule is 0.25 m
+    above the terrain below the base, and at the top of a descent the crouched, nose-down base
+    otherwise passes 0.25 m over the upper landing's edge [m]."""
+    base_height_window_m: float = 0.04
+    """Half-width of that window. Between two planned poses the controller's shift leads with z
+    on a climb and lags with it on a descent, so a riser crossed mid-shift is passed high [m]."""
 
     def __post_init__(self) -> None:
         if sorted(self.order) != [0, 1, 2, 3]:
             raise ValueError(f"order: must be a permutation of 0..3, got {self.order}")
-        for name in ("support_margin_m", "com_inset_m", "min_shift_duration_s"):
+        for name in ("support_margin_m", "com_inset_m", "min_shift_duration_s", "descent_crouch_per_slope_m", "min_base_height_m", "base_height_window_m", "max_leg_length_m"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         for name in ("base_speed_m_s", "base_angular_speed_rad_s", "max_tilt_rad"):
@@ -178,10 +202,13 @@ def base_orientation_for_footholds(p_world_feet: np.ndarray, config: CrawlConfig
 
 
 def base_pose_for_footholds(
-    p_world_feet: np.ndarray, p_base_nominal: np.ndarray, config: CrawlConfig
+    p_world_feet: np.ndarray, p_base_nominal: np.ndarray, config: CrawlConfig, height_fn=None
 ) -> tuple[np.ndarray, np.ndarray]:
     """(p_world_base (3,), R_world_base (3, 3)) fitted to four footholds: orientation from
-    base_orientation_for_footholds, position r = mean_i(p_foot_i - R_yaw p_nom_i) + height offset - crouch_per_slope * slope."""
+    base_orientation_for_footholds, position r = mean_i(p_foot_i - R_yaw p_nom_i) + height offset - crouch * slope (crouch_per_slope_m
+    on a climb, descent_crouch_per_slope_m on a descent).
+    With height_fn(x, y) (terrain top surface, vectorised) the height is raised, if needed, to
+    min_base_height_m above the highest terrain within base_height_window_m of (r_x, r_y)."""
     yaw, pitch, roll = base_orientation_for_footholds(p_world_feet, config)
     R = rotation_ypr(yaw, pitch, roll)
     R_yaw = rotation_ypr(yaw, 0.0, 0.0)
@@ -189,8 +216,47 @@ def base_pose_for_footholds(
     f = np.asarray(p_world_feet, dtype=float)
     d = 0.5 * (f[0] + f[1]) - 0.5 * (f[2] + f[3])
     slope = abs(d[2]) / max(float(np.hypot(d[0], d[1])), 1e-6)
-    r[2] += config.height_offset_m - config.crouch_per_slope_m * min(slope, 1.0)
+    if d[2] >= 0.0:
+        r[2] += config.height_offset_m - config.crouch_per_slope_m * min(slope, 1.0)
+    else:
+        r[2] += config.height_offset_m - config.descent_crouch_per_slope_m * min(slope, 1.0)
+    r = lower_for_reach(r, R, f, config)
+    if height_fn is not None:
+        r[2] = max(r[2], terrain_max_near(height_fn, r[0], r[1], config.base_height_window_m) + config.min_base_height_m)
     return r, R
+
+
+def lower_for_reach(
+    p_world_base: np.ndarray, R_world_base: np.ndarray, p_world_feet: np.ndarray, config: CrawlConfig,
+    model: RobotModel = ANYMAL_B,
+) -> np.ndarray:
+    """The base position lowered (world z) until every foot is within max_leg_length_m of its HFE
+    joint in the base x-z plane. For a foot at v = R^T (p_foot - p) - p_HFE (base frame) with
+    sagittal length L = |(v_x, v_z)|, lowering the base by dz changes v by R^T (0, 0, dz), so
+    dL/dz ~ -(v . R^T e_z)_xz / L; three Newton steps on the worst leg."""
+    p = np.asarray(p_world_base, dtype=float).copy()
+    feet = np.asarray(p_world_feet, dtype=float)
+    hfe = np.array([model.leg_vectors(i)[0] + model.leg_vectors(i)[1] for i in range(4)])
+    ez_b = R_world_base.T @ np.array([0.0, 0.0, 1.0])
+    for _ in range(3):
+        v = (feet - p) @ R_world_base - hfe
+        length = np.hypot(v[:, 0], v[:, 2])
+        worst = int(np.argmax(length - config.max_leg_length_m))
+        excess = float(length[worst] - config.max_leg_length_m)
+        if excess <= 1e-4:
+            break
+        # d(length)/d(p_z) = -(v_x ez_x + v_z ez_z) / length (v = R^T (f - p) - hfe).
+        rate = (v[worst, 0] * ez_b[0] + v[worst, 2] * ez_b[2]) / length[worst]
+        if rate >= -1e-3:  # raising the base would be needed (foot above the hip): leave it
+            break
+        p[2] -= excess / -rate
+    return p
+
+
+def terrain_max_near(height_fn, x: float, y: float, window_m: float) -> float:
+    """Highest terrain z within +- window_m of (x, y) in x and y (5 x 3 samples)."""
+    xs, ys = np.meshgrid(x + np.linspace(-window_m, window_m, 5), y + np.linspace(-window_m, window_m, 3))
+    return float(np.max(np.asarray(height_fn(xs.ravel(), ys.ravel()), dtype=float)))
 
 
 def com_xy(p_world_base: np.ndarray, R_world_base: np.ndarray, config: CrawlConfig) -> np.ndarray:
@@ -289,15 +355,23 @@ def shift_duration_s(dp_m: float, dangle_rad: float, config: CrawlConfig) -> flo
 
 
 def pre_swing_base_pose(
-    p_world_stance: np.ndarray, leg: int, p_world_target: np.ndarray, p_base_nominal: np.ndarray, config: CrawlConfig
+    p_world_stance: np.ndarray,
+    leg: int,
+    p_world_target: np.ndarray,
+    p_base_nominal: np.ndarray,
+    config: CrawlConfig,
+    height_fn=None,
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """The base pose a crawl moves to before `leg` lifts: fitted to the footholds with that leg
     already at its target, then shifted so the CoM is inside the other three feet's shrunk
     triangle (whole-body CoM, legs at the stance feet and the swing leg at its target).
-    Returns (p_world_base, R_world_base, support_ok)."""
+    height_fn: see base_pose_for_footholds. Returns (p_world_base, R_world_base, support_ok)."""
     feet = np.asarray(p_world_stance, dtype=float).copy()
     feet[leg] = p_world_target
-    p, R = base_pose_for_footholds(feet, p_base_nominal, config)
+    p, R = base_pose_for_footholds(feet, p_base_nominal, config, height_fn)
     stance = [i for i in range(4) if i != leg]
     p, ok = shift_base_into_support(p, R, np.asarray(p_world_stance, dtype=float)[stance, :2], config, feet)
+    p = lower_for_reach(p, R, feet, config)  # the shift moved the base horizontally: both rules again
+    if height_fn is not None:
+        p[2] = max(p[2], terrain_max_near(height_fn, p[0], p[1], config.base_height_window_m) + config.min_base_height_m)
     return p, R, ok

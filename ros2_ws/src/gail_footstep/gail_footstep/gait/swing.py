@@ -50,6 +50,12 @@ class SwingConfig:
     """Lower bound of the whole swing's duration [s]."""
     trapezoid_fraction: float = 0.1
     """Where along start->target the trapezoid's shoulder knots lie (fraction, 0..0.5)."""
+    lift_along_trunk: float = 0.0
+    """The square profile lifts and lowers the foot along up = normalize((1 - f) e_z + f z_trunk)
+    with this f, z_trunk the trunk's z axis in the world (not free gait: it lifts along world z).
+    On a stair the trunk is pitched ~0.5 rad; a foot lifted straight up in world z comes within
+    ~0.1 m of its hip (hind leg climbing) and out of reach mid-swing; along the trunk's z axis
+    it keeps its base-frame x and the top segment follows the flight [-]."""
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -61,6 +67,8 @@ class SwingConfig:
             raise ValueError(f"average_velocity_m_s: must be > 0, got {self.average_velocity_m_s}")
         if not self.min_duration_s > 0.0:
             raise ValueError(f"min_duration_s: must be > 0, got {self.min_duration_s}")
+        if not 0.0 <= self.lift_along_trunk <= 1.0:
+            raise ValueError(f"lift_along_trunk: must be in [0, 1], got {self.lift_along_trunk}")
         if not 0.0 < self.trapezoid_fraction < 0.5:
             raise ValueError(f"trapezoid_fraction: must be in (0, 0.5), got {self.trapezoid_fraction}")
 
@@ -72,11 +80,15 @@ def swing_knots(
     height_m: float,
     z_obstacle_m: float = -np.inf,
     trapezoid_fraction: float = 0.1,
+    up: np.ndarray = (0.0, 0.0, 1.0),
 ) -> np.ndarray:
     """Knots (K, 3) of a swing profile from p_start (3,) to p_target (3,).
 
     z_obstacle_m: the highest foot-centre height the swing must pass over between start and target
     (e.g. a nosing plus the foot radius); the apex is at max(z_start, z_target, z_obstacle) + height.
+    up (3,), square profile only: the direction of the lift and of the final descent (unit, up_z >
+    0): the inner knots are start + a up and target + b up with a = (top - z_start) / up_z,
+    b = (top - z_target) / up_z, so both lie at z = top (up = e_z: free gait's square).
     """
     p0 = np.asarray(p_start, dtype=float)
     p1 = np.asarray(p_target, dtype=float)
@@ -87,7 +99,11 @@ def swing_knots(
         mid = 0.5 * (p0 + p1)
         return np.stack([p0, [mid[0], mid[1], z_top], p1])
     if profile == "square":
-        return np.stack([p0, [p0[0], p0[1], z_top], [p1[0], p1[1], z_top], p1])
+        u = np.asarray(up, dtype=float)
+        u = u / np.linalg.norm(u)
+        if not u[2] > 0.1:
+            raise ValueError(f"up: must point upward (z > 0.1 after normalising), got {u.tolist()}")
+        return np.stack([p0, p0 + (z_top - p0[2]) / u[2] * u, p1 + (z_top - p1[2]) / u[2] * u, p1])
     if profile == "trapezoid":
         f = trapezoid_fraction
         a = p0 + f * (p1 - p0)
@@ -149,10 +165,15 @@ class SwingTrajectory:
         z_obstacle_m: float = -np.inf,
         surface_normal: np.ndarray = (0.0, 0.0, 1.0),
         liftoff: bool = True,
+        z_trunk: np.ndarray = (0.0, 0.0, 1.0),
     ) -> "SwingTrajectory":
         """The free-gait swing for one footstep. liftoff=False (the leg was not in support) starts
-        with a zero tangent."""
-        knots = swing_knots(p_start, p_target, config.profile, config.height_m, z_obstacle_m, config.trapezoid_fraction)
+        with a zero tangent. z_trunk (3,): the trunk's z axis in the world (see lift_along_trunk)."""
+        f = config.lift_along_trunk
+        up = (1.0 - f) * np.array([0.0, 0.0, 1.0]) + f * np.asarray(z_trunk, dtype=float)
+        knots = swing_knots(
+            p_start, p_target, config.profile, config.height_m, z_obstacle_m, config.trapezoid_fraction, up
+        )
         times = knot_times(knots, config.average_velocity_m_s, config.min_duration_s)
         n = np.asarray(surface_normal, dtype=float)
         n = n / np.linalg.norm(n)
