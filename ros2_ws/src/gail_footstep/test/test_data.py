@@ -37,7 +37,7 @@ def _expected_actions():
 
 
 def test_a_touchdown_needs_the_foot_to_have_moved(footstep_mcap):
-    """min_step_m: every swing of the synthetic bag lasts 0.3 s with the foot carried by the base at
+    """min_step_m / min_lift_m: every swing of the synthetic bag lasts 0.3 s with the foot carried by the base at
     V_BASE, so it moves 0.3 |V_BASE| = 0.030150 m between lift-off and touchdown; a threshold just
     above drops all 13 steps (a stance foot unloaded and reloaded in place is not a step), just below
     keeps them."""
@@ -48,6 +48,12 @@ def test_a_touchdown_needs_the_foot_to_have_moved(footstep_mcap):
     n_kept, sets_kept, _ = steps_and_sets(streams, ExtractConfig(min_step_m=moved_m - 1e-4))
     n_dropped, sets_dropped, _ = steps_and_sets(streams, ExtractConfig(min_step_m=moved_m + 1e-4))
     assert (n_kept, len(sets_kept), n_dropped, len(sets_dropped)) == (13, 3, 0, 0)
+    # ... or to have risen: the feet rise with the base at V_BASE z = 0.01 m/s, by 0.0029 m at the
+    # last joint state of a swing (0.29 s after lift-off).
+    rise_m = 0.29 * sb.V_BASE[2]
+    n_lift, _, _ = steps_and_sets(streams, ExtractConfig(min_step_m=moved_m + 1e-4, min_lift_m=rise_m - 1e-4))
+    n_low, _, _ = steps_and_sets(streams, ExtractConfig(min_step_m=moved_m + 1e-4, min_lift_m=rise_m + 1e-4))
+    assert (n_lift, n_low) == (13, 0)
     with pytest.raises(ValueError, match="min_step_m"):
         ExtractConfig(min_step_m=-0.01)
 

@@ -7,9 +7,11 @@ Touchdown rule: foot `leg` touches down at contact sample i when its normal forc
 (threshold = the swing controller's ControllerConfig.contact_threshold_n, 2 N; PyBullet reports
 exactly 0 N in swing), and the foot was off contact for at least min_swing_s (0.25 s) before i (the lift-off is the
 first sample of that below-threshold run; shorter dips are contact chatter, not steps), and the foot
-moved at least min_step_m (0.02 m) between lift-off and touchdown (a stance foot unloaded while the
-crawl shifts its weight away before the swing drops below the threshold for 0.3 s and reloads
-where it stood, 2-5 mm in the recorded episodes; real steps move 0.1-0.38 m).
+moved at least min_step_m (0.02 m) between lift-off and touchdown or rose at least min_lift_m
+(0.02 m) above its lift-off height in between. A stance foot unloaded while the crawl shifts its
+weight away before the swing drops below the threshold for 0.3 s and reloads where it stood (2-5 mm,
+no lift, in the recorded episodes): not a step. Real steps move 0.1-0.38 m; a step in place (a
+stalled expert) moves under 2 cm but lifts the foot by the swing height.
 The foothold is the foot-sphere centre at the touchdown stamp, in odom:
     p_odom_foot = p_odom_base + R_odom_base @ fk_all(q)[leg]
 with q (/joint_states) and the base pose (/odom) the latest samples at or before that stamp.
@@ -61,7 +63,9 @@ class ExtractConfig:
     off-contact runs seen in recorded episodes (0.01-0.15 s) are chatter and slips in stance."""
     min_step_m: float = 0.02
     """A touchdown needs the foot-sphere centre to have moved at least this far (3-D, odom) since its
-    lift-off [m]; 0 = no displacement check."""
+    lift-off [m] (0 = no displacement or lift check) ..."""
+    min_lift_m: float = 0.02
+    """... or to have risen at least this far above its lift-off height (odom z) in between [m]."""
     period_s: float = 0.1
     """Joint mode: sampling period of states and of the action's horizon [s]."""
     history: int = 4
@@ -74,6 +78,8 @@ class ExtractConfig:
             raise ValueError(f"min_swing_s: must be >= 0, got {self.min_swing_s}")
         if not self.min_step_m >= 0.0:
             raise ValueError(f"min_step_m: must be >= 0, got {self.min_step_m}")
+        if not self.min_lift_m >= 0.0:
+            raise ValueError(f"min_lift_m: must be >= 0, got {self.min_lift_m}")
         if not self.period_s > 0.0:
             raise ValueError(f"period_s: must be > 0, got {self.period_s}")
         if not (isinstance(self.history, int) and self.history >= 1):
@@ -122,6 +128,17 @@ def feet_odom(bag: BagStreams, t: np.ndarray, model: RobotModel = ANYMAL_B) -> t
     return p_base[:, None, :] + np.einsum("nij,nkj->nki", R, p_base_feet), p_base, bag.q_odom_base[io]
 
 
+def _lifted(bag: BagStreams, t_lift, t_td, z_lift, leg: int, min_lift_m: float, model: RobotModel) -> np.ndarray:
+    """Per swing: did the foot rise >= min_lift_m above z_lift at a joint-state stamp in (t_lift, t_td)?"""
+    out = np.zeros(len(t_td), bool)
+    for k, (a, b) in enumerate(zip(t_lift, t_td)):
+        i0, i1 = np.searchsorted(bag.t_joints, [a, b])
+        if i1 > i0:
+            p, _, _ = feet_odom(bag, bag.t_joints[i0:i1], model)
+            out[k] = p[:, leg, 2].max() - z_lift[k] >= min_lift_m
+    return out
+
+
 def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
     """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the rules above."""
     events = []
@@ -133,7 +150,8 @@ def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = A
         if config.min_step_m > 0.0 and len(t_td):
             p_lift, _, _ = feet_odom(bag, t_lift, model)
             p_td, _, _ = feet_odom(bag, t_td, model)
-            t_td = t_td[np.linalg.norm(p_td[:, leg] - p_lift[:, leg], axis=1) >= config.min_step_m]
+            moved = np.linalg.norm(p_td[:, leg] - p_lift[:, leg], axis=1) >= config.min_step_m
+            t_td = t_td[moved | _lifted(bag, t_lift, t_td, p_lift[:, leg, 2], leg, config.min_lift_m, model)]
         events += [(t, leg) for t in t_td]
     events.sort()
     if not events:
