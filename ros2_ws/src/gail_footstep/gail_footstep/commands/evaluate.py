@@ -103,7 +103,16 @@ def _inproc_policy_runner(args: argparse.Namespace):
     from gail_footstep.learning.policy import FootstepPolicy
 
     torch.set_num_threads(1)
-    policy = FootstepPolicy.from_file(args.policy)
+    from gail_footstep.learning.joint_policy import JointPolicy, policy_mode
+    from gail_footstep.learning.runners.checkpoint import load_policy
+
+    payload = load_policy(args.policy)
+    if policy_mode(payload) == "joint":  # issue 7: the file says its mode
+        from gail_footstep.learning.envs.joint_physics import JointEnvConfig, run_episode_joint
+
+        joint_config = JointEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
+        return lambda world: run_episode_joint(world, JointPolicy(payload), joint_config)
+    policy = FootstepPolicy(payload)
     config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
     return lambda world: run_episode_physics(world, policy, config)
 

@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
     parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
     parser.add_argument("--no-tensorboard", action="store_true")
+    from gail_footstep.commands.train_joint import add_joint_arguments  # issue 7: --joint-* options
+
+    add_joint_arguments(parser)
 
 
 def _dataset_npz(paths: list[str], out_dir: str) -> list[str]:
@@ -47,9 +50,10 @@ def _dataset_npz(paths: list[str], out_dir: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.action == "joint":
-        print("train: --action joint is not implemented yet (issue 7); use --action footstep", file=sys.stderr)
-        return 2
+    if args.action == "joint":  # issue 7: same Runner, joint-mode pairs and env
+        from gail_footstep.commands.train_joint import run_joint
+
+        return run_joint(args)
     import numpy as np
     import torch
 

@@ -84,6 +84,7 @@ def episode_ticks(
                 if ev["event"] == "touchdown":
                     mon.touchdown(ev["leg"], ev["p_world_foot"], ev["t"])
             sim.set_joint_targets(q_cmd)
+            mon.command(t, q_cmd)  # joint-target jerk (metrics.py)
             if scan_period:
                 for _ in range(n_sub):
                     sim.step(1)

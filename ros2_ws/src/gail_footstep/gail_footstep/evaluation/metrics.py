@@ -13,7 +13,13 @@ per-world record of `gail-footstep evaluate`:
   contact on the final flat;
 - traversed: the base passed 0.5 m into the final flat without a fall;
 - per touchdown: distance along x from the contact point (below the foot-sphere centre) to the
-  nearest step edge (TerrainGeometry.edge_distance).
+  nearest step edge (TerrainGeometry.edge_distance);
+- smoothness (issue 7, every mode): `command(t, q_cmd)` is fed the commanded joint targets every
+  control tick; they are sampled on a JERK_PERIOD_S = 0.1 s grid (the joint mode's decision period,
+  the same grid for every mode) and joint_jerk_rms_rad_s3 = sqrt(mean over samples k and the 12
+  joints of ((q[k+3] - 3 q[k+2] + 3 q[k+1] - q[k]) / T^3)^2) [rad/s^3] (None with < 4 samples);
+- drift: lateral_drift_m = |y_last - y_first| of the base, forward_progress_m = x_last - x_first,
+  lateral_drift_m_per_m = lateral_drift_m / max(forward_progress_m, DRIFT_MIN_PROGRESS_M = 0.1 m).
 
 `summarize` aggregates records: rates over worlds (descended_rate over the worlds that go down),
 edge_distance_p01_m = the 1st percentile of all touchdowns' edge distances, median_sim_time_s.
@@ -30,6 +36,8 @@ from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix
 
 TRAVERSE_INTO_FINAL_FLAT_M = 0.5
 STALL_S = 20.0
+JERK_PERIOD_S = 0.1
+DRIFT_MIN_PROGRESS_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -73,6 +81,10 @@ class EpisodeMonitor:
         self.sim_time_s = 0.0
         self._best_x = -np.inf
         self._t_progress = 0.0
+        self._q_cmd_grid: list[np.ndarray] = []
+        self._t_next_cmd: float | None = None
+        self._xy_first: np.ndarray | None = None
+        self._xy_last: np.ndarray | None = None
 
     def fall_from_pose(self, p_world_base: np.ndarray, q_world_base: np.ndarray) -> tuple[bool, str]:
         """The pose part of the fall rule (the trunk-contact part needs the simulator)."""
@@ -103,6 +115,9 @@ class EpisodeMonitor:
         if fell and not self.fell:
             self.fell, self.fall_reason = True, fall_reason
         x = float(p_world_base[0])
+        self._xy_last = np.asarray(p_world_base, dtype=float)[:2].copy()
+        if self._xy_first is None:
+            self._xy_first = self._xy_last.copy()
         if x > self._best_x + self.config.progress_eps_m or not np.isfinite(self._best_x):
             self._best_x, self._t_progress = x, t
         elif t - self._t_progress >= self.config.stall_s:
@@ -126,6 +141,27 @@ class EpisodeMonitor:
             {"leg": leg, "t": float(t), "x": float(p[0]), "z": float(p[2]), "edge_distance_m": float(self.geometry.edge_distance(p[0]))}
         )
 
+    def command(self, t: float, q_cmd: np.ndarray) -> None:
+        """A commanded joint-target vector (12,) at sim time t (kept on the JERK_PERIOD_S grid)."""
+        if self._t_next_cmd is None or t >= self._t_next_cmd - 1e-9:
+            self._q_cmd_grid.append(np.asarray(q_cmd, dtype=float).reshape(-1).copy())
+            self._t_next_cmd = (float(t) if self._t_next_cmd is None else self._t_next_cmd) + JERK_PERIOD_S
+
+    def smoothness_drift(self) -> dict:
+        """joint_jerk_rms_rad_s3, lateral_drift_m, forward_progress_m, lateral_drift_m_per_m (module doc)."""
+        out = {"joint_jerk_rms_rad_s3": None, "lateral_drift_m": None, "forward_progress_m": None,
+               "lateral_drift_m_per_m": None}
+        if len(self._q_cmd_grid) >= 4:
+            q = np.stack(self._q_cmd_grid)
+            d3 = (q[3:] - 3.0 * q[2:-1] + 3.0 * q[1:-2] - q[:-3]) / JERK_PERIOD_S**3
+            out["joint_jerk_rms_rad_s3"] = round(float(np.sqrt(np.mean(d3**2))), 4)
+        if self._xy_first is not None:
+            lat = abs(float(self._xy_last[1] - self._xy_first[1]))
+            fwd = float(self._xy_last[0] - self._xy_first[0])
+            out.update(lateral_drift_m=round(lat, 4), forward_progress_m=round(fwd, 4),
+                       lateral_drift_m_per_m=round(lat / max(fwd, DRIFT_MIN_PROGRESS_M), 4))
+        return out
+
     @property
     def progress_x_m(self) -> float:
         """The farthest base x reached so far [m] (for progress displays)."""
@@ -148,6 +184,7 @@ class EpisodeMonitor:
             "min_edge_distance_m": float(min(d)) if d else None,
             "sim_time_s": round(float(self.sim_time_s), 4),
             "wall_time_s": round(float(wall_time_s), 3),
+            **self.smoothness_drift(),
         }
 
 
@@ -168,4 +205,10 @@ def summarize(records: list[dict], edge_distances_m: list[float]) -> dict:
         "fall_rate": rate("fell") if n else None,
         "edge_distance_p01_m": float(np.percentile(d, 1)) if d.size else None,
         "median_sim_time_s": float(np.median([r["sim_time_s"] for r in records])) if n else None,
+        **{f"{k}_median": _median_of(records, k) for k in ("joint_jerk_rms_rad_s3", "lateral_drift_m_per_m")},
     }
+
+
+def _median_of(records: list[dict], key: str) -> float | None:
+    vals = [r[key] for r in records if r.get(key) is not None]
+    return float(np.median(vals)) if vals else None

@@ -161,6 +161,10 @@ class _Monitor:
     def _on_command(self, msg):
         # Sim time between the state a command was computed from and the newest state seen here.
         self.command_lags_s.append(self.t_now - 1e-9 * _ns(msg.header.stamp))
+        q_cmd, _ = cv.joint_positions(msg)  # joint-target jerk (metrics.py), on the monitor's clock
+        with self.lock:
+            if q_cmd is not None and self.t_ready is not None:
+                self.mon.command(1e-9 * _ns(msg.header.stamp) - self.t_ready, q_cmd)
 
     def _on_joints(self, msg):
         q, _ = cv.joint_positions(msg)

@@ -6,6 +6,11 @@ Subscribes  /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200), /join
 Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in `odom`, LF RF LH
             RH) when closed_loop.PlanTrigger says a plan is due, and /planner_status (done once the
             base is past the course's goal; the same rule as the expert's, used only to stop).
+Joint mode  (the policy file says action = "joint", issue 7): instead of /footstep_plan it publishes
+            /joint_commands (sensor_msgs/JointState, 12 position targets) on every /joint_states
+            tick, stamped with it: a new Delta q decision at 10 Hz, linearly interpolated between
+            (learning.joint_policy.JointCommander; FK -> workspace clamp -> IK -> limits). It then
+            replaces swing_controller_node, which must not run.
 Rules       no map yet, or one older than map_timeout_s against the status time -> wait (logged,
             counted); the policy's output goes through FootstepPolicy.act (finite, clamped to the
             reachable workspace) and is checked finite once more before it is published.
@@ -19,7 +24,7 @@ import time
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseArray
+from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -30,12 +35,14 @@ from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
 from gail_footstep.expert.planner import ExpertPlanner
+from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, policy_mode
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
+from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
 from sim_bridge.params import declare_config
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
-from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
 from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
 from sim_bridge.worlds.geometry import TerrainGeometry
 
@@ -52,7 +59,14 @@ class FootstepPolicyNode(Node):
         except Exception:  # not installed through colcon: only paths work
             share = None
         path = resolve_policy_path(self.config.policy, share)
-        self.policy = FootstepPolicy.from_file(path)
+        payload = load_policy(path)
+        self.joint = JointCommander(JointPolicy(payload)) if policy_mode(payload) == "joint" else None
+        self.policy = self.joint.policy if self.joint else FootstepPolicy(payload)
+        self.forces = np.zeros(4)
+        if self.joint:
+            self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
+            for i, leg in enumerate(LEG_NAMES):  # the better stack's contact flags
+                self.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_force(i, m), 10)
         world = resolve_world(self.node_config.suite, self.node_config.world)
         self.goal = ExpertPlanner(TerrainGeometry.from_spec(world))  # only its done() rule
         self.trigger = PlanTrigger(self.node_config.retry_s)
@@ -74,6 +88,15 @@ class FootstepPolicyNode(Node):
         q, _ = cv.joint_positions(msg)
         if q is not None:
             self.q = q
+            if self.joint is not None and self.p_base is not None:
+                t = 1e-9 * (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+                fresh = self.map is not None and t - self.map[2] <= self.config.map_timeout_s
+                q_cmd = self.joint.update(t, q, self.map[0] if fresh else None, self.map[1] if fresh else None, self.p_base,
+                                          self.forces, self.q_base)
+                self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
+
+    def _on_force(self, leg: int, msg: WrenchStamped) -> None:
+        self.forces[leg] = float(msg.wrench.force.z)
 
     def _on_map(self, msg: PointCloud2) -> None:
         try:
@@ -91,7 +114,7 @@ class FootstepPolicyNode(Node):
         if status is None:
             self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
             return
-        if self.q is None or self.p_base is None or not self.trigger.due(status):
+        if self.joint is not None or self.q is None or self.p_base is None or not self.trigger.due(status):
             return
         t = float(status["t"])
         if self.map is None or t - self.map[2] > self.config.map_timeout_s:

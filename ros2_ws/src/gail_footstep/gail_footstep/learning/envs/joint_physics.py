@@ -1,0 +1,223 @@
+"""The joint-mode physics env (issue 7): one decision every 100 ms, action = Delta q (12,).
+
+The same Gym API and info keys as the footstep envs (envs/base.py), over PyBullet with no footstep
+planner: the policy's Delta q is executed by learning.joint_space.JointExecutor (FK of each RRR
+leg -> the footstep controller's workspace clamp + IK -> joint limits) and the target is reached by
+linear interpolation over the 10 control ticks (100 Hz) of the next 100 ms. The laser (40 Hz,
+noise) is fused into an elevation_map.core.ElevationMap at the simulator's base pose, as in
+envs/physics.py. Every control tick feeds the shared EpisodeMonitor (falls, traversal, stall,
+joint-target jerk, drift), so records match `gail-footstep evaluate` for the footstep modes.
+
+observation: {"map": observation.policy_view map (2, n_x, n_y), "feet": the joint stack (48,),
+             or (72,) with JointModeConfig.stack = 'q+contact+attitude'} (learning.joint_space);
+reward: base progress along x over the decision [m] (GAIL replaces it);
+terminated: a fall; truncated: traversed (info["success"]), a stall, the sim-time limit or
+max_decisions. reset() stands warm_up_s on the settled joint angles, fusing scans, before the
+first observation. expert_action() is None: the expert is a footstep planner; joint-space expert
+actions come from recordings (data.extract.joint_pairs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import gymnasium as gym
+import numpy as np
+
+from elevation_map.core import ElevationMap, ElevationMapConfig
+from gail_footstep.evaluation.metrics import EpisodeMonitor, MonitorConfig
+from gail_footstep.learning.envs.base import FootstepEnv
+from gail_footstep.learning.envs.fast import footstep_spaces
+from gail_footstep.learning.envs.physics import PhysicsFootstepEnv
+from gail_footstep.learning.joint_space import (
+    JointExecutor, JointModeConfig, JointStack, frame_vector, interpolate_targets,
+)
+from gail_footstep.learning.observation import ViewConfig, policy_view
+from sim_bridge.physics.simulator import SimConfig, Simulator
+from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
+from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix
+from sim_bridge.sensors.laser import LaserConfig
+from sim_bridge.worlds.spec import load_suite
+
+_NO_FEET = np.zeros(8)
+MIN_SWING_S = 0.25
+"""A touchdown needs this long off contact before it [s] (data.extract.ExtractConfig.min_swing_s)."""
+
+
+@dataclass(frozen=True)
+class JointEnvConfig:
+    """Joint-mode physics env parameters."""
+
+    suite_path: str = "worlds/smoke.yaml"
+    """Suite file whose worlds reset() samples from [path]."""
+    max_decisions: int = 6000
+    """Step limit: decisions (100 ms each) per episode [-]."""
+    max_sim_time_s: float = 600.0
+    """Sim-time limit of one episode [s]."""
+    warm_up_s: float = 0.3
+    """Standing time with the laser fused before the first observation [s]."""
+    control_rate_hz: float = 100.0
+    """Rate of the interpolated joint targets [Hz]; the physics rate must be a multiple."""
+    joint: JointModeConfig = field(default_factory=JointModeConfig)
+    view: ViewConfig = field(default_factory=ViewConfig)
+
+    def __post_init__(self) -> None:
+        if int(self.max_decisions) < 1:
+            raise ValueError(f"max_decisions: must be >= 1, got {self.max_decisions}")
+        for name in ("max_sim_time_s", "control_rate_hz"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if not self.warm_up_s >= 0.0:
+            raise ValueError(f"warm_up_s: must be >= 0, got {self.warm_up_s}")
+
+
+def joint_spaces(config: JointEnvConfig) -> tuple[gym.spaces.Dict, gym.spaces.Box]:
+    q_lo, q_hi = ANYMAL_B.joint_limits()
+    lo, hi = q_lo - 0.5, q_hi + 0.5
+    if config.joint.stack != "q":  # contact flags in [0, 1], roll and pitch in [-pi, pi]
+        lo = np.concatenate([lo, np.zeros(4), np.full(2, -np.pi)])
+        hi = np.concatenate([hi, np.ones(4), np.full(2, np.pi)])
+    h = config.joint.history
+    obs = gym.spaces.Dict({
+        "map": footstep_spaces(config.view, 1.0)[0]["map"],  # the footstep envs' map view
+        "feet": gym.spaces.Box(np.tile(lo, h).astype(np.float32), np.tile(hi, h).astype(np.float32), dtype=np.float32),
+    })
+    b = config.joint.max_abs_delta_rad
+    return obs, gym.spaces.Box(-b, b, shape=(12,), dtype=np.float32)
+
+
+class JointPhysicsEnv(FootstepEnv):
+    """See the module doc. One world per episode, sampled from the suite (or options["world"])."""
+
+    def __init__(self, config: JointEnvConfig = JointEnvConfig(), worlds: list | None = None,
+                 map_config: ElevationMapConfig = ElevationMapConfig(), monitor: MonitorConfig = MonitorConfig()):
+        self.config, self.map_config, self.monitor_config = config, map_config, monitor
+        self.worlds = list(worlds) if worlds is not None else list(load_suite(config.suite_path).worlds)
+        if not self.worlds:
+            raise ValueError("JointPhysicsEnv: no worlds")
+        self.observation_space, self.action_space = joint_spaces(config)
+        self._angles = LaserConfig().angles()
+        self.sim = None
+        self.record: dict | None = None
+        self.world_name = ""
+
+    # ------------------------------------------------------------------ loop
+    def _tick(self, q_cmd: np.ndarray) -> None:
+        sim, mon = self.sim, self.mon
+        sim.set_joint_targets(q_cmd)
+        mon.command(sim.time_s, q_cmd)
+        for _ in range(self._n_sub):
+            sim.step(1)
+            if sim.step_count % self._scan_period == 0:
+                T = sim.T_world_base()
+                self.map.move_to(float(T[0, 3]), float(T[1, 3]))
+                self.map.fuse_scan(sim.laser_scan(), self._angles, T @ ANYMAL_B.T_base_laser(), sim.time_s)
+        fell, reason = sim.fall_status()
+        feet, forces = sim.foot_positions_world(), sim.foot_contact_forces()
+        mon.sample(sim.time_s, *sim.base_pose(), feet, forces, fell, reason)
+        # Touchdowns for the edge-distance figures (no controller events here): the controller's
+        # rule, a contact (>= contact_threshold_n) after at least MIN_SWING_S off contact.
+        on = np.asarray(forces) >= self.monitor_config.contact_threshold_n
+        for leg in range(4):
+            if not on[leg] and self._t_liftoff[leg] is None:
+                self._t_liftoff[leg] = sim.time_s
+            elif on[leg] and self._t_liftoff[leg] is not None:
+                if sim.time_s - self._t_liftoff[leg] >= MIN_SWING_S:
+                    mon.touchdown(LEG_NAMES[leg], feet[leg], sim.time_s)
+                self._t_liftoff[leg] = None
+
+    map_centre_xy = PhysicsFootstepEnv.map_centre_xy  # same map, same centre rule
+
+    def _obs(self) -> dict:
+        p = np.asarray(self.sim.base_pose()[0], dtype=float)
+        v = policy_view(self.map.elevation, self.map_centre_xy(), p, _NO_FEET, self.config.view)
+        return {"map": v["map"], "feet": np.clip(self.stack.vector(), self.observation_space["feet"].low,
+                                                 self.observation_space["feet"].high)}
+
+    def _frame(self) -> np.ndarray:
+        rpy = matrix_to_rpy(quat_to_matrix(np.asarray(self.sim.base_pose()[1], dtype=float)))
+        return frame_vector(self.sim.joint_positions(), self.sim.foot_contact_forces(), rpy[:2], self.config.joint.stack)
+
+    def _info(self, reason: str = "", success: bool = False) -> dict:
+        return {"reason": reason, "success": success, "world": self.world_name}
+
+    def close(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.close()
+        names = [w.name for w in self.worlds]
+        name = (options or {}).get("world") or names[int(self.np_random.integers(len(names)))]
+        world = next(w for w in self.worlds if w.name == name)
+        self.world_name, self.record, self.n_decisions = name, None, 0
+        sim_config = replace(SimConfig(), seed=int(self.np_random.integers(2**31)))
+        self.sim = Simulator(world, sim_config)
+        self._n_sub = max(1, int(round(1.0 / (self.config.control_rate_hz * sim_config.time_step_s))))
+        self._scan_period = sim_config.period_steps("scan_rate_hz")
+        self._ticks_per_decision = max(1, int(round(self.config.joint.period_s * self.config.control_rate_hz)))
+        self.map = ElevationMap(self.map_config)
+        self.mon = EpisodeMonitor(self.sim.geometry, self.monitor_config)
+        self.geometry = self.sim.geometry
+        self.executor = JointExecutor(self.config.joint)
+        self._t_liftoff = [None] * 4
+        q0 = self.sim.joint_positions()
+        self.executor.reset(q0)
+        self.stack = JointStack(self.config.joint.history, self.config.joint.frame_dim)
+        self.stack.reset(self._frame())
+        t_next = self.sim.time_s + self.config.joint.period_s
+        while self.sim.time_s < self.config.warm_up_s - 1e-9:
+            self._tick(self.executor.q_cmd)
+            if self.sim.time_s >= t_next - 1e-9:
+                self.stack.push(self._frame())
+                t_next += self.config.joint.period_s
+        return self._obs(), self._info()
+
+    def expert_action(self) -> np.ndarray | None:
+        return None
+
+    def step(self, action):
+        if self.sim is None:
+            raise RuntimeError("step: the episode has ended; call reset()")
+        x0 = float(self.sim.base_pose()[0][0])
+        q_from = self.executor.q_cmd.copy()
+        q_to = self.executor.target(self.sim.joint_positions(), np.asarray(action, dtype=float))
+        for q_cmd in interpolate_targets(q_from, q_to, self._ticks_per_decision):
+            self._tick(q_cmd)
+            if self.mon.fell:
+                break
+        self.n_decisions += 1
+        self.stack.push(self._frame())
+        mon = self.mon
+        obs = self._obs()
+        reward = float(self.sim.base_pose()[0][0] - x0)
+        terminated = bool(mon.fell)
+        success = bool(mon.traversed and not mon.fell)
+        truncated = not terminated and (success or mon.stalled or self.sim.time_s >= self.config.max_sim_time_s
+                                        or self.n_decisions >= self.config.max_decisions)
+        reason = mon.fall_reason if mon.fell else ("stalled" if mon.stalled else "")
+        if terminated or truncated:
+            self.record = mon.record(0.0)
+            self.close()
+        return obs, reward, terminated, bool(truncated), self._info(reason, success)
+
+
+def run_episode_joint(world, policy, config: JointEnvConfig = JointEnvConfig()) -> tuple[dict, EpisodeMonitor]:
+    """(record, EpisodeMonitor) of a JointPolicy on one WorldSpec in physics (`gail-footstep
+    evaluate --via inproc --policy <joint checkpoint>`). The policy's own joint config (smoothing,
+    anchor) is the env's, so the checkpoint alone decides how its actions are executed."""
+    import time
+
+    wall0 = time.perf_counter()
+    env = JointPhysicsEnv(replace(config, joint=policy.joint, view=policy.view, max_decisions=10**7), worlds=[world])
+    obs, _ = env.reset(seed=0, options={"world": world.name})
+    try:
+        while env.sim is not None:
+            obs, *_ = env.step(policy.action(obs))
+        env.record["wall_time_s"] = round(time.perf_counter() - wall0, 3)
+        return env.record, env.mon
+    finally:
+        env.close()
