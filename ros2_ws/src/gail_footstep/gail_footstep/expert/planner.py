@@ -58,8 +58,11 @@ class ExpertConfig:
     """Fraction of the base's yaw removed per set [-]."""
     max_yaw_step_rad: float = 0.12
     """Most yaw correction per set [rad]."""
-    max_foot_step_m: float = 0.38
-    """A foot moves at most this far forward in one step [m]."""
+    max_foot_step_m: float = 0.44
+    """A foot moves at most this far forward in one step (the controller shortens beyond 0.45).
+    0.38 left a hind foot that had stopped ~0.3 m before the first riser (its shank would hit the
+    nosing any closer) unable to reach the first tread's safe part: one hind foot climbed, the
+    other stayed on the flat (train.yaml up00_r196t338s3, updown14, updown20, updown35) [m]."""
     back_step_m: float = 0.04
     """A foot may be placed at most this far behind its current x to avoid an edge [m]."""
     stance_shorten_per_slope_m: float = 0.19
@@ -70,8 +73,10 @@ class ExpertConfig:
     (else the foot is moved to the nearest safe x that clears) [m]."""
     behind_cost_factor: float = 2.0
     """A candidate foothold behind the desired x costs this many times its distance (ahead: 1x) [-]."""
-    max_span_slack_m: float = 0.10
-    """A front foot may be at most 2 half-span + this ahead of its side's hind foot [m]."""
+    max_span_slack_m: float = 0.03
+    """A front foot may be at most 2 half-span + this ahead of its side's hind foot. 0.10 let the
+    front pair run a tread ahead on steep short-tread flights; the support triangle for the
+    lagging hind leg then pulled the base out of reach (train.yaml up12, updown02) [m]."""
     max_candidates: int = 40
     """Most alternative footholds (1 cm grid) tried per leg in the crawl replay [-]."""
     min_progress_m: float = 0.02
@@ -79,6 +84,9 @@ class ExpertConfig:
     leading [m]."""
     min_same_side_gap_m: float = 0.25
     """A hind foot stays at least this far (x) behind its own side's front foot [m]."""
+    max_pair_rise_m: float = 0.23
+    """Most height difference between the two feet of a pair (one riser of <= 0.20 m plus
+    jitter) [m]."""
     descent_lookahead_m: float = 0.35
     """A drop within this much ahead of the front feet's reference already shortens the stance
     (by the slope from the feet's centroid to there) [m]."""
@@ -248,6 +256,13 @@ class ExpertPlanner:
             ok = np.zeros(grid.shape, dtype=bool)
             for a, b in self.intervals:
                 ok |= (grid >= a) & (grid <= b)
+            # At most one tread above or below the other foot of its pair (LF-RF, LH-RH): a hind
+            # foot two treads above the other leaves a stance whose support triangle for the
+            # lagging leg's swing pulls the base out of that leg's reach (the lagging foot then
+            # never follows; test.yaml updown02, train.yaml updown11/updown23).
+            partner = stance[leg ^ 1]
+            z_grid = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
+            ok &= np.abs(z_grid + self.model.foot_radius_m - partner[2]) <= cfg.max_pair_rise_m
             d = grid[ok] - desired[leg, 0]
             keep = stance[leg].copy()
             # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point

@@ -71,6 +71,9 @@ class CrawlConfig:
     base's x-z plane (the IK reaches 0.55; the controller searches 2-8 cm below a target and the
     base sways). Going down a flight the hind feet stand a tread or two above the front ones and
     the plain fit leaves them at full extension [m]."""
+    max_lift_leg_length_m: float = 0.54
+    """The same bound for the swing leg's foot where it stands during the pre-swing shift (it
+    carries load until it lifts; free gait allows 0.565 for a leg about to swing on ANYmal) [m]."""
     com_offset_base_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """CoM position in the base frame used for the support check [m]."""
     base_speed_m_s: float = 0.12
@@ -93,7 +96,7 @@ class CrawlConfig:
     def __post_init__(self) -> None:
         if sorted(self.order) != [0, 1, 2, 3]:
             raise ValueError(f"order: must be a permutation of 0..3, got {self.order}")
-        for name in ("support_margin_m", "com_inset_m", "min_shift_duration_s", "descent_crouch_per_slope_m", "min_base_height_m", "base_height_window_m", "max_leg_length_m"):
+        for name in ("support_margin_m", "com_inset_m", "min_shift_duration_s", "descent_crouch_per_slope_m", "min_base_height_m", "base_height_window_m", "max_leg_length_m", "max_lift_leg_length_m"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         for name in ("base_speed_m_s", "base_angular_speed_rad_s", "max_tilt_rad"):
@@ -228,21 +231,22 @@ def base_pose_for_footholds(
 
 def lower_for_reach(
     p_world_base: np.ndarray, R_world_base: np.ndarray, p_world_feet: np.ndarray, config: CrawlConfig,
-    model: RobotModel = ANYMAL_B,
+    max_length_m: float | None = None, model: RobotModel = ANYMAL_B,
 ) -> np.ndarray:
-    """The base position lowered (world z) until every foot is within max_leg_length_m of its HFE
-    joint in the base x-z plane. For a foot at v = R^T (p_foot - p) - p_HFE (base frame) with
+    """The base position lowered (world z) until every foot is within max_length_m (default
+    config.max_leg_length_m) of its HFE joint in the base x-z plane. For a foot at v = R^T (p_foot - p) - p_HFE (base frame) with
     sagittal length L = |(v_x, v_z)|, lowering the base by dz changes v by R^T (0, 0, dz), so
     dL/dz ~ -(v . R^T e_z)_xz / L; three Newton steps on the worst leg."""
     p = np.asarray(p_world_base, dtype=float).copy()
     feet = np.asarray(p_world_feet, dtype=float)
+    max_len = config.max_leg_length_m if max_length_m is None else float(max_length_m)
     hfe = np.array([model.leg_vectors(i)[0] + model.leg_vectors(i)[1] for i in range(4)])
     ez_b = R_world_base.T @ np.array([0.0, 0.0, 1.0])
     for _ in range(3):
         v = (feet - p) @ R_world_base - hfe
         length = np.hypot(v[:, 0], v[:, 2])
-        worst = int(np.argmax(length - config.max_leg_length_m))
-        excess = float(length[worst] - config.max_leg_length_m)
+        worst = int(np.argmax(length - max_len))
+        excess = float(length[worst] - max_len)
         if excess <= 1e-4:
             break
         # d(length)/d(p_z) = -(v_x ez_x + v_z ez_z) / length (v = R^T (f - p) - hfe).
@@ -371,7 +375,12 @@ def pre_swing_base_pose(
     p, R = base_pose_for_footholds(feet, p_base_nominal, config, height_fn)
     stance = [i for i in range(4) if i != leg]
     p, ok = shift_base_into_support(p, R, np.asarray(p_world_stance, dtype=float)[stance, :2], config, feet)
-    p = lower_for_reach(p, R, feet, config)  # the shift moved the base horizontally: both rules again
+    # The shift moved the base horizontally: both rules again, and the swing leg's foot must stay
+    # within reach where it stands until it lifts (it carries load through the shift): at the top
+    # of a flight the pose fitted with a hind foot already on the top lifts the base 7 cm above
+    # what that foot, still a tread lower, can reach (a fall on train.yaml up00_r196t338s3).
+    p = lower_for_reach(p, R, feet, config)
+    p = lower_for_reach(p, R, np.asarray(p_world_stance, dtype=float), config, config.max_lift_leg_length_m)
     if height_fn is not None:
         p[2] = max(p[2], terrain_max_near(height_fn, p[0], p[1], config.base_height_window_m) + config.min_base_height_m)
     return p, R, ok
