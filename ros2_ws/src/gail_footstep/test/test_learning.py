@@ -196,6 +196,16 @@ def test_fast_env_controller_rules_keep_a_riser_target_like_physics():
     assert np.array_equal(env.feet[0], feet0[0]) and np.all(env.feet[1:, 0] > feet0[1:, 0])
 
 
+def test_fast_eval_expert_record_has_the_physics_keys(fast_env):
+    from gail_footstep.learning import fast_eval
+
+    rec, mon = fast_eval.run_episode_fast(fast_env, "smoke_updown", fast_eval.expert_planner, max_sim_time_s=30.0)
+    # The physics path's record keys (EpisodeMonitor.record) plus why it ended and how many sets.
+    assert set(mon.record(0.0)) | {"reason", "sets"} == set(rec)
+    assert rec["sets"] == len(mon.touchdowns) // 4 and rec["touchdowns"] == len(mon.touchdowns) > 0
+    assert not rec["fell"] and rec["min_edge_distance_m"] >= 0.04  # the expert keeps 7.5 cm
+
+
 @pytest.mark.slow
 def test_physics_env_passes_checker():
     from gail_footstep.learning.envs.physics import PhysicsEnvConfig, PhysicsFootstepEnv
