@@ -258,3 +258,19 @@ def test_better_stack_env_passes_the_checker():
         assert np.all(np.abs(frames[:, 16:18]) < 0.1)  # level base
     finally:
         env.close()
+
+
+def test_expert_lead_hands_over_from_the_expert_state():
+    from gail_footstep.learning.envs.joint_physics import JointEnvConfig, JointPhysicsEnv
+
+    with pytest.raises(ValueError, match="expert_lead_s"):
+        JointEnvConfig(expert_lead_s=-1.0)
+    env = JointPhysicsEnv(JointEnvConfig(suite_path=SMOKE, max_decisions=1, expert_lead_s=1.0))
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.sim.time_s == pytest.approx(1.0, abs=0.011)
+        # The executor continues from the expert's last command, not from the spawn pose.
+        np.testing.assert_allclose(env.executor.q_cmd, env.sim.joint_targets(), atol=1e-9)
+        assert not np.allclose(env.executor.q_cmd, ANYMAL_B.nominal_joint_positions(), atol=1e-3)
+    finally:
+        env.close()

@@ -58,12 +58,18 @@ class JointEnvConfig:
     """Standing time with the laser fused before the first observation [s]."""
     control_rate_hz: float = 100.0
     """Rate of the interpolated joint targets [Hz]; the physics rate must be a multiple."""
+    expert_lead_s: float = 0.0
+    """Diagnostic hand-over: the expert (ExpertPlanner + StepController) drives the first
+    expert_lead_s of sim time, then the policy takes over from the expert's own gait state (an
+    on-distribution start); 0 = the policy from the standing spawn pose, as evaluated [s]."""
     joint: JointModeConfig = field(default_factory=JointModeConfig)
     view: ViewConfig = field(default_factory=ViewConfig)
 
     def __post_init__(self) -> None:
         if int(self.max_decisions) < 1:
             raise ValueError(f"max_decisions: must be >= 1, got {self.max_decisions}")
+        if not self.expert_lead_s >= 0.0:
+            raise ValueError(f"expert_lead_s: must be >= 0, got {self.expert_lead_s}")
         for name in ("max_sim_time_s", "control_rate_hz"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
@@ -169,12 +175,40 @@ class JointPhysicsEnv(FootstepEnv):
         self.stack = JointStack(self.config.joint.history, self.config.joint.frame_dim)
         self.stack.reset(self._frame())
         t_next = self.sim.time_s + self.config.joint.period_s
-        while self.sim.time_s < self.config.warm_up_s - 1e-9:
-            self._tick(self.executor.q_cmd)
+        lead = self._expert_lead() if self.config.expert_lead_s > 0.0 else None
+        while self.sim.time_s < max(self.config.warm_up_s, self.config.expert_lead_s) - 1e-9:
+            q_cmd = self.executor.q_cmd if lead is None else lead()
+            self._tick(q_cmd)
             if self.sim.time_s >= t_next - 1e-9:
                 self.stack.push(self._frame())
                 t_next += self.config.joint.period_s
+        if lead is not None:
+            self.executor.reset(q_cmd)
         return self._obs(), self._info()
+
+    def _expert_lead(self):
+        """One expert control tick per call -> q_cmd (12,) (the inproc loop's body)."""
+        from gail_footstep.expert.planner import ExpertPlanner
+        from gail_footstep.gait.controller import StepController
+        from sim_bridge.robot.transforms import yaw_from_quat
+
+        ctrl = StepController(height_fn=self.geometry.height_at)
+        planner = ExpertPlanner(self.geometry)
+
+        def tick() -> np.ndarray:
+            sim = self.sim
+            p, q = sim.base_pose()
+            if not ctrl.busy and ctrl.p_world_stance is not None:
+                targets = planner.plan(sim.foot_positions_world(), p, yaw_from_quat(q))
+                if targets is not None:
+                    ctrl.set_plan(targets)
+            q_cmd, events = ctrl.update(sim.time_s, sim.joint_positions(), p, q, sim.foot_contact_forces())
+            for ev in events:
+                if ev["event"] == "touchdown":
+                    self.mon.touchdown(ev["leg"], ev["p_world_foot"], ev["t"])
+            return q_cmd
+
+        return tick
 
     def expert_action(self) -> np.ndarray | None:
         return None
