@@ -274,3 +274,39 @@ def test_expert_lead_hands_over_from_the_expert_state():
         assert not np.allclose(env.executor.q_cmd, ANYMAL_B.nominal_joint_positions(), atol=1e-3)
     finally:
         env.close()
+
+
+def test_policy_node_runs_a_joint_checkpoint_alone(tmp_path):
+    """footstep_policy_node given a joint policy.pt: /joint_commands on every /joint_states tick
+    (decision at 10 Hz), no /footstep_plan. The adapter in-process, its publishers captured."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from gail_footstep.cli import main
+    from gail_footstep.nodes.footstep_policy_node import FootstepPolicyNode
+    from sim_bridge.robot.model import JOINT_NAMES
+
+    _tiny_view_npz(tmp_path / "demos.npz")
+    assert main(["train", "--bags", str(tmp_path / "demos.npz"), "--action", "joint", "--algo", "bc", "--out",
+                 str(tmp_path / "run"), "--bc-epochs", "1", "--no-tensorboard"]) == 0
+    rclpy.init(args=["--ros-args", "-p", f"policy:={tmp_path / 'run' / 'policy.pt'}", "-p", f"suite:={SMOKE}"])
+    try:
+        node = FootstepPolicyNode()
+        sent, plans = [], []
+        node.pub_cmd.publish = sent.append
+        node.pub_plan.publish = plans.append
+        node.p_base, node.q_base = np.array([0.9, 0.0, 0.45]), np.array([0.0, 0.0, 0.0, 1.0])
+        node.map = (np.zeros((200, 200)), (0.9, 0.0), 0.0)
+        for k in range(12):
+            msg = JointState()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k * 10_000_000
+            msg.name, msg.position = list(JOINT_NAMES), [float(v) for v in Q]
+            node._on_joints(msg)
+        assert len(sent) == 12 and not plans
+        assert node.joint.decisions == 1  # t = 0.1 s
+        q_cmd = np.array(sent[-1].position)
+        assert np.all(np.isfinite(q_cmd)) and list(sent[-1].name) == list(JOINT_NAMES)
+        np.testing.assert_allclose(np.array(sent[5].position), Q, atol=1e-9)  # before the first decision: hold
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
