@@ -23,6 +23,12 @@ directly. The foothold rule, per set of steps:
    its side's front foot).
 5. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
+Known limits (physics, evaluate --via inproc): every remaining failure is on a steep flight
+(rise >= 0.17 m). Going up, a hind leg swings near full reach, 0.8 m behind the base that the
+support triangle pulled forward, and lands short near an edge (test.yaml updown02: a touchdown
+2 cm from the edge, then a pitch fall). Going down, the feet do not get past the top edge
+(updown11_r198t269s7 stops there even in a kinematic walk).
+
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
 
