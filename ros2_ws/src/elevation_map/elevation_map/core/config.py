@@ -125,7 +125,7 @@ class MapperNodeConfig:
     after every scan."""
     pose_buffer_s: float = 2.0
     """History of /odom poses kept for interpolation [s]; older scans are dropped."""
-    max_pose_wait_s: float = 0.25
+    max_pose_wait_s: float = 1.0
     """A scan newer than the newest pose waits for the next /odom; one still waiting after the
     poses have lagged it by this much is dropped [s]."""
     map_frame: str = "odom"

@@ -41,8 +41,10 @@ class ElevationMappingNode(Node):
         self._last_log_s: dict[str, float] = {}
         self._msg_map: PointCloud2 | None = None
         self.pub_map = self.create_publisher(PointCloud2, "/elevation_map", 2)
-        self.create_subscription(Odometry, "/odom", self._on_odom, 50)
-        self.create_subscription(LaserScan, "/scan", self._on_scan, 10)
+        # Deep queues (5 s of each stream): a mapper that lags behind the simulator on a loaded
+        # machine catches up instead of losing scans (depth 10 dropped 1-2 s of scans in a graph run).
+        self.create_subscription(Odometry, "/odom", self._on_odom, 500)
+        self.create_subscription(LaserScan, "/scan", self._on_scan, 200)
         self.get_logger().info(
             f"mapping {self.config.length_cells} x {self.config.length_cells} cells of {self.config.resolution_m} m "
             f"in '{self.node_config.map_frame}', publishing /elevation_map at {self.node_config.publish_rate_hz} Hz"
