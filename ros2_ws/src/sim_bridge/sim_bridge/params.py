@@ -30,3 +30,29 @@ def declare_values(node, config_cls) -> dict:
 def declare_config(node, config_cls):
     """`config_cls(**declare_values(node, config_cls))`: its __post_init__ validates the values."""
     return config_cls(**declare_values(node, config_cls))
+
+
+def spin_node(node_factory, name: str, args=None, startup_errors=(ValueError, KeyError, OSError, RuntimeError)) -> int:
+    """The `main()` of a node (ROS 2 demos' pattern): rclpy.init, build the node, spin until
+    Ctrl-C or an external shutdown, destroy it, shut down. A construction error of the kinds in
+    `startup_errors` (bad parameters, a bad suite or policy file) is one FATAL line naming the node
+    and exit code 1, not a traceback."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = node_factory()
+        except startup_errors as exc:
+            rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
+            return 1
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -19,12 +19,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
-from sim_bridge.params import declare_config
+from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.model import ANYMAL_B
 
 from elevation_map import conversions as cv
@@ -92,22 +90,7 @@ class ElevationMappingNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = ElevationMappingNode()
-        except ValueError as exc:  # bad parameters
-            rclpy.logging.get_logger("elevation_mapping_node").fatal(f"cannot start: {exc}")
-            return 1
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(ElevationMappingNode, "elevation_mapping_node", args)
 
 
 if __name__ == "__main__":

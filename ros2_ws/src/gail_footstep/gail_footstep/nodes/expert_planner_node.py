@@ -17,11 +17,8 @@ Parameters  suite, world, frame_id, retry_s (ExpertPlannerNodeConfig), and one p
 
 from __future__ import annotations
 
-import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -31,7 +28,7 @@ from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.gait.crawl import CrawlConfig
-from sim_bridge.params import declare_config
+from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B
@@ -87,22 +84,7 @@ class ExpertPlannerNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = ExpertPlannerNode()
-        except (ValueError, KeyError, OSError) as exc:  # bad parameters or suite file
-            rclpy.logging.get_logger("expert_planner_node").fatal(f"cannot start: {exc}")
-            return 1
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(ExpertPlannerNode, "expert_planner_node", args)
 
 
 if __name__ == "__main__":

@@ -23,10 +23,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
@@ -39,7 +37,7 @@ from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, pol
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
-from sim_bridge.params import declare_config
+from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
@@ -137,22 +135,7 @@ class FootstepPolicyNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = FootstepPolicyNode()
-        except (ValueError, KeyError, OSError, RuntimeError) as exc:  # bad parameters, policy or suite
-            rclpy.logging.get_logger("footstep_policy_node").fatal(f"cannot start: {exc}")
-            return 1
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(FootstepPolicyNode, "footstep_policy_node", args)
 
 
 if __name__ == "__main__":

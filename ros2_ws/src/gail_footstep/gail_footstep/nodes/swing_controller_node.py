@@ -24,10 +24,8 @@ Bad input   a malformed plan (wrong count, NaN/inf, wrong frame_id) or one arriv
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -37,7 +35,7 @@ from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
-from sim_bridge.params import declare_config
+from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
@@ -132,22 +130,7 @@ def _ns(stamp) -> int:
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = SwingControllerNode()
-        except (ValueError, KeyError, OSError) as exc:  # bad parameters or suite file
-            rclpy.logging.get_logger("swing_controller_node").fatal(f"cannot start: {exc}")
-            return 1
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(SwingControllerNode, "swing_controller_node", args)
 
 
 if __name__ == "__main__":
