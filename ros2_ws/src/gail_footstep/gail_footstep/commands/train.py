@@ -12,7 +12,6 @@ import argparse
 import os
 import subprocess
 import sys
-from dataclasses import replace
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,39 +53,18 @@ def run(args: argparse.Namespace) -> int:
         from gail_footstep.commands.train_joint import run_joint
 
         return run_joint(args)
-    import numpy as np
     import torch
 
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
     from gail_footstep.learning.observation import ViewConfig
     from gail_footstep.learning.runners import CheckpointError, Runner, TrainConfig
-    from gail_footstep.learning.storage import DemoSet, load_demos
+    from gail_footstep.learning.storage import load_demos
 
     torch.set_num_threads(1)
     os.makedirs(args.out, exist_ok=True)
     view = ViewConfig()
-    sets = [load_demos(p, view) for p in _dataset_npz(args.bags, args.out)]
-    offset, parts = 0, []
-    for d in sets:  # episodes of different files stay distinct
-        parts.append(DemoSet(d.obs, d.actions, d.episode + offset))
-        offset += int(d.episode.max()) + 1 if len(d) else 0
-    demos = DemoSet({k: torch.cat([p.obs[k] for p in parts]) for k in parts[0].obs},
-                    torch.cat([p.actions for p in parts]), np.concatenate([p.episode for p in parts]))
-    if args.control:
-        lo, hi = demos.actions.min(0).values, demos.actions.max(0).values
-        g = torch.Generator().manual_seed(args.seed + 1)
-        demos.actions = lo + (hi - lo) * torch.rand(demos.actions.shape, generator=g)
-    cfg = TrainConfig(algo=args.algo, seed=args.seed)
-    if args.iterations is not None:
-        cfg = replace(cfg, iterations=args.iterations)
-    if args.num_steps is not None:
-        cfg = replace(cfg, num_steps=args.num_steps)
-    if args.bc_epochs is not None:
-        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
-    if args.init_log_std is not None:
-        cfg = replace(cfg, init_log_std=args.init_log_std)
-    if args.no_bc_warm_start:
-        cfg = replace(cfg, bc_warm_start=False)
+    demos = merge_demos([load_demos(p, view) for p in _dataset_npz(args.bags, args.out)], args)
+    cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed))
     env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view)) if args.algo == "gail" else None
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
              "action": args.action}
@@ -99,3 +77,42 @@ def run(args: argparse.Namespace) -> int:
     print("train: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in metrics.items()))
     print(f"train: wrote {os.path.join(args.out, 'policy.pt')}")
     return 0
+
+
+def merge_demos(sets, args):
+    """One DemoSet from several files (their episodes kept distinct); with --control the actions
+    are replaced by uniform noise over the demonstrated range (the no-demonstration control)."""
+    import numpy as np
+    import torch
+
+    from gail_footstep.learning.storage import DemoSet
+
+    offset, parts = 0, []
+    for d in sets:
+        parts.append(DemoSet(d.obs, d.actions, d.episode + offset))
+        offset += int(d.episode.max()) + 1 if len(d) else 0
+    demos = DemoSet({k: torch.cat([p.obs[k] for p in parts]) for k in parts[0].obs},
+                    torch.cat([p.actions for p in parts]), np.concatenate([p.episode for p in parts]))
+    if args.control:
+        lo, hi = demos.actions.min(0).values, demos.actions.max(0).values
+        g = torch.Generator().manual_seed(args.seed + 1)
+        demos.actions = lo + (hi - lo) * torch.rand(demos.actions.shape, generator=g)
+    return demos
+
+
+def train_config(args, cfg):
+    """`cfg` with the command line's overrides (--iterations, --num-steps, --bc-epochs,
+    --init-log-std, --no-bc-warm-start)."""
+    from dataclasses import replace
+
+    if args.iterations is not None:
+        cfg = replace(cfg, iterations=args.iterations)
+    if args.num_steps is not None:
+        cfg = replace(cfg, num_steps=args.num_steps)
+    if args.bc_epochs is not None:
+        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
+    if getattr(args, "init_log_std", None) is not None:
+        cfg = replace(cfg, init_log_std=args.init_log_std)
+    if args.no_bc_warm_start:
+        cfg = replace(cfg, bc_warm_start=False)
+    return cfg

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from dataclasses import replace
 
 from gail_footstep.learning.joint_space import ANCHORS, STACKS  # numpy only
 
@@ -55,7 +54,6 @@ def _demo_files(paths: list[str], out_dir: str, view, stack: str) -> list[str]:
 
 
 def run_joint(args: argparse.Namespace) -> int:
-    import numpy as np
     import torch
 
     from gail_footstep.learning.envs.joint_physics import JointEnvConfig, JointPhysicsEnv
@@ -63,35 +61,17 @@ def run_joint(args: argparse.Namespace) -> int:
     from gail_footstep.learning.observation import ViewConfig
     from gail_footstep.learning.runners import CheckpointError, TrainConfig
     from gail_footstep.learning.runners.joint_runner import JointRunner
-    from gail_footstep.learning.storage import DemoSet
     from gail_footstep.learning.storage.joint_demos import load_joint_demos
 
     torch.set_num_threads(1)
     os.makedirs(args.out, exist_ok=True)
     view = ViewConfig()
     joint = JointModeConfig(smoothing=args.joint_smoothing, anchor=args.joint_anchor, stack=args.joint_stack)
+    from gail_footstep.commands.train import merge_demos, train_config
+
     sets = [load_joint_demos(p, view, joint.stack) for p in _demo_files(args.bags, args.out, view, joint.stack)]
-    offset, parts = 0, []
-    for d in sets:
-        parts.append(DemoSet(d.obs, d.actions, d.episode + offset))
-        offset += int(d.episode.max()) + 1 if len(d) else 0
-    demos = DemoSet({k: torch.cat([p.obs[k] for p in parts]) for k in parts[0].obs},
-                    torch.cat([p.actions for p in parts]), np.concatenate([p.episode for p in parts]))
-    if args.control:
-        lo, hi = demos.actions.min(0).values, demos.actions.max(0).values
-        g = torch.Generator().manual_seed(args.seed + 1)
-        demos.actions = lo + (hi - lo) * torch.rand(demos.actions.shape, generator=g)
-    cfg = TrainConfig(algo=args.algo, seed=args.seed, num_steps=256)
-    if args.iterations is not None:
-        cfg = replace(cfg, iterations=args.iterations)
-    if args.num_steps is not None:
-        cfg = replace(cfg, num_steps=args.num_steps)
-    if args.bc_epochs is not None:
-        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
-    if args.no_bc_warm_start:
-        cfg = replace(cfg, bc_warm_start=False)
-    if getattr(args, "init_log_std", None) is not None:
-        cfg = replace(cfg, init_log_std=args.init_log_std)
+    demos = merge_demos(sets, args)
+    cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, num_steps=256))
     env = JointPhysicsEnv(JointEnvConfig(suite_path=args.worlds, joint=joint, view=view)) if args.algo == "gail" else None
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
              "action": "joint", "joint_mode": joint.to_dict()}
