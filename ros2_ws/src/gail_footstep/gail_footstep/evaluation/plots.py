@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim_bridge.robot.model import ANYMAL_B
+
 
 def plot_side_profile(geometry, touchdowns: list[dict], path: str, title: str = "") -> str:
     """Terrain profile at y = 0 and touchdown contact points (x, z - foot radius), coloured by leg."""
@@ -19,7 +21,7 @@ def plot_side_profile(geometry, touchdowns: list[dict], path: str, title: str = 
         ax.axvline(e, color="0.85", lw=0.6, zorder=0)
     colours = {"LF": "tab:blue", "RF": "tab:orange", "LH": "tab:green", "RH": "tab:red"}
     for leg, c in colours.items():
-        pts = [(t["x"], t["z"] - 0.031) for t in touchdowns if t["leg"] == leg]
+        pts = [(t["x"], t["z"] - ANYMAL_B.foot_radius_m) for t in touchdowns if t["leg"] == leg]
         if pts:
             p = np.array(pts)
             ax.scatter(p[:, 0], p[:, 1], s=14, color=c, label=leg, zorder=3)
