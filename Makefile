@@ -16,7 +16,7 @@ WS := ros2_ws
 ROS := source $(WS)/install/setup.bash &&
 PYTEST_ARGS ?=
 
-.PHONY: setup build test demo bench docs clean help
+.PHONY: setup build test demo bench docs results reproduce clean help
 
 help:
 	@echo "make setup  - venv (.venv) with pinned deps + colcon build into ros2_ws/install (idempotent)"
@@ -24,6 +24,8 @@ help:
 	@echo "make demo   - setup, then the main job (writes outputs/demo/)"
 	@echo "make bench  - setup, then gail-footstep bench --json outputs/bench.json"
 	@echo "make docs   - regenerate docs/PARAMETERS.md from the nodes' config dataclasses"
+	@echo "make results   - setup, then the README's results table (every shipped policy on worlds/test.yaml)"
+	@echo "make reproduce - setup, then record, retrain and re-evaluate from scratch (tools/reproduce.sh)"
 
 $(VPY):
 	$(PYTHON) -m venv $(VENV_FLAGS) $(VENV)
@@ -55,6 +57,14 @@ bench: setup
 # docs/PARAMETERS.md is generated from the nodes' config dataclasses (a test checks it is current).
 docs: setup
 	$(ROS) tools/make_parameter_docs.sh > docs/PARAMETERS.md
+
+# The README's results table and docs/results.png, from the shipped policies (gail-footstep results).
+results: setup
+	$(ROS) gail-footstep results --suite worlds/test.yaml --out outputs/results --readme README.md --figure docs/results.png
+
+# From nothing to the results: record bags, train the four policies, evaluate (see tools/reproduce.sh).
+reproduce: setup
+	$(ROS) tools/reproduce.sh outputs/reproduce
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log outputs

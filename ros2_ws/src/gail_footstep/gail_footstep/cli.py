@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),
     "dataset": ("dataset", "extract training pairs (footstep or joint mode) from bags into an .npz"),
     "evaluate": ("evaluate", "run a footstep policy on every world of a suite and write metrics JSON (+ plots)"),
+    "results": ("results", "regenerate the results table: every policy on a suite + open-loop error (make results)"),
     "params": ("params", "list every node's ROS parameters with defaults, units and meaning"),
     "_ros2": ("ros2_standin", "stand-in for `ros2 run` / `ros2 pkg` on the venv path"),
 }

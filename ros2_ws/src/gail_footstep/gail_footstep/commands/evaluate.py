@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--suite", required=True, help="suite YAML file")
     parser.add_argument(
         "--policy", default="expert",
-        help="footstep policy: 'expert', or (--via ros) a policy file / shipped name for footstep_policy_node",
+        help="'expert', a shipped policy (gail, bc, gail-joint, bc-joint) or a policy file (RUN/policy.pt)",
     )
     parser.add_argument("--json", required=True, metavar="OUT", help="write the metrics JSON here")
     parser.add_argument("--plots", metavar="DIR", help="write a side-profile PNG per world here")
@@ -90,7 +90,9 @@ def _fast_runner(args: argparse.Namespace):
         import torch
 
         torch.set_num_threads(1)
-        planner = fast_eval.policy_planner(FootstepPolicy.from_file(args.policy))
+        from gail_footstep.learning.policy import resolve_policy_path
+
+        planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy)))
     return lambda world: fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
 
 
@@ -100,13 +102,12 @@ def _inproc_policy_runner(args: argparse.Namespace):
     import torch
 
     from gail_footstep.learning.envs.physics import PhysicsEnvConfig, run_episode_physics
-    from gail_footstep.learning.policy import FootstepPolicy
-
-    torch.set_num_threads(1)
     from gail_footstep.learning.joint_policy import JointPolicy, policy_mode
+    from gail_footstep.learning.policy import FootstepPolicy, resolve_policy_path
     from gail_footstep.learning.runners.checkpoint import load_policy
 
-    payload = load_policy(args.policy)
+    torch.set_num_threads(1)
+    payload = load_policy(resolve_policy_path(args.policy))
     if policy_mode(payload) == "joint":  # issue 7: the file says its mode
         from gail_footstep.learning.envs.joint_physics import JointEnvConfig, run_episode_joint
 

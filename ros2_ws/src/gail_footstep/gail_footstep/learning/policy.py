@@ -74,16 +74,40 @@ class PolicyNodeConfig:
             raise ValueError(f"map_timeout_s: must be finite and > 0, got {self.map_timeout_s}")
 
 
-def resolve_policy_path(policy: str, share_dir: str | None) -> str:
-    """The file for `policy`: an existing path as is, else share_dir/policies/<policy>[.pt];
-    FileNotFoundError listing what was tried."""
+SHIPPED_POLICIES = ("gail", "bc", "gail-joint", "bc-joint")
+"""The policies installed with the package (policies/<name>.pt; policies/README.md says how each
+was made): footstep GAIL and BC, joint-mode GAIL and BC."""
+
+
+def shipped_policy_dirs() -> list[str]:
+    """Where shipped policies are looked up: the installed share/gail_footstep/policies (colcon),
+    then the source package's policies/ (a checkout that was never built)."""
+    dirs = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        dirs.append(os.path.join(get_package_share_directory("gail_footstep"), "policies"))
+    except Exception:  # not installed through colcon (or no ament index): the source tree only
+        pass
+    src = os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "policies")
+    dirs.append(os.path.normpath(src))
+    return dirs
+
+
+def resolve_policy_path(policy: str, share_dir: str | None = None) -> str:
+    """The file for `policy`: an existing path as is, else <dir>/<policy>[.pt] or
+    <dir>/<policy>/policy.pt in share_dir/policies (when given) and shipped_policy_dirs();
+    FileNotFoundError naming the shipped policies and what was tried."""
     tried = [policy]
     if os.path.isfile(policy):
         return policy
-    if share_dir:
-        for name in (policy, policy + ".pt", os.path.join(policy, "policy.pt")):
-            p = os.path.join(share_dir, "policies", name)
+    dirs = ([os.path.join(share_dir, "policies")] if share_dir else []) + shipped_policy_dirs()
+    for d in dirs:
+        for name in (policy + ".pt", policy, os.path.join(policy, "policy.pt")):
+            p = os.path.join(d, name)
             tried.append(p)
             if os.path.isfile(p):
                 return p
-    raise FileNotFoundError(f"policy {policy!r}: none of {tried} exists")
+    raise FileNotFoundError(f"policy {policy!r}: not a file and not a shipped policy "
+                            f"({', '.join(SHIPPED_POLICIES)}, or 'expert' where a planner is asked for); "
+                            f"tried {tried}")

@@ -1,0 +1,75 @@
+"""`gail-footstep results` (the README's table) and shipped-policy names, against hand-built inputs."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from gail_footstep.commands.results import BEGIN, END, rewrite_block, table
+from gail_footstep.learning.policy import SHIPPED_POLICIES, resolve_policy_path
+
+
+def _rec(traversed, ascended, descended, fell):
+    return {"traversed": traversed, "ascended": ascended, "descended": descended, "fell": fell}
+
+
+def test_table_counts_worlds_and_skips_worlds_without_descent():
+    evals = {
+        "expert": {"worlds": [_rec(True, True, True, False), _rec(True, True, None, False)],
+                   "summary": {"edge_distance_p01_m": 0.0754}},
+        "gail": {"worlds": [_rec(False, True, False, True), _rec(True, True, None, False)],
+                 "summary": {"edge_distance_p01_m": 0.031}},
+        "bc-joint": {"worlds": [_rec(False, False, False, False), _rec(False, False, None, True)],
+                     "summary": {"edge_distance_p01_m": None}},
+    }
+    errors = {"gail": {"kind": "foothold_median_cm", "value": 2.345, "pairs": 10},
+              "bc-joint": {"kind": "dq_rms_rad", "value": 0.0421, "pairs": 99}}
+    md = table(evals, errors, "worlds/test.yaml", "inproc")
+    rows = [line for line in md.splitlines() if line.startswith("| ")]
+    assert rows[1] == "| expert | expert (privileged) | 2/2 | 2/2 | 1/1 | 0/2 | 7.5 cm | - |"
+    # descended counts only the world that goes down (None elsewhere): 0 of 1
+    assert rows[2] == "| gail | footstep | 1/2 | 2/2 | 0/1 | 1/2 | 3.1 cm | 2.3 cm (median) |"
+    assert rows[3] == "| bc-joint | joint | 0/2 | 0/2 | 0/1 | 1/2 | - | 0.042 rad (dq RMS) |"
+    assert rows[4].startswith("| the report (Gazebo, ROS 1) | footstep | 4/7")
+
+
+def test_rewrite_block_replaces_only_the_marked_text(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\nbefore\n{BEGIN}\nold table\n{END}\nafter\n")
+    rewrite_block(str(readme), "new table\n")
+    assert readme.read_text() == f"# title\nbefore\n{BEGIN}\nnew table\n{END}\nafter\n"
+    (tmp_path / "plain.md").write_text("no block\n")
+    with pytest.raises(ValueError, match="plain.md"):
+        rewrite_block(str(tmp_path / "plain.md"), "x")
+
+
+def test_resolve_policy_path_finds_shipped_names_and_names_them_when_missing(tmp_path):
+    share = tmp_path / "share"
+    (share / "policies").mkdir(parents=True)
+    (share / "policies" / "gail.pt").write_bytes(b"x")
+    (share / "policies" / "run7").mkdir()
+    (share / "policies" / "run7" / "policy.pt").write_bytes(b"y")
+    assert resolve_policy_path("gail", str(share)) == os.path.join(share, "policies", "gail.pt")
+    assert resolve_policy_path("run7", str(share)) == os.path.join(share, "policies", "run7", "policy.pt")
+    own = tmp_path / "mine.pt"
+    own.write_bytes(b"z")
+    assert resolve_policy_path(str(own), str(share)) == str(own)
+    with pytest.raises(FileNotFoundError) as err:
+        resolve_policy_path("no-such-policy", str(share))
+    assert all(name in str(err.value) for name in SHIPPED_POLICIES)
+
+
+@pytest.mark.parametrize("name", SHIPPED_POLICIES)
+def test_every_shipped_policy_is_installed_and_loads_with_weights_only(name):
+    import torch
+
+    from gail_footstep.learning.joint_policy import policy_mode
+    from gail_footstep.learning.runners.checkpoint import load_policy
+
+    path = resolve_policy_path(name)
+    assert os.path.getsize(path) < 2.5e6, f"{path}: shipped policies must stay small"
+    payload = load_policy(path)
+    assert policy_mode(payload) == ("joint" if name.endswith("-joint") else "footstep")
+    assert payload["algo"] == name.split("-")[0]
+    torch.load(path, weights_only=True)  # what load_policy does, asserted directly
