@@ -149,6 +149,29 @@ def test_lift_to_map_surface_known_and_unknown_cells():
     assert np.isnan(nan[:, 0]).all() and np.all(nan[:, 2] == 0.1)  # non-finite rows untouched
 
 
+def test_lift_to_map_surface_takes_the_lower_tread_in_a_downward_shadow():
+    from gail_footstep.learning.footholds import TargetHeightConfig, lift_to_map_surface
+
+    # Going down: known 0.15 up to 1.30 (the upper tread), the laser's shadow 1.30-1.50, the lower
+    # tread seen from 1.50 on at 0.0. A target at 1.40 (in the shadow) with the policy's z 0.30:
+    # shadow rule on -> z = 0.0 + r (0.031) + 0.01 = 0.041; off -> the policy's z + 0.03 = 0.33.
+    E = _step_map(lambda x: 0.15 if x < 1.30 else (np.nan if x < 1.50 else 0.0))
+    feet = np.array([[1.10, 0.1, 0.181], [1.10, -0.1, 0.181], [0.6, 0.1, 0.181], [0.6, -0.1, 0.181]])
+    t = np.array([[1.40, 0.0, 0.30]] * 4)
+    on = lift_to_map_surface(t, E, (1.0, 0.0), config=TargetHeightConfig(shadow_ahead_m=0.3), p_odom_feet=feet)
+    off = lift_to_map_surface(t, E, (1.0, 0.0), config=TargetHeightConfig(shadow_ahead_m=0.0), p_odom_feet=feet)
+    assert np.allclose(on[:, 2], 0.041) and np.allclose(off[:, 2], 0.33)
+    # The lower cell 0.10 m ahead of 1.40 is beyond a 0.05 m shadow window: the policy's z again.
+    near = lift_to_map_surface(t, E, (1.0, 0.0), config=TargetHeightConfig(shadow_ahead_m=0.05), p_odom_feet=feet)
+    assert np.allclose(near[:, 2], 0.33)
+    # An unknown cell with the floor continuing (nothing lower ahead): the height behind (0.15).
+    E2 = _step_map(lambda x: 0.15 if x < 1.30 else np.nan)
+    cont = lift_to_map_surface(t, E2, (1.0, 0.0), config=TargetHeightConfig(), p_odom_feet=feet)
+    assert np.allclose(cont[:, 2], 0.15 + 0.031 + 0.01)
+    with pytest.raises(ValueError, match="shadow_ahead_m"):
+        TargetHeightConfig(shadow_ahead_m=-0.1)
+
+
 # ----------------------------------------------------------------------------- envs
 def test_toy_env_passes_checker():
     check_env(LinearExpertEnv())

@@ -96,6 +96,11 @@ class TargetHeightConfig:
     """Unknown cell: use the nearest known height behind it (map or stance foot) within this; 0 =
     off. The start flat is never mapped and there the learned z was off by up to 12 cm for hind
     feet next to the first riser; 'the floor continues' is right there [m]."""
+    shadow_ahead_m: float = 0.3
+    """Unknown cell with a lower known cell within this ahead of it (the laser's shadow beyond a
+    downward edge): z from that lower cell. 0 = off (the policy's z + unknown_bias there); with it
+    off the fast env refused most descents of worlds/test.yaml as "foothold above the surface by
+    0.08-0.17 m (beyond the touchdown search)" [m]."""
     max_disagreement_m: float = float("inf")
     """A known cell whose surface (h_map + r) differs from z_policy by more than this is taken as
     unreliable and the policy's z used (cells next to a riser carry the riser face's returns). Off
@@ -107,6 +112,8 @@ class TargetHeightConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 0.08):
                 raise ValueError(f"{name}: must be in [0, 0.08] m, got {v}")
+        if not (np.isfinite(self.shadow_ahead_m) and 0.0 <= self.shadow_ahead_m <= 1.0):
+            raise ValueError(f"shadow_ahead_m: must be in [0, 1] m, got {self.shadow_ahead_m}")
         if not self.max_disagreement_m > 0.0:
             raise ValueError(f"max_disagreement_m: must be > 0 (inf: always the map), got {self.max_disagreement_m}")
 
@@ -140,7 +147,8 @@ def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, m
         # target (a map cell or a stance foot's contact) within hold_behind_m, when there is one.
         feet = np.asarray(p_odom_feet, dtype=float)
         for leg in np.nonzero(rest)[0]:
-            hb = _height_behind(E, x_min, y_min, resolution_m, t[leg], feet, config.hold_behind_m, model.foot_radius_m)
+            hb = _height_behind(E, x_min, y_min, resolution_m, t[leg], feet, config.hold_behind_m, model.foot_radius_m,
+                                config.shadow_ahead_m)
             if np.isfinite(hb):
                 t[leg, 2] = hb + model.foot_radius_m + config.known_margin_m
                 rest[leg] = False
@@ -148,9 +156,11 @@ def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, m
     return t
 
 
-def _height_behind(E, x_min, y_min, res, target, feet, reach_m, foot_radius_m) -> float:
+def _height_behind(E, x_min, y_min, res, target, feet, reach_m, foot_radius_m, shadow_ahead_m: float = 0.0) -> float:
     """The known height nearest behind target (3,) along its map row within reach_m: a map cell or
-    a stance foot's contact (z - r) at most 0.2 m aside; NaN when there is none."""
+    a stance foot's contact (z - r) at most 0.2 m aside; in the shadow of a downward edge (a lower
+    known cell within reach_m ahead) that lower cell's height when it lies within shadow_ahead_m,
+    else NaN; NaN when nothing is known behind."""
     n = E.shape[0]
     c = int(np.floor((target[1] - y_min) / res))
     r1 = int(np.floor((target[0] - x_min) / res))
@@ -164,13 +174,16 @@ def _height_behind(E, x_min, y_min, res, target, feet, reach_m, foot_radius_m) -
     for f in feet:
         if target[0] - reach_m <= f[0] <= target[0] and abs(f[1] - target[1]) < 0.2 and f[0] > best_x:
             best_x, best_h = float(f[0]), float(f[2]) - foot_radius_m
-    # A lower known cell ahead (within reach_m) means the target is in the laser's shadow beyond a
-    # downward edge: the floor does not continue there (NaN: the caller falls back to the policy).
+    # A lower known cell ahead (within reach_m) means the target is in the laser's shadow
+    # beyond a downward edge: the floor does not continue there. The shadow lies below the ray
+    # that grazed the edge, and on a staircase it is the near part of the tread whose far part is
+    # that first visible lower cell (shadow ~ rise / tan(beam angle) ~ 0.2 m < a tread), so the
+    # shadow takes that cell's height. Without such a cell: NaN (the caller uses the policy's z).
     if np.isfinite(best_h) and 0 <= c < n:
         ahead = E[max(r1, 0):min(r1 + int(reach_m / res) + 1, n), c]
         k = np.nonzero(np.isfinite(ahead))[0]
         if k.size and float(ahead[k[0]]) < best_h - 0.04:
-            return np.nan
+            return float(ahead[k[0]]) if k[0] * res <= shadow_ahead_m else np.nan
     return best_h
 
 
