@@ -1,13 +1,15 @@
 """The main job (`make demo`): the whole ROS graph climbs a staircase of worlds/test.yaml, up and down
 (by default the suite's up-landing-down world with the lowest rise; `--world` picks another).
 
-sim_node, elevation_mapping_node, swing_controller_node, the footstep planner (the scripted expert
-for now; the shipped GAIL policy once it walks) and demo_recorder run as separate processes on sim
-time (evaluation/ros_runner.py, sim_node in lockstep). Written to OUT/:
+sim_node, elevation_mapping_node, swing_controller_node, the footstep planner (footstep_policy_node
+with the shipped GAIL policy by default; `--policy expert|bc|PATH` picks another) and demo_recorder
+run as separate processes on sim time (evaluation/ros_runner.py, sim_node in lockstep). Written to OUT/:
 
   bag/               the episode as a rosbag2 (MCAP) bag: every topic, byte for byte
-  evaluation.json    the episode's metrics, in the `gail-footstep evaluate` format
-  footsteps.png      the terrain's side profile with every touchdown (the report's Figure 8)
+  evaluation.json    the episode's metrics, in the `gail-footstep evaluate` format (+ "expert_inproc":
+                     the expert's record on the same world, run in-process, when a policy drives)
+  footsteps.png      the terrain's side profile with every touchdown (the report's Figure 8): the
+                     policy's filled, the expert's (same world, in-process) hollow
   elevation_map.png  the last /elevation_map in the bag (top view; unknown cells magenta)
   climb.gif          a headless video replayed from the bag (viz/replay.py)
 """
@@ -81,7 +83,18 @@ def run_demo(args) -> int:
     evaluation = {"suite": suite.name, "policy": args.policy, "via": "ros", "worlds": [record], "summary": summary}
     (out / "evaluation.json").write_text(json.dumps(evaluation, indent=2))
     status = "traversed" if record["traversed"] else ("fell" if record["fell"] else "did not traverse")
-    plot_side_profile(geometry, mon.touchdowns, str(out / "footsteps.png"), f"{world.name} ({args.policy}): {status}")
+    reference = None
+    if args.policy != "expert":  # the expert's footholds on the same world, for the plot (in-process, ~30 s)
+        from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
+
+        print(f"[demo] the expert on {world.name} in-process, for the footstep plot's reference footholds")
+        expert_record, expert_mon = run_episode_inproc(world, EpisodeConfig(max_sim_time_s=args.max_sim_time))
+        reference = expert_mon.touchdowns
+        evaluation["expert_inproc"] = expert_record
+        (out / "evaluation.json").write_text(json.dumps(evaluation, indent=2))
+    plot_side_profile(geometry, mon.touchdowns, str(out / "footsteps.png"),
+                      f"{world.name}: {args.policy} (filled) {status}" + ("; expert (hollow)" if reference else ""),
+                      reference=reference, labels=(args.policy if reference else "", "expert"))
 
     from elevation_map.core.config import ElevationMapConfig
     from gail_footstep.data.bagread import read_bag

@@ -7,8 +7,11 @@ import numpy as np
 from sim_bridge.robot.model import ANYMAL_B
 
 
-def plot_side_profile(geometry, touchdowns: list[dict], path: str, title: str = "") -> str:
-    """Terrain profile at y = 0 and touchdown contact points (x, z - foot radius), coloured by leg."""
+def plot_side_profile(geometry, touchdowns: list[dict], path: str, title: str = "",
+                      reference: list[dict] | None = None, labels: tuple[str, str] = ("", "expert")) -> str:
+    """Terrain profile at y = 0 and touchdown contact points (x, z - foot radius), coloured by leg;
+    `reference` (e.g. the expert's touchdowns on the same world) drawn as hollow markers of the same
+    colours, `labels` = (prefix of the filled markers, prefix of the hollow ones)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,7 +27,12 @@ def plot_side_profile(geometry, touchdowns: list[dict], path: str, title: str = 
         pts = [(t["x"], t["z"] - ANYMAL_B.foot_radius_m) for t in touchdowns if t["leg"] == leg]
         if pts:
             p = np.array(pts)
-            ax.scatter(p[:, 0], p[:, 1], s=14, color=c, label=leg, zorder=3)
+            ax.scatter(p[:, 0], p[:, 1], s=14, color=c, label=f"{labels[0]} {leg}".strip(), zorder=3)
+        ref = [(t["x"], t["z"] - ANYMAL_B.foot_radius_m) for t in reference or () if t["leg"] == leg]
+        if ref:
+            p = np.array(ref)
+            ax.scatter(p[:, 0], p[:, 1], s=34, facecolors="none", edgecolors=c, lw=0.9,
+                       label=f"{labels[1]} {leg}".strip(), zorder=2)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     ax.set_title(title or geometry.name)
