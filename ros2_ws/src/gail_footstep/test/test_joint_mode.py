@@ -168,6 +168,22 @@ def test_jerk_and_drift_metrics_hand_computed():
     assert m2.smoothness_drift()["joint_jerk_rms_rad_s3"] is None
 
 
+def test_contact_touchdowns_need_a_swing_of_min_swing_s():
+    from gail_footstep.evaluation.metrics import ContactTouchdowns
+
+    td = ContactTouchdowns(threshold_n=2.0, min_swing_s=0.25)
+    # 100 Hz: LF off (1 N < 2 N) for 0.10 <= t < 0.40 (0.30 s), RF off for 0.10 <= t < 0.20 (0.10 s).
+    down = {}
+    for k in range(60):
+        t = k / 100.0
+        f = np.full(4, 50.0)
+        f[0] = 1.0 if 0.10 <= t < 0.40 - 1e-9 else 50.0
+        f[1] = 1.0 if 0.10 <= t < 0.20 - 1e-9 else 50.0
+        for leg in td.update(t, f):
+            down.setdefault(leg, []).append(round(t, 2))
+    assert down == {0: [0.4]}  # LF after 0.30 s off; RF's 0.10 s dip is no step
+
+
 @pytest.fixture(scope="module")
 def joint_env():
     from gail_footstep.learning.envs.joint_physics import JointEnvConfig, JointPhysicsEnv

@@ -13,7 +13,9 @@ per-world record of `gail-footstep evaluate`:
   contact on the final flat;
 - traversed: the base passed 0.5 m into the final flat without a fall;
 - per touchdown: distance along x from the contact point (below the foot-sphere centre) to the
-  nearest step edge (TerrainGeometry.edge_distance);
+  nearest step edge (TerrainGeometry.edge_distance); the touchdowns are the controller's events,
+  or, where no controller runs (joint mode), ContactTouchdowns: a contact (normal force >=
+  contact_threshold_n) after at least MIN_SWING_S = 0.25 s off contact;
 - smoothness (issue 7, every mode): `command(t, q_cmd)` is fed the commanded joint targets every
   control tick; they are sampled on a JERK_PERIOD_S = 0.1 s grid (the joint mode's decision period,
   the same grid for every mode) and joint_jerk_rms_rad_s3 = sqrt(mean over samples k and the 12
@@ -38,6 +40,8 @@ TRAVERSE_INTO_FINAL_FLAT_M = 0.5
 STALL_S = 20.0
 JERK_PERIOD_S = 0.1
 DRIFT_MIN_PROGRESS_M = 0.1
+MIN_SWING_S = 0.25
+"""A contact touchdown needs this long off contact before it [s] (data.extract.ExtractConfig.min_swing_s)."""
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,27 @@ class EpisodeMonitor:
             "wall_time_s": round(float(wall_time_s), 3),
             **self.smoothness_drift(),
         }
+
+
+class ContactTouchdowns:
+    """Touchdowns from contact forces alone (no controller events): update(t, forces) -> the legs
+    (indices, LF RF LH RH) whose contact (force >= threshold_n) starts after >= min_swing_s off it."""
+
+    def __init__(self, threshold_n: float, min_swing_s: float = MIN_SWING_S):
+        self.threshold_n, self.min_swing_s = float(threshold_n), float(min_swing_s)
+        self._t_liftoff: list[float | None] = [None] * 4
+
+    def update(self, t: float, contact_forces_n: np.ndarray) -> list[int]:
+        on = np.asarray(contact_forces_n, dtype=float) >= self.threshold_n
+        down = []
+        for leg in range(len(self._t_liftoff)):
+            if not on[leg] and self._t_liftoff[leg] is None:
+                self._t_liftoff[leg] = float(t)
+            elif on[leg] and self._t_liftoff[leg] is not None:
+                if t - self._t_liftoff[leg] >= self.min_swing_s:
+                    down.append(leg)
+                self._t_liftoff[leg] = None
+        return down
 
 
 def summarize(records: list[dict], edge_distances_m: list[float]) -> dict:

@@ -5,11 +5,23 @@
 The graph (gail_footstep.launch.NodeProcess, `ros2 run` per node, always stopped):
   elevation_mapping_node, swing_controller_node (given the world for its terrain height), the
   footstep planner (a NodeSpec: expert_planner_node by default; footstep_policy_node with
-  `policy:=PATH` later), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
+  `policy:=PATH`), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
   (real_time_factor as configured, 0 = as fast as it goes). Every node but sim_node runs with
   use_sim_time. sim_node starts only once the other nodes are in the graph, so the robot is not left
   standing for long while they start; the episode clock starts at the controller's first "ready"
   /gait_status (sim_time_s and max_sim_time_s count from there; inproc counts from its first tick).
+
+Joint mode (issue 7): a planner NodeSpec with joint_commands=True (policy_planner sets it when the
+policy file says action = "joint") publishes /joint_commands itself, so the graph runs WITHOUT
+swing_controller_node (two publishers of /joint_commands would fight over the robot): sim_node
+(its start gate is the policy node's "ready", so it does not free-run before the policy's state
+subscriptions are matched; lockstep engages at the first command), elevation_mapping_node,
+footstep_policy_node.
+The episode clock then starts at the policy's first decision (its /planner_status with sets_sent
+>= 1; it needs a map, so the standing before the first map is not scored; inproc starts after a
+0.3 s warm-up with a map), and the touchdowns (edge distances) come from the contact forces, ContactTouchdowns (no /gait_status events): the rule the
+joint physics env uses, so `--via ros` and `--via inproc` records of a joint policy agree in keys
+and definitions.
 
 The monitor (this process) subscribes /joint_states, /odom, /contact_forces/<LEG> (one sample per
 state stamp, closed_loop.InputSync), /sim_status (the simulator's latched fall flag), /gait_status
@@ -39,7 +51,7 @@ from std_msgs.msg import String
 
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import InputSync, feet_in_odom
-from gail_footstep.evaluation.metrics import EpisodeMonitor, MonitorConfig
+from gail_footstep.evaluation.metrics import ContactTouchdowns, EpisodeMonitor, MonitorConfig
 from gail_footstep.launch import NodeProcess, wait_for
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
@@ -59,6 +71,9 @@ class NodeSpec:
     """Wait for this node name in the graph before starting sim_node ("" = do not wait)."""
     nice: int = 0
     """Niceness added to the process (its threads inherit it) [-]."""
+    joint_commands: bool = False
+    """The node publishes /joint_commands itself (a joint-mode policy): the graph runs without
+    swing_controller_node and the episode clock starts at its first decision (/planner_status)."""
 
 
 def expert_planner(**params) -> NodeSpec:
@@ -67,8 +82,15 @@ def expert_planner(**params) -> NodeSpec:
 
 
 def policy_planner(policy: str, **params) -> NodeSpec:
-    """The learned policy (footstep_policy_node, `policy:=` a path or a shipped name) as the planner."""
-    return NodeSpec("gail_footstep", "footstep_policy_node", {"policy": policy, **params}, node_name="footstep_policy_node")
+    """The learned policy (footstep_policy_node, `policy:=` a path or a shipped name) as the planner;
+    the policy file's mode decides whether it drives the joints itself (joint_commands)."""
+    from gail_footstep.learning.joint_policy import policy_mode
+    from gail_footstep.learning.policy import resolve_policy_path
+    from gail_footstep.learning.runners.checkpoint import load_policy
+
+    joint = policy_mode(load_policy(resolve_policy_path(policy, None))) == "joint"
+    return NodeSpec("gail_footstep", "footstep_policy_node", {"policy": policy, **params},
+                    node_name="footstep_policy_node", joint_commands=joint)
 
 
 def demo_recorder(out: str, suite: str = "", world: str = "", seed: int = 0, **params) -> NodeSpec:
@@ -132,9 +154,11 @@ class GraphFailure(RuntimeError):
 class _Monitor:
     """The evaluate process's node: state samples -> EpisodeMonitor (see the module docstring)."""
 
-    def __init__(self, context: Context, geometry, monitor: MonitorConfig):
+    def __init__(self, context: Context, geometry, monitor: MonitorConfig, joint_mode: bool = False):
         self.node = rclpy.create_node("episode_monitor", context=context)
         self.mon = EpisodeMonitor(geometry, monitor)
+        # Joint mode: no controller, so no ready status and no touchdown events (module doc).
+        self.touchdowns = ContactTouchdowns(monitor.contact_threshold_n) if joint_mode else None
         self.lock = threading.Lock()
         self.sync = InputSync(0.01, 0.03)
         self.q = self.p_base = self.q_base = None
@@ -198,6 +222,9 @@ class _Monitor:
 
     def _on_planner_status(self, msg):
         body = cv.parse_planner_status(msg)
+        if body and self.touchdowns is not None and self.t_ready is None and body.get("sets_sent", 0) >= 1:
+            with self.lock:  # joint mode: the clock starts at the policy's first decision
+                self.t_ready = float(body["t"])
         if body and body["done"] and self.t_done is None:
             self.t_done = self.t_now
 
@@ -211,6 +238,9 @@ class _Monitor:
             t = self.t_now - self.t_ready
             p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
             self.mon.sample(t, self.p_base, self.q_base, p_feet, self.forces.copy(), self.sim_fell, self.fall_reason)
+            if self.touchdowns is not None:
+                for leg in self.touchdowns.update(t, self.forces):
+                    self.mon.touchdown(LEG_NAMES[leg], p_feet[leg], t)
             if self.mon.traversed and self.t_traversed is None:
                 self.t_traversed = self.t_now
 
@@ -249,7 +279,8 @@ def run_episode_ros(
 ) -> tuple[dict, EpisodeMonitor]:
     """Run one world of a suite through the graph; returns (the per-world record, the monitor).
 
-    `planner` publishes /footstep_plan (default: expert_planner(), given suite and world);
+    `planner` publishes /footstep_plan (default: expert_planner(), given suite and world), or, with
+    planner.joint_commands, /joint_commands (no swing_controller_node then; module doc);
     `extra_nodes` start with the graph (before sim_node) and stop with it, e.g.
     NodeSpec("gail_footstep", "demo_recorder", {"out": bag_dir, "suite": ..., "world": ...}).
     `on_progress(monitor)`, if given, is called about every 0.1 s of wall time during the episode
@@ -262,12 +293,14 @@ def run_episode_ros(
     geometry = TerrainGeometry.from_spec(world)
     where = {"suite": suite_path, "world": world.name}
     planner = planner or expert_planner()
+    controller = NodeSpec("gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node")
     specs = [
         NodeSpec("elevation_map", "elevation_mapping_node", dict(config.mapper_params), "elevation_mapping_node", config.background_nice),
-        NodeSpec("gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node"),
+        *([] if planner.joint_commands else [controller]),
         NodeSpec(planner.package, planner.executable, {**where, **planner.params}, planner.node_name),
         *extra_nodes,
     ]
+    ready_what = "the policy's first decision (/planner_status)" if planner.joint_commands else "the controller's first ready /gait_status"
     sim_spec = NodeSpec(
         "sim_bridge", "sim_node",
         {
@@ -275,6 +308,8 @@ def run_episode_ros(
             "real_time_factor": config.real_time_factor,
             "lockstep": config.lockstep,
             "laser_enabled": config.laser_enabled,
+            # Joint mode: the first step waits for the policy node's matched subscriptions.
+            **({"start_gate_topic": _policy_ready_topic()} if planner.joint_commands else {}),
             **config.sim_params,
         },
         nice=config.background_nice,
@@ -285,7 +320,7 @@ def run_episode_ros(
     procs: list[NodeProcess] = []
     mon = None
     try:
-        mon = _Monitor(context, geometry, monitor)
+        mon = _Monitor(context, geometry, monitor, joint_mode=planner.joint_commands)
         executor.add_node(mon.node)
         spin = threading.Thread(target=_spin, args=(executor,), daemon=True)
         spin.start()
@@ -294,8 +329,9 @@ def run_episode_ros(
         wanted = {s.node_name for s in specs if s.node_name}
         _wait(lambda: wanted <= set(mon.node.get_node_names()), config.startup_timeout_s, procs, f"nodes {sorted(wanted)}")
         procs.append(_start(sim_spec, sim_spec.params, config.log_dir))
-        _wait(lambda: mon.t_ready is not None, config.startup_timeout_s, procs, "the controller's first ready /gait_status")
-        log(f"[ros] {world.name}: graph up after {time.perf_counter() - wall0:.1f} s wall, controller ready at sim t = {mon.t_ready:.2f} s")
+        _wait(lambda: mon.t_ready is not None, config.startup_timeout_s, procs, ready_what)
+        log(f"[ros] {world.name}: graph up after {time.perf_counter() - wall0:.1f} s wall, "
+            f"{'policy driving' if planner.joint_commands else 'controller ready'} at sim t = {mon.t_ready:.2f} s")
         deadline = time.monotonic() + config.wall_timeout_s
         reason = ""
         while not reason:
@@ -320,6 +356,12 @@ def run_episode_ros(
         context.try_shutdown()
     with mon.lock:
         return mon.mon.record(time.perf_counter() - wall0), mon.mon
+
+
+def _policy_ready_topic() -> str:
+    from gail_footstep.nodes.footstep_policy_node import POLICY_READY_TOPIC
+
+    return POLICY_READY_TOPIC
 
 
 def _start(spec: NodeSpec, params: dict, log_dir: str | None) -> NodeProcess:

@@ -10,7 +10,11 @@ Joint mode  (the policy file says action = "joint", issue 7): instead of /footst
             /joint_commands (sensor_msgs/JointState, 12 position targets) on every /joint_states
             tick, stamped with it: a new Delta q decision at 10 Hz, linearly interpolated between
             (learning.joint_policy.JointCommander; FK -> workspace clamp -> IK -> limits). It then
-            replaces swing_controller_node, which must not run.
+            replaces swing_controller_node, which must not run. Once its /joint_states and /odom
+            subscriptions are matched (DDS) it says "ready" on POLICY_READY_TOPIC (latched), the
+            start gate of sim_node in `evaluate --via ros` (else the simulator free-runs, in real
+            time 0, until the first command starts its lockstep). /planner_status (sets_sent = the
+            decisions) at the first decision (the episode clock of `--via ros`) and at done.
 Rules       no map yet, or one older than map_timeout_s against the status time -> wait (logged,
             counted); the policy's output goes through FootstepPolicy.act (finite, clamped to the
             reachable workspace) and is checked finite once more before it is published.
@@ -25,6 +29,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
@@ -43,6 +48,10 @@ from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
 from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
 from sim_bridge.worlds.geometry import TerrainGeometry
+
+
+POLICY_READY_TOPIC = "/policy_ready"
+"""Joint mode: std_msgs/String "ready ..." (latched) once the state subscriptions are matched."""
 
 
 class FootstepPolicyNode(Node):
@@ -73,11 +82,19 @@ class FootstepPolicyNode(Node):
         self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)
         self.pub_status = self.create_publisher(String, "/planner_status", LATCHED)
         self.create_subscription(String, "/gait_status", self._on_status, STATUS_QOS)
-        self.create_subscription(Odometry, "/odom", self._on_odom, 10)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, 10)
+        subs = [self.create_subscription(Odometry, "/odom", self._on_odom, 10),
+                self.create_subscription(JointState, "/joint_states", self._on_joints, 10)]
         self.create_subscription(PointCloud2, "/elevation_map", self._on_map, 2)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
+        if self.joint:  # the start gate: wall-time polling (no /clock before the simulator steps)
+            self.pub_ready = self.create_publisher(String, POLICY_READY_TOPIC, LATCHED)
+            self.ready_timer = self.create_timer(0.05, lambda: self._announce_ready(subs), clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"footstep policy {path} ({self.policy.algo}) on world '{world.name}'")
+
+    def _announce_ready(self, subs) -> None:
+        if all(sub.get_publisher_count() >= 1 for sub in subs):
+            self.pub_ready.publish(String(data="ready: /joint_states and /odom matched"))
+            self.ready_timer.cancel()
 
     def _on_odom(self, msg: Odometry) -> None:
         self.p_base, self.q_base = cv.odom_pose(msg)
@@ -89,9 +106,18 @@ class FootstepPolicyNode(Node):
             if self.joint is not None and self.p_base is not None:
                 t = 1e-9 * (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
                 fresh = self.map is not None and t - self.map[2] <= self.config.map_timeout_s
+                if not fresh:  # no decision without a map: the command is held
+                    self.counts["stale_map"] += 1
+                    self.get_logger().warning(f"/elevation_map: missing or stale at t = {t:.2f} s, holding "
+                                              f"[{self.counts['stale_map']} ticks]", throttle_duration_sec=2.0)
+                first = self.joint.decisions == 0
                 q_cmd = self.joint.update(t, q, self.map[0] if fresh else None, self.map[1] if fresh else None, self.p_base,
                                           self.forces, self.q_base)
                 self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
+                done = self.goal.done(self.p_base)
+                if (first and self.joint.decisions) or (done and not self.trigger.done):  # sets_sent = decisions
+                    self.trigger.done = done
+                    self.pub_status.publish(cv.planner_status_msg(done, self.joint.decisions, t))
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
         self.forces[leg] = float(msg.wrench.force.z)

@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 from elevation_map.core import ElevationMap, ElevationMapConfig
-from gail_footstep.evaluation.metrics import EpisodeMonitor, MonitorConfig
+from gail_footstep.evaluation.metrics import ContactTouchdowns, EpisodeMonitor, MonitorConfig
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.fast import footstep_spaces
 from gail_footstep.learning.envs.physics import PhysicsFootstepEnv
@@ -40,8 +40,6 @@ from sim_bridge.sensors.laser import LaserConfig
 from sim_bridge.worlds.spec import load_suite
 
 _NO_FEET = np.zeros(8)
-MIN_SWING_S = 0.25
-"""A touchdown needs this long off contact before it [s] (data.extract.ExtractConfig.min_swing_s)."""
 
 
 @dataclass(frozen=True)
@@ -121,16 +119,9 @@ class JointPhysicsEnv(FootstepEnv):
         fell, reason = sim.fall_status()
         feet, forces = sim.foot_positions_world(), sim.foot_contact_forces()
         mon.sample(sim.time_s, *sim.base_pose(), feet, forces, fell, reason)
-        # Touchdowns for the edge-distance figures (no controller events here): the controller's
-        # rule, a contact (>= contact_threshold_n) after at least MIN_SWING_S off contact.
-        on = np.asarray(forces) >= self.monitor_config.contact_threshold_n
-        for leg in range(4):
-            if not on[leg] and self._t_liftoff[leg] is None:
-                self._t_liftoff[leg] = sim.time_s
-            elif on[leg] and self._t_liftoff[leg] is not None:
-                if sim.time_s - self._t_liftoff[leg] >= MIN_SWING_S:
-                    mon.touchdown(LEG_NAMES[leg], feet[leg], sim.time_s)
-                self._t_liftoff[leg] = None
+        # Touchdowns for the edge-distance figures (no controller events here; metrics.py).
+        for leg in self._touchdowns.update(sim.time_s, forces):
+            mon.touchdown(LEG_NAMES[leg], feet[leg], sim.time_s)
 
     map_centre_xy = PhysicsFootstepEnv.map_centre_xy  # same map, same centre rule
 
@@ -169,7 +160,7 @@ class JointPhysicsEnv(FootstepEnv):
         self.mon = EpisodeMonitor(self.sim.geometry, self.monitor_config)
         self.geometry = self.sim.geometry
         self.executor = JointExecutor(self.config.joint)
-        self._t_liftoff = [None] * 4
+        self._touchdowns = ContactTouchdowns(self.monitor_config.contact_threshold_n)
         q0 = self.sim.joint_positions()
         self.executor.reset(q0)
         self.stack = JointStack(self.config.joint.history, self.config.joint.frame_dim)
