@@ -322,3 +322,50 @@ def test_gail_recovers_the_expert_and_the_no_demo_control_does_not(tmp_path):
     (g0, g1), (c0, c1) = errs[False], errs[True]
     assert g1 < 0.5 * g0, errs  # GAIL: error at least halved
     assert c1 > 0.8 * c0, errs  # control: no better than where it started
+
+
+def test_bc_keep_best_ends_on_the_epoch_with_the_lowest_heldout_error(tmp_path):
+    finals = {}
+    for keep in (True, False):
+        cfg = _toy_cfg(algo="bc", holdout_fraction=0.25, bc=BCConfig(epochs=8, batch_size=16, learning_rate=0.1, keep_best=keep))
+        r = Runner(cfg, _toy_demos(), None, str(tmp_path / str(keep)), tensorboard=False, progress=False)
+        metrics = r.train()
+        curve = [h["charts/foothold_error_median_cm"] for h in r.history]
+        finals[keep] = (metrics["foothold_error_median_cm"], curve)
+    best, curve = finals[True]
+    assert best == pytest.approx(min(curve), abs=1e-9)
+    last, curve_off = finals[False]
+    assert last == pytest.approx(curve_off[-1], abs=1e-9)
+    assert curve == curve_off  # same seed, same epochs: only the final choice differs
+    assert min(curve) < curve[-1] - 1e-6  # (the lr makes the curve non-monotonic: the test can fail)
+
+
+def test_ppo_aux_loss_is_added_to_every_minibatch(tmp_path):
+    from gail_footstep.learning.algorithms import PPO
+    from gail_footstep.learning.models import ActorCritic
+    from gail_footstep.learning.storage import RolloutStorage
+
+    def rollout():
+        st = RolloutStorage(16, {"feet": (2,)}, 2)
+        g = torch.Generator().manual_seed(3)
+        for _ in range(16):
+            o = {"feet": torch.randn(2, generator=g)}
+            u = torch.randn(2, generator=g)
+            st.add(o, u, torch.tensor(-1.0), torch.tensor(0.0), torch.zeros(2), torch.ones(2), float(torch.rand(1, generator=g)),
+                   False, False, 0.0)
+        st.compute_returns(torch.tensor(0.0), 0.9, 0.9)
+        return st
+
+    cfg = PPOConfig(epochs=2, num_minibatches=2, desired_kl=0.0, learning_rate=1e-2)
+    runs = {}
+    for name in ("none", "constant", "shrink_std"):
+        torch.manual_seed(0)
+        ac = ActorCritic(2, 2, None, 8, -0.5)
+        ppo = PPO(ac, cfg)
+        aux = {"none": None, "constant": lambda n: torch.tensor(2.5),
+               "shrink_std": lambda n: 100.0 * ac.log_std.sum()}[name]
+        stats = ppo.update(rollout(), torch.Generator().manual_seed(1), aux)
+        runs[name] = (stats, ac.log_std.detach().clone(), torch.cat([p.detach().reshape(-1) for p in ac.parameters()]))
+    assert runs["none"][0]["aux"] == 0.0 and runs["constant"][0]["aux"] == pytest.approx(2.5)
+    assert torch.equal(runs["none"][2], runs["constant"][2])  # a constant has no gradient
+    assert torch.all(runs["shrink_std"][1] < runs["none"][1])  # the aux gradient acts on the update

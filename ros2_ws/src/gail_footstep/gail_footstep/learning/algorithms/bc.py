@@ -25,6 +25,9 @@ class BCConfig:
     """Pairs per minibatch [-]."""
     weight_decay: float = 0.0
     """Adam weight decay [-]."""
+    keep_best: bool = True
+    """End the BC phase with the actor of the epoch whose held-out open-loop error was lowest
+    (early stopping on the held-out episodes; off without held-out pairs) [-]."""
 
     def __post_init__(self) -> None:
         if not self.learning_rate > 0.0:

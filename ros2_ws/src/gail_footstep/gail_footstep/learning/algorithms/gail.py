@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Callable, NamedTuple
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -45,10 +46,16 @@ class GAILConfig:
     """Std of the Gaussian noise added to both classes' normalised actions in D's loss [-]."""
     weight_decay: float = 1e-4
     """Adam weight decay of D [-]."""
+    bc_coef: float = 0.0
+    """Weight of a BC term on the generator in every PPO minibatch: L = L_PPO + bc_coef *
+    mean ||mu(s_E) - u_E||^2 over an expert minibatch of the same size (the BC warm start kept as
+    a regulariser, as in GAIL + BC / DAPG; 0 = plain GAIL) [-]."""
 
     def __post_init__(self) -> None:
         if not self.learning_rate > 0.0:
             raise ValueError(f"learning_rate: must be > 0, got {self.learning_rate}")
+        if not (np.isfinite(self.bc_coef) and self.bc_coef >= 0.0):
+            raise ValueError(f"bc_coef: must be finite and >= 0, got {self.bc_coef}")
         if int(self.d_epochs) < 0 or int(self.d_minibatches) < 1:
             raise ValueError("d_epochs: must be >= 0; d_minibatches: must be >= 1")
         if not 0.0 < self.reward_eps < 1.0:

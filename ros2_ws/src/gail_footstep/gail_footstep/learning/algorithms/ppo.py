@@ -64,10 +64,12 @@ class PPO:
         self.lr = config.learning_rate
         self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=self.lr)
 
-    def update(self, storage: RolloutStorage, generator: torch.Generator) -> dict[str, float]:
-        """One PPO update over the stored rollout (returns must be computed); mean statistics."""
+    def update(self, storage: RolloutStorage, generator: torch.Generator, aux_loss=None) -> dict[str, float]:
+        """One PPO update over the stored rollout (returns must be computed); mean statistics.
+        aux_loss(batch_size) -> scalar tensor, when given, is added to every minibatch's loss
+        (GAIL's BC regulariser) and its mean reported as "aux"."""
         cfg = self.config
-        stats = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
+        stats = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0, "aux": 0.0}
         n = 0
         for _ in range(cfg.epochs):
             for b in storage.minibatches(cfg.num_minibatches, generator):
@@ -91,6 +93,10 @@ class PPO:
                 v_clipped = b.old_values + (value - b.old_values).clamp(-cfg.clip, cfg.clip)
                 value_loss = torch.max((value - b.returns) ** 2, (v_clipped - b.returns) ** 2).mean()
                 loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+                if aux_loss is not None:
+                    aux = aux_loss(len(b.returns))
+                    loss = loss + aux
+                    stats["aux"] += float(aux.detach())
                 self.optimizer.zero_grad()
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.ac.parameters(), cfg.max_grad_norm)

@@ -112,6 +112,7 @@ class Runner:
 
             self.writer = SummaryWriter(os.path.join(out_dir, "tb"))
         self.phase, self.done_units, self.history = "bc", 0, []
+        self.best_bc = None  # BCConfig.keep_best: {"score", "epoch", "actor_critic"}
         self.elapsed_s = 0.0
 
     # ------------------------------------------------------------------ checkpoints
@@ -123,6 +124,7 @@ class Runner:
             "opt_ppo": self.ppo.optimizer.state_dict(), "opt_gail": self.gail.optimizer.state_dict(),
             "opt_bc": self.bc.optimizer.state_dict(), "ppo_lr": self.ppo.lr,
             "rng_torch": torch.get_rng_state(), "rng_gen": self.gen.get_state(), "history": self.history,
+            "best_bc": self.best_bc,
         }
 
     def _restore(self, path: str) -> None:
@@ -139,6 +141,7 @@ class Runner:
         torch.set_rng_state(s["rng_torch"])
         self.gen.set_state(s["rng_gen"])
         self.phase, self.done_units, self.history = s["phase"], s["done_units"], list(s["history"])
+        self.best_bc = s.get("best_bc")
         self.elapsed_s = float(s["elapsed_s"])
 
     def checkpoint_path(self) -> str:
@@ -159,6 +162,28 @@ class Runner:
             return {}
         e = foothold_error_m(self.ac, self.heldout)
         return {"foothold_error_median_cm": 100 * float(e.median()), "foothold_error_mean_cm": 100 * float(e.mean())}
+
+    def _bc_regulariser(self):
+        """n -> gail.bc_coef * mean ||mu(s_E) - u_E||^2 over n expert pairs drawn with the run's generator."""
+
+        def loss(n: int) -> torch.Tensor:
+            obs, actions = self.train_demos.sample(n, self.gen)
+            return self.cfg.gail.bc_coef * ((self.ac.mean_u(obs) - self.ac.act_norm(actions)) ** 2).sum(-1).mean()
+
+        return loss
+
+    def _track_best_bc(self, scalars: dict, last_epoch: bool) -> None:
+        """BCConfig.keep_best: remember the actor of the epoch with the lowest held-out open-loop
+        error (the first _open_loop figure); after the last BC epoch, put it back."""
+        if not (self.cfg.bc.keep_best and len(self.heldout)):
+            return
+        score = next(iter(self._open_loop().values()))
+        if self.best_bc is None or score < self.best_bc["score"]:
+            self.best_bc = {"score": float(score), "epoch": self.done_units + 1,
+                            "actor_critic": {k: v.clone() for k, v in self.ac.state_dict().items()}}
+        if last_epoch:
+            self.ac.load_state_dict(self.best_bc["actor_critic"])
+            scalars["charts/bc_best_epoch"] = float(self.best_bc["epoch"])
 
     def _log(self, step: int, scalars: dict) -> None:
         for k, v in scalars.items():
@@ -188,6 +213,7 @@ class Runner:
                 self.phase = "bc"
                 loss = self.bc.epoch(self.train_demos, self.gen)
                 scalars = {"losses/bc": loss, **{f"charts/{k}": v for k, v in self._open_loop().items()}}
+                self._track_best_bc(scalars, last_epoch=unit == bc_epochs - 1)
             else:
                 self.phase = "gail"
                 scalars = self._gail_iteration(unit - bc_epochs)
@@ -249,13 +275,13 @@ class Runner:
         # The plug-in point: the discriminator's reward replaces the env's.
         storage.rewards = self.gail.reward(storage.obs, storage.actions_u)
         storage.compute_returns(last_value, cfg.ppo.gamma, cfg.ppo.lam)
-        p_stats = self.ppo.update(storage, self.gen)
+        p_stats = self.ppo.update(storage, self.gen, self._bc_regulariser() if cfg.gail.bc_coef > 0.0 else None)
         n_eps = max(sum(ends.values()), 1)
         with torch.no_grad():
             ev = 1.0 - float(torch.var(storage.returns - storage.values) / (torch.var(storage.returns) + 1e-8))
         return {
             "losses/discriminator": d_stats["loss"], "losses/grad_penalty": d_stats["grad_penalty"],
-            "losses/surrogate": p_stats["surrogate"], "losses/value": p_stats["value"],
+            "losses/surrogate": p_stats["surrogate"], "losses/value": p_stats["value"], "losses/bc_regulariser": p_stats["aux"],
             "charts/d_accuracy_expert": d_stats["accuracy_expert"], "charts/d_accuracy_policy": d_stats["accuracy_policy"],
             "charts/d_entropy": d_stats["entropy"], "charts/reward_mean": float(storage.rewards.mean()),
             "charts/reward_std": float(storage.rewards.std()), "charts/env_reward_mean": float(storage.env_rewards.mean()),
