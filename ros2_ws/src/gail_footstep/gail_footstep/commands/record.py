@@ -54,6 +54,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map-rate", type=float, default=1.0, help="elevation maps per second of sim time")
     parser.add_argument("--scan", action="store_true", help="also record /scan (see the module docstring for the size)")
     parser.add_argument("--max-sim-time", type=float, default=240.0, help="sim-time limit per episode [s]")
+    parser.add_argument("--random-start", action="store_true",
+                        help="--via inproc: draw each episode's start from the suites' start ranges (episode seed)")
+
+
+# The start ranges of tools/make_suites.py: 0.6-1.0 m before the first step edge, |yaw| <= 0.2 rad,
+# |y| <= 0.1 m. --random-start draws from them, so that several episodes of one world put the feet
+# at different phases of the stride relative to the edges (more distinct states per world).
+START_EDGE_DISTANCE_M = (0.6, 1.0)
+START_MAX_YAW_RAD = 0.2
+START_MAX_Y_M = 0.1
+
+
+def random_start(world, seed: int):
+    """`world` with its start drawn from the suites' start ranges by `seed` (numpy default_rng):
+    x = first flat length - U(0.6, 1.0) m, y ~ U(-0.1, 0.1) m, yaw ~ U(-0.2, 0.2) rad."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from sim_bridge.worlds.spec import StartPose
+
+    rng = np.random.default_rng(seed)
+    first_edge_x = float(world.segments[0].length)
+    x = first_edge_x - rng.uniform(*START_EDGE_DISTANCE_M)
+    y = rng.uniform(-START_MAX_Y_M, START_MAX_Y_M)
+    yaw = rng.uniform(-START_MAX_YAW_RAD, START_MAX_YAW_RAD)
+    return replace(world, start=StartPose(x=round(x, 3), y=round(y, 3), yaw=round(yaw, 3)))
 
 
 def _bytes(path: Path) -> int:
@@ -95,7 +122,12 @@ def _inproc_runner(args: argparse.Namespace, suite):
 
     def run_one(name: str, episode: int, seed: int, bag: Path) -> dict:
         meta = {"suite": str(args.suite), "world": name, "episode": episode}
-        record, _counts = record_episode(suite.world(name), bag, seed, meta, config)
+        world = random_start(suite.world(name), seed) if args.random_start else suite.world(name)
+        if args.random_start:
+            meta["start"] = {"x": world.start.x, "y": world.start.y, "yaw": world.start.yaw}
+        record, _counts = record_episode(world, bag, seed, meta, config)
+        if args.random_start:
+            record["start"] = meta["start"]
         return record
 
     return run_one
@@ -150,6 +182,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         print("gail-footstep record: error: --episodes must be >= 1", file=sys.stderr)
+        return 2
+    if args.random_start and args.via != "inproc":
+        print("gail-footstep record: error: --random-start needs --via inproc (sim_node loads the suite's start)",
+              file=sys.stderr)
         return 2
     suite = load_suite(args.suite)
     names = list(args.worlds) if args.worlds else list(suite.names)
