@@ -369,3 +369,35 @@ def test_ppo_aux_loss_is_added_to_every_minibatch(tmp_path):
     assert runs["none"][0]["aux"] == 0.0 and runs["constant"][0]["aux"] == pytest.approx(2.5)
     assert torch.equal(runs["none"][2], runs["constant"][2])  # a constant has no gradient
     assert torch.all(runs["shrink_std"][1] < runs["none"][1])  # the aux gradient acts on the update
+
+
+def test_per_leg_actor_reads_the_profile_ahead_of_each_foot_hand_values():
+    from gail_footstep.learning.models import ActorCritic, PerLegActor
+
+    view = ViewConfig().to_dict()
+    net = PerLegActor(view, hidden=8)
+    # View rows r at x_rel = -0.8 + (r + 0.5) 0.02: a step of 0.1 m (re the base) at x_rel 0.5, known
+    # everywhere except rows >= 90 (x_rel >= 1.0).
+    x_rel = -0.8 + (np.arange(100) + 0.5) * 0.02
+    vm = np.zeros((1, 2, 100, 10), dtype=np.float32)
+    vm[0, 0] = np.where(x_rel > 0.5, 0.1, 0.0)[:, None]
+    vm[0, 1] = np.where(np.arange(100) < 90, 1.0, 0.0)[:, None]
+    vm[0, 0, 90:] = 0.0
+    # LF on a view row centre (x 0.45: w = 0), RF half a cell on (x 0.46: w = 0.5), hind feet at -0.45; z -0.4.
+    feet = torch.tensor([[0.45, -0.4, 0.46, -0.4, -0.45, -0.4, -0.45, -0.4]])
+    prof = net.profiles(torch.as_tensor(vm), feet)  # (1, 4, 2 ch, 2 cols, 45 rows: k = -10..34)
+    assert prof.shape == (1, 4, 2, 2, 45)
+    k = np.arange(-10, 35)
+    lf = prof[0, 0, 0, 0].numpy()
+    # LF: row 62 + k at x 0.45 + 0.02 k; height re the foot = h + 0.4, 0 where unknown (row >= 90: k >= 28)
+    want = np.where(k >= 28, 0.0, np.where(0.45 + 0.02 * k > 0.5, 0.5, 0.4))
+    assert np.allclose(lf, want, atol=1e-6)
+    assert np.allclose(prof[0, 0, 1, 0].numpy(), np.where(k >= 28, 0.0, 1.0))
+    # RF half a cell on: at k = 2 the mean of the rows at x 0.49 (0) and 0.51 (0.1): 0.05 + 0.4
+    assert prof[0, 1, 0, 1, 12].item() == pytest.approx(0.45, abs=1e-6)
+    # wired into the actor-critic (footstep mode only)
+    ac = ActorCritic(8, 8, (2, 100, 10), 16, actor="per_leg", view=view)
+    mu = ac.mean_u({"map": torch.as_tensor(vm), "feet": feet})
+    assert mu.shape == (1, 8)
+    with pytest.raises(ValueError, match="per_leg"):
+        ActorCritic(48, 12, (2, 100, 10), 16, actor="per_leg", view=view)

@@ -27,6 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-bc-warm-start", action="store_true", help="GAIL from a fresh generator")
     parser.add_argument("--init-log-std", type=float, default=None,
                         help="initial policy log std, normalised action units (default: TrainConfig's)")
+    parser.add_argument("--actor", choices=("cnn", "per_leg"), default="cnn",
+                        help="footstep mode's actor network (learning/models): the CNN over the whole view, or one "
+                             "network shared by the legs over the terrain ahead of each foot")
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
     parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
     parser.add_argument("--no-tensorboard", action="store_true")
@@ -64,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(args.out, exist_ok=True)
     view = ViewConfig()
     demos = merge_demos([load_demos(p, view) for p in _dataset_npz(args.bags, args.out)], args)
-    cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed))
+    cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, actor=args.actor))
     env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view)) if args.algo == "gail" else None
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
              "action": args.action}

@@ -26,7 +26,8 @@ class FootstepPolicy:
                  edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig()):
         self.view = ViewConfig(**payload["view"]) if payload.get("view") else ViewConfig()
         map_shape = tuple(payload["map_shape"]) if payload.get("map_shape") else None
-        self.ac = ActorCritic(int(payload["feet_dim"]), int(payload["action_dim"]), map_shape, int(payload["hidden"]))
+        self.ac = ActorCritic(int(payload["feet_dim"]), int(payload["action_dim"]), map_shape, int(payload["hidden"]),
+                              actor=payload.get("actor", "cnn"), view=self.view.to_dict())
         self.ac.load_state_dict(payload["actor_critic"])
         self.ac.eval()
         self.algo = payload.get("algo", "")

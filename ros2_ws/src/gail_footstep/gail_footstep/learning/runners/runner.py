@@ -51,6 +51,9 @@ class TrainConfig:
     checks at once, so GAIL saw ~2-set episodes and drifted away from the BC warm start."""
     hidden: int = 128
     """Width of the MLP layers [-]."""
+    actor: str = "cnn"
+    """The actor network: "cnn" (the whole view) or "per_leg" (one network shared by the legs over
+    the terrain ahead of each foot; footstep mode), learning.models.ACTORS [-]."""
     holdout_fraction: float = 0.15
     """Fraction of demonstration episodes held out for the open-loop error [-]."""
     checkpoint_every: int = 5
@@ -60,6 +63,10 @@ class TrainConfig:
     bc: BCConfig = field(default_factory=BCConfig)
 
     def __post_init__(self) -> None:
+        from gail_footstep.learning.models import ACTORS
+
+        if self.actor not in ACTORS:
+            raise ValueError(f"actor: must be one of {ACTORS}, got {self.actor!r}")
         if self.algo not in ("gail", "bc"):
             raise ValueError(f"algo: must be 'gail' or 'bc', got {self.algo!r}")
         if int(self.iterations) < 0 or int(self.num_steps) < 4:
@@ -100,7 +107,8 @@ class Runner:
         obs0 = self.train_demos.obs
         self.map_shape = tuple(obs0["map"].shape[1:]) if "map" in obs0 else None
         self.feet_dim, self.action_dim = obs0["feet"].shape[1], self.train_demos.actions.shape[1]
-        self.ac = ActorCritic(self.feet_dim, self.action_dim, self.map_shape, config.hidden, config.init_log_std)
+        self.ac = ActorCritic(self.feet_dim, self.action_dim, self.map_shape, config.hidden, config.init_log_std,
+                              config.actor, self.extra_config.get("view"))
         self.ac.feet_norm.fit(self.train_demos.obs["feet"])
         self.ac.act_norm.fit(self.train_demos.actions)
         self.D = Discriminator(self.feet_dim, self.action_dim, self.map_shape, config.hidden)
@@ -153,7 +161,7 @@ class Runner:
             "format": POLICY_FORMAT, "version": FORMAT_VERSION, "algo": self.cfg.algo,
             "feet_dim": self.feet_dim, "action_dim": self.action_dim,
             "map_shape": list(self.map_shape) if self.map_shape else None, "hidden": self.cfg.hidden,
-            "view": self.extra_config.get("view"), "actor_critic": self.ac.state_dict(),
+            "view": self.extra_config.get("view"), "actor": self.cfg.actor, "actor_critic": self.ac.state_dict(),
         }
 
     # ------------------------------------------------------------------ loop

@@ -1,0 +1,84 @@
+"""PerLegActor: one small network shared by the four legs, each reading the terrain ahead of its own foot.
+
+Where a foot should go next depends mostly on the terrain profile in front of that foot (the next
+tread's edges) and on where the other feet stand. The CNN actor (encoder.py) must find each foot's
+row in the whole 2 x 100 x 10 view and learn that four times over; with a few hundred pairs per
+suite it does not. Here, per leg i (LF RF LH RH) the input is
+  - the profile under the foot's side of the view: the 2 view columns nearest the nominal foot y
+    (left legs +0.246 m, right legs -0.246 m, sim_bridge.robot.model), rows from
+    behind_m behind to ahead_m ahead of the foot's x, linearly interpolated at the foot's
+    sub-cell position, heights re-referenced to the foot: h - z_base - z_i (channel 0 of the view
+    is h - z_base; the feet vector holds z_i = z_foot - z_base), 0 where unknown, plus the known
+    mask;
+  - the normalised feet vector (8,) and the leg's one-hot (4,);
+and one MLP (shared weights) gives the leg's (x, z) in normalised action units. Four times the
+pairs per weight, and a foot-centred view of the terrain: translation along the stairs does not
+have to be learned.
+
+    profile (2 ch x 2 cols x n_rows) + feet_n (8) + one-hot (4) -> Linear hidden -> ELU
+        -> Linear hidden -> ELU -> Linear 2
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from sim_bridge.robot.kinematics import nominal_foot_positions
+
+
+class PerLegActor(nn.Module):
+    def __init__(self, view: dict, hidden: int = 128, behind_m: float = 0.2, ahead_m: float = 0.7):
+        super().__init__()
+        self.x_min_m, self.res = float(view["x_min_m"]), float(view["resolution_m"])
+        self.n_x, self.n_y = int(view["n_x"]), int(view["n_y"])
+        col_w = int(view["y_pool"]) * self.res
+        half_y = 0.5 * self.n_y * col_w
+        cols = []
+        for y in nominal_foot_positions()[:, 1]:
+            # the two columns whose boundary is nearest the nominal foot y
+            b = int(round((float(y) + half_y) / col_w))
+            cols.append([min(max(b - 1, 0), self.n_y - 1), min(max(b, 0), self.n_y - 1)])
+        self.register_buffer("cols", torch.tensor(cols, dtype=torch.long))  # (4, 2)
+        self.offsets = torch.arange(-int(round(behind_m / self.res)), int(round(ahead_m / self.res)))  # rows
+        n_in = 2 * 2 * len(self.offsets) + 8 + 4
+        self.mlp = nn.Sequential(nn.Linear(n_in, hidden), nn.ELU(), nn.Linear(hidden, hidden), nn.ELU(), nn.Linear(hidden, 2))
+        nn.init.uniform_(self.mlp[-1].weight, -1e-3, 1e-3)  # the initial policy: the mean action
+        nn.init.zeros_(self.mlp[-1].bias)
+        self.register_buffer("one_hot", torch.eye(4))
+
+    def profiles(self, view_map: torch.Tensor, feet: torch.Tensor) -> torch.Tensor:
+        """(B, 4, 2, 2, n_rows): per leg, channel (height re the foot, mask), column, row."""
+        B = view_map.shape[0]
+        x = feet[:, 0::2]  # (B, 4) foot x re the base [m]
+        z = feet[:, 1::2]
+        f = (x - self.x_min_m) / self.res - 0.5  # fractional view row of the foot
+        r0 = torch.floor(f)
+        w = (f - r0).unsqueeze(-1)  # (B, 4, 1)
+        rows = r0.long().unsqueeze(-1) + self.offsets.to(view_map.device)  # (B, 4, R)
+        out = []
+        for leg in range(4):
+            band = view_map[:, :, :, self.cols[leg]]  # (B, 2, n_x, 2)
+            hm, m = torch.zeros(()), torch.zeros(())
+            for k, wk in ((0, 1.0 - w[:, leg]), (1, w[:, leg])):
+                r = rows[:, leg] + k  # (B, R)
+                inside = ((r >= 0) & (r < self.n_x)).to(view_map.dtype)
+                idx = r.clamp(0, self.n_x - 1)
+                g = torch.gather(band, 2, idx[:, None, :, None].expand(B, 2, idx.shape[1], 2))  # (B, 2, R, 2)
+                mk = g[:, 1] * inside[:, :, None] * wk.view(B, 1, 1)  # interpolation weight x known fraction
+                hm = hm + mk * g[:, 0]
+                m = m + mk
+            # the known-weighted mean height of the two rows, re-referenced to the foot; 0 where unknown
+            known = m > 1e-6
+            height = torch.where(known, hm / m.clamp(min=1e-6) - z[:, leg].view(B, 1, 1), torch.zeros_like(m))
+            out.append(torch.stack([height, m], dim=1).permute(0, 1, 3, 2))  # (B, 2 ch, 2 cols, R)
+        return torch.stack(out, dim=1)
+
+    def forward(self, obs: dict[str, torch.Tensor], feet_normalised: torch.Tensor) -> torch.Tensor:
+        """mu (B, 8) in normalised action units, legs in order (x, z) each."""
+        prof = self.profiles(obs["map"], obs["feet"])  # (B, 4, 2, 2, R)
+        B = prof.shape[0]
+        legs = torch.cat([prof.reshape(B, 4, -1), feet_normalised[:, None, :].expand(B, 4, -1),
+                          self.one_hot[None].expand(B, 4, 4)], dim=-1)
+        return self.mlp(legs).reshape(B, 8)
+
