@@ -124,8 +124,10 @@ def test_map_edges_and_edge_avoid_hand_values():
     # the nearest x >= 6 cm away is 1.36, forward 3 cm).
     E = _step_map(lambda x: 0.15 if x < 1.30 else (np.nan if x < 1.40 else 0.0))
     assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.35, 0.0, 0.2, 0.04), [1.30])
-    out = avoid_map_edges(np.array([[1.33, 0.0, 0.1]] * 4), E, (1.0, 0.0))
+    out = avoid_map_edges(np.array([[1.33, 0.0, 0.1]] * 4), E, (1.0, 0.0), config=EdgeAvoidConfig(margin_m=0.06))
     assert np.allclose(out[:, 0], 1.36)
+    # the default margin (8 cm): the nearest x >= 8 cm from 1.30 is 1.38 (forward 5 cm beats back 11)
+    assert np.allclose(avoid_map_edges(np.array([[1.33, 0.0, 0.1]] * 4), E, (1.0, 0.0))[:, 0], 1.38)
     # Up step behind an unscanned area, the stance feet filling the cells under them: a foot at
     # x 1.05 (contact height 0), unknown up to 1.30, 0.15 beyond -> edge 1.30 (before the higher run).
     E = _step_map(lambda x: np.nan if x < 1.30 else 0.15)

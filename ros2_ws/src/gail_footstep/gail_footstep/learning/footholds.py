@@ -196,8 +196,10 @@ class EdgeAvoidConfig:
 
     enabled: bool = True
     """Apply the refinement (off: the raw learned x, for ablations) [-]."""
-    margin_m: float = 0.06
-    """Least distance of a foot centre from a detected edge (4 cm check + 1 cell + noise) [m]."""
+    margin_m: float = 0.08
+    """Least distance of a foot centre from a detected edge (4 cm check + 1 cell + noise + the
+    riser's smear in the map). Fast env, a BC policy on the bags: 0.06 -> 0/12 test, 4/36 train
+    traversed; 0.08 -> 3/12, 10/36; 0.10 -> 3/12, 4/36 [m]."""
     step_threshold_m: float = 0.04
     """Height jump between neighbouring map cells (along x) that marks an edge [m]."""
     window_m: float = 0.16
