@@ -403,3 +403,29 @@ def test_per_leg_actor_reads_the_profile_ahead_of_each_foot_hand_values():
     assert mu.shape == (1, 8)
     with pytest.raises(ValueError, match="per_leg"):
         ActorCritic(48, 12, (2, 100, 10), 16, actor="per_leg", view=view)
+
+
+def test_clamp_to_crawl_reach_shortens_a_step_that_strands_a_stance_foot():
+    from gail_footstep.gait.crawl import CrawlConfig, pre_swing_base_pose
+    from gail_footstep.learning.footholds import clamp_to_crawl_reach
+    from sim_bridge.robot.kinematics import is_reachable, nominal_foot_positions
+
+    # A steep climb (fast env, train.yaml up03): the front feet three treads above LH. LH's full
+    # step (1.894 -> 2.103) lifts the pre-swing base out of RF's reach.
+    feet = np.array([[2.788, 0.246, 0.667], [2.801, -0.246, 0.667], [1.894, 0.246, 0.19], [2.136, -0.246, 0.349]])
+    t = np.array([[2.784, 0.246, 0.675], [2.804, -0.246, 0.676], [2.103, 0.246, 0.357], [2.237, -0.246, 0.36]])
+    p_nom = nominal_foot_positions()
+
+    def rf_reachable(land):
+        p_b, R_b, _ = pre_swing_base_pose(feet, 2, land, p_nom, CrawlConfig())
+        return is_reachable(R_b.T @ (feet[1] - p_b), 1)
+
+    assert not rf_reachable(t[2] - [0, 0, 0.01])
+    out = clamp_to_crawl_reach(t, feet)
+    s = (out[2, 0] - feet[2, 0]) / (t[2, 0] - feet[2, 0])
+    assert 0.0 <= s < 0.9 and rf_reachable(out[2] - [0, 0, 0.01])  # shortened, with the back-off
+    assert np.allclose(out[2], feet[2] + s * (t[2] - feet[2]))  # along the segment
+    # A nominal 10 cm step on flat ground is executable: unchanged.
+    flat = np.array([[0.45, 0.246, 0.031], [0.45, -0.246, 0.031], [-0.45, 0.246, 0.031], [-0.45, -0.246, 0.031]])
+    step = flat + np.array([0.10, 0.0, 0.0])
+    assert np.array_equal(clamp_to_crawl_reach(step, flat), step)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gail_footstep.expert.planner import ExpertConfig
-from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds
+from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds, pre_swing_base_pose
 from sim_bridge.robot.kinematics import is_reachable, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
 
@@ -280,13 +280,75 @@ def avoid_map_edges(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_c
     return t
 
 
+def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, crawl: CrawlConfig = CrawlConfig(),
+                         model: RobotModel = ANYMAL_B, iters: int = 8, landing_drop_m: float = 0.01,
+                         backoff: float = 0.15) -> np.ndarray:
+    """Targets (4, 3) that the crawl can execute leg after leg: in crawl order, each leg's step is
+    shortened (bisection on the fraction s of start -> target, `iters` halvings, then `backoff`
+    less; s = 0 keeps the foot) until the pre-swing base pose (gait.crawl.pre_swing_base_pose: fitted to the footholds,
+    shifted over the support triangle) exists and every foot, the three stance feet and the
+    landing, is within reach from it (after the last leg, also from the next set's first pre-swing
+    pose with that leg still standing). clamp_to_workspace checks the targets against the pose the
+    set ends in; a set can pass that and still strand a stance foot at an intermediate pose (the
+    fast env's "LH: RF out of reach"). Robot model and footholds only, nothing privileged."""
+    feet = np.asarray(p_odom_feet, dtype=float).copy()
+    out = np.asarray(p_odom_targets, dtype=float).copy()
+    p_nom = nominal_foot_positions(model)
+
+    def reachable_from_pre_swing(stance: np.ndarray, leg: int, land: np.ndarray) -> bool:
+        p_b, R_b, support_ok = pre_swing_base_pose(stance, leg, land, p_nom, crawl)
+        return support_ok and all(is_reachable(R_b.T @ ((land if i == leg else stance[i]) - p_b), i, model) for i in range(4))
+
+    def executable(leg: int, target: np.ndarray) -> bool:
+        # The foot lands where the surface is, landing_drop_m (TargetHeightConfig.known_margin_m)
+        # below a target lifted from a known map cell: check the pose it will really stand in.
+        land = target - np.array([0.0, 0.0, landing_drop_m])
+        if not reachable_from_pre_swing(feet, leg, land):
+            return False
+        if leg != crawl.order[-1]:
+            return True
+        # The set's last step must also leave a stance from which the next set's first leg can
+        # shift the base (else that set starts with a stranded foot).
+        after = feet.copy()
+        after[leg] = land
+        first = crawl.order[0]
+        return reachable_from_pre_swing(after, first, after[first])
+
+    for leg in crawl.order:
+        start, t = feet[leg].copy(), out[leg].copy()
+        if np.isfinite(t).all() and not executable(leg, t):
+            lo, hi = 0.0, 1.0
+            for _ in range(iters):
+                mid = 0.5 * (lo + hi)
+                if executable(leg, start + mid * (t - start)):
+                    lo = mid
+                else:
+                    hi = mid
+            # a step back from the boundary: the true landing height differs from the target's by
+            # the map's noise, and at the boundary a centimetre decides
+            lo = max(0.0, lo - backoff)
+            out[leg] = start + lo * (t - start)
+        feet[leg] = out[leg] if np.isfinite(out[leg]).all() else start
+    return out
+
+
 def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_elevation: np.ndarray, map_centre_xy,
                   resolution_m: float = 0.02, edge: EdgeAvoidConfig = EdgeAvoidConfig(),
-                  height: TargetHeightConfig = TargetHeightConfig()) -> np.ndarray:
+                  height: TargetHeightConfig = TargetHeightConfig(), crawl_reach: bool = True) -> np.ndarray:
     """The one post-processing of learned targets (4, 3), used by FootstepPolicy (the node, the
     physics env) and the fast env alike: avoid_map_edges (x off the mapped edges) ->
     clamp_to_workspace (reach, step length, NaN) -> lift_to_map_surface (z from the map at the
-    final x). Everything here reads the robot's own map, nothing privileged."""
+    final x) -> clamp_to_crawl_reach (every intermediate crawl pose keeps all feet in reach; z
+    lifted again where a step was shortened). Everything here reads the robot's own map and
+    model, nothing privileged."""
     t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge, p_odom_feet)
     t = clamp_to_workspace(t, p_odom_feet)
-    return lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
+    t = lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
+    if not crawl_reach:
+        return t
+    shortened = clamp_to_crawl_reach(t, p_odom_feet)
+    moved = np.any(np.abs(shortened - t) > 1e-9, axis=1)
+    if moved.any():  # z again from the map at the shortened x
+        lifted = lift_to_map_surface(shortened, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
+        shortened[moved] = lifted[moved]
+    return shortened
