@@ -246,3 +246,37 @@ def test_whole_body_com_at_zero_configuration_hand_computed():
     q[[8, 11]] = 1.0
     dx = np.cos(1.0) * -0.059 + np.sin(1.0) * -0.098 + 0.059
     assert com_base_from_q(q)[0] == pytest.approx(x + 2 * 0.3474 * dx / total, abs=1e-9)
+
+
+def test_shift_check_names_stance_feet_left_out_of_reach():
+    """Standing at the nominal pose (feet 0.466 m below the base, x = +-0.451 m), a base shift of
+    0.25 m forward leaves each hind foot 0.451 + 0.25 - 0.3405 = 0.3605 m behind its HFE and
+    0.466 m below: |(0.3605, 0.466)| = 0.589 m > 0.555 m (the leg's reach), while a front foot is
+    0.451 - 0.25 - 0.3405 = -0.1395 m from its HFE: 0.487 m, reachable. A 0.05 m shift keeps all."""
+    ctrl = StepController()
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    R = np.eye(3)
+    assert ctrl._shift_unreachable(0, p + [0.25, 0.0, 0.0], R) == "LH,RH"
+    assert ctrl._shift_unreachable(2, p + [0.25, 0.0, 0.0], R) == "RH"  # the swing leg is not checked
+    assert ctrl._shift_unreachable(0, p + [0.05, 0.0, 0.0], R) == ""
+
+
+def test_step_shorter_than_min_step_length_is_not_swung():
+    """A kept foot comes back at its planned position; 1.5 cm of slip (< min_step_length_m = 2 cm)
+    must not start a shift and swing: the set completes after settle_s (0.15 s) of standing with
+    no touchdown (not at once: a planner that keeps the feet is asked again every 0.15 s)."""
+    ctrl = StepController()
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    targets = ctrl.p_world_stance.copy()
+    targets[2, 0] += 0.015
+    ok, _ = ctrl.set_plan(targets)
+    assert ok
+    done = []
+    for i in range(1, 30):
+        _, events = ctrl.update(0.01 * i, q, p, quat, np.full(4, 70.0))
+        assert ctrl.swing_leg == -1 and ctrl.phase.name in ("settle", "idle")
+        done += [0.01 * i for e in events if e["event"] == "set_complete"]
+    assert done and done[0] == pytest.approx(0.01 + 0.15, abs=0.011)
+    assert ctrl.stats.touchdowns == 0 and not ctrl.busy

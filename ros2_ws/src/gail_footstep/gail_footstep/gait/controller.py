@@ -8,7 +8,10 @@ One set of steps (`set_plan`) moves the four legs one at a time in the crawl ord
            footholds with the swing leg already at its target, moved horizontally so that the CoM
            projection lies in the triangle of the three stance feet shrunk by the support margin.
            The leg lifts only when the *measured* CoM is inside the shrunk triangle (or after
-           support_wait_s, counted in `stats`).
+           support_wait_s, counted in `stats`). A step whose shift would leave a stance foot that
+           is reachable now out of reach (checked at 1/4, 1/2, 3/4 and the end of the shift) is
+           refused and the foot kept: a stance leg commanded past reach is clamped and pushes the
+           base or slides.
 2. SWING   the foot follows the free-gait swing spline (gait/swing.py) from its measured position
            to the target; after the spline ends it keeps moving into the surface at
            touchdown_search_speed up to touchdown_search_depth below the target.
@@ -25,6 +28,9 @@ Stance legs hold their feet at their world positions (recorded at touchdown) und
 base pose: q = IK(T_des^-1 p_world_foot). The swing leg is placed under the *measured* base pose so
 the foothold is accurate even when the base sways. Every command is clipped to the joint limits;
 a foot position the IK cannot reach is pulled toward the leg's nominal position until it can.
+
+Targets within min_step_length_m of the foot are not swung (a foot the planner keeps); a set in
+which no leg swings still ends only after settle_s.
 
 Target feasibility (checked when a leg's turn comes, against the base pose planned for that step):
 NaN -> keep the foot; inside the terrain (when a height function is given) -> keep the foot; out of
@@ -84,8 +90,11 @@ class ControllerConfig:
     """Longest wait after a shift for the measured CoM to be inside the support triangle [s]."""
     max_step_length_m: float = 0.45
     """Longer steps are shortened to this [m]."""
-    min_step_length_m: float = 0.005
-    """Targets closer than this to the foot are not swung [m]."""
+    min_step_length_m: float = 0.02
+    """Targets closer than this to the foot are not swung [m]. A foot the planner keeps is sent
+    at its position when the set was planned; stance feet slide up to ~1.5 cm during a set, and
+    a "step" of that slip still ran the full pre-swing shift (a descent fall on train.yaml down07
+    with 0.005) [m]."""
     riser_tolerance_m: float = 0.01
     """A target's sphere bottom this far below the terrain surface is "inside a riser" [m]."""
 
@@ -141,6 +150,7 @@ class ControllerStats:
     refused_targets: int = 0
     shortened_targets: int = 0
     ik_fallbacks: int = 0
+    skipped_steps: int = 0
     refusals: list = field(default_factory=list)
 
 
@@ -160,6 +170,21 @@ def _slerp_R(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
     K = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
     b = s * a
     return R0 @ (np.eye(3) + np.sin(b) * K + (1.0 - np.cos(b)) * K @ K)
+
+
+def shift_pose(
+    p_from: np.ndarray, R_from: np.ndarray, p_to: np.ndarray, R_to: np.ndarray, u: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The desired base pose at fraction u (0..1) of a shift: smoothstep s(u) in x, y and
+    orientation; the height leads on a climb (done at 60 % of the shift, s(u / 0.6)) and lags on a
+    descent (starts at 40 %, s((u - 0.4) / 0.6)), so the base origin crosses a riser high, as the
+    fall rule (0.25 m above the terrain right below it) needs."""
+    s = _smoothstep(u)
+    p = p_from + s * (p_to - p_from)
+    dz = p_to[2] - p_from[2]
+    s_z = _smoothstep(u / 0.6) if dz > 0.0 else _smoothstep((u - 0.4) / 0.6)
+    p[2] = p_from[2] + s_z * dz
+    return p, _slerp_R(R_from, R_to, s)
 
 
 def _angle_between(R0: np.ndarray, R1: np.ndarray) -> float:
@@ -193,6 +218,7 @@ class StepController:
         self.completed_sets = 0
         self.last_completed_index = -1
         self.touchdown_log: list[dict] = []
+        self._swung_in_set = False
 
     # ------------------------------------------------------------------ plans
     @property
@@ -229,6 +255,7 @@ class StepController:
         self.plan = np.asarray(p_world_targets, dtype=float).copy()
         self.plan_index = self.completed_sets if index is None else int(index)
         self.queue = list(self.crawl.order)
+        self._swung_in_set = False
         return True, ""
 
     # ------------------------------------------------------------------ geometry helpers
@@ -311,6 +338,24 @@ class StepController:
         self._refuse(leg, "target out of reach and no shorter step reachable: keeping the foot")
         return start.copy(), p, R
 
+    def _shift_unreachable(self, leg: int, p_to: np.ndarray, R_to: np.ndarray, samples: int = 4) -> str:
+        """'' when every stance foot but `leg`'s (the leg about to swing, which the shift unloads)
+        that the IK reaches from the current desired pose stays reachable at u = 1/samples,
+        2/samples, ..., 1 of the shift to (p_to, R_to); else the legs that do not (e.g. 'RF,RH').
+        A stance foot commanded past reach is clamped toward its nominal point: it pushes the base
+        or slides (a descent fall on train.yaml down07: RF 0.19 m from its hip at the pose for a
+        front-left step)."""
+        feet = self.p_world_stance
+        legs = [
+            i for i in range(NUM_LEGS)
+            if i != leg and ik_leg(self.R_des.T @ (feet[i] - self.p_des), i, self.model).ok
+        ]
+        bad: set[int] = set()
+        for k in range(1, samples + 1):
+            p, R = shift_pose(self.p_des, self.R_des, p_to, R_to, k / samples)
+            bad.update(i for i in legs if not ik_leg(R.T @ (feet[i] - p), i, self.model).ok)
+        return ",".join(LEG_NAMES[i] for i in sorted(bad))
+
     def _refuse(self, leg: int, reason: str) -> None:
         self.stats.refused_targets += 1
         self.stats.refusals.append((LEG_NAMES[leg], reason))
@@ -362,15 +407,7 @@ class StepController:
         ph, cfg = self.phase, self.config
         if ph.name == "shift":
             u = (t - ph.t0) / ph.duration
-            s = _smoothstep(u)
-            self.p_des = ph.p_from + s * (ph.p_to - ph.p_from)
-            # Height leads on a climb (done at 60 % of the shift) and lags on a descent (starts at
-            # 40 %): the base origin crosses a riser high, as the fall rule (0.25 m above the
-            # terrain right below it) needs.
-            dz = ph.p_to[2] - ph.p_from[2]
-            s_z = _smoothstep(u / 0.6) if dz > 0.0 else _smoothstep((u - 0.4) / 0.6)
-            self.p_des[2] = ph.p_from[2] + s_z * dz
-            self.R_des = _slerp_R(ph.R_from, ph.R_to, s)
+            self.p_des, self.R_des = shift_pose(ph.p_from, ph.R_from, ph.p_to, ph.R_to, u)
             if t - ph.t0 >= ph.duration:
                 stance = [i for i in range(NUM_LEGS) if i != ph.leg]
                 tri = self.p_world_stance[stance, :2]
@@ -410,6 +447,7 @@ class StepController:
             start, target, self.swing, z_obstacle_m=self._obstacle_z(start, target), z_trunk=self.R_des[:, 2]
         )
         self.phase = _Phase("swing", leg=leg, t0=t, duration=traj.duration_s, traj=traj, target=target)
+        self._swung_in_set = True
         self._events.append({"event": "swing", "leg": LEG_NAMES[leg], "set": self.plan_index, "t": t})
 
     def _touchdown(self, t: float, leg: int, p_foot: np.ndarray, early: bool, timeout: bool) -> None:
@@ -445,8 +483,15 @@ class StepController:
         self._reanchor(self._p_world_feet, self._contact)
         while self.queue:
             leg = self.queue.pop(0)
+            if np.linalg.norm(self.plan[leg] - self.p_world_stance[leg]) < self.config.min_step_length_m:
+                continue  # the planner keeps this foot: no feasibility check, no refusal
             target, p_to, R_to = self._feasible_target(leg, self.plan[leg])
             if np.linalg.norm(target - self.p_world_stance[leg]) < self.config.min_step_length_m:
+                continue
+            unreachable = self._shift_unreachable(leg, p_to, R_to)
+            if unreachable:
+                self.stats.skipped_steps += 1
+                self._refuse(leg, f"the base shift for this step puts {unreachable} out of reach: keeping the foot")
                 continue
             duration = shift_duration_s(
                 float(np.linalg.norm(p_to - self.p_des)), _angle_between(self.R_des, R_to), self.crawl
@@ -455,6 +500,13 @@ class StepController:
                 "shift", leg=leg, t0=t, duration=duration, p_from=self.p_des.copy(), R_from=self.R_des.copy(),
                 p_to=p_to, R_to=R_to, target=target,
             )
+            return
+        if not self._swung_in_set:
+            # No leg moved (every target within min_step_length_m, or refused): still stand
+            # settle_s before the set completes, so a planner that keeps asking for the same feet
+            # is asked every settle_s, not every tick.
+            self._swung_in_set = True
+            self.phase = _Phase("settle", t0=t, duration=self.config.settle_s)
             return
         # Set complete.
         self._events.append({"event": "set_complete", "set": self.plan_index, "t": t})
