@@ -31,3 +31,17 @@ def test_record_two_short_episodes_manifest_and_dataset(tmp_path):
         ds.build_dataset([out], cache_dir=None)
     assert len(ds.expand_inputs([out], include_failed=True)) == 2
     assert cli_main(["record", "--suite", suite, "--out", str(out)]) == 2  # never overwrites
+
+
+def test_random_start_draws_from_the_suite_start_ranges_by_seed():
+    from gail_footstep.commands.record import random_start
+    from sim_bridge.worlds.spec import load_suite
+
+    world = load_suite("worlds/train.yaml").worlds[0]
+    edge = float(world.segments[0].length)
+    starts = [random_start(world, seed).start for seed in range(50)]
+    assert all(0.6 - 1e-9 <= edge - s.x <= 1.0 + 1e-9 for s in starts)  # 0.6-1.0 m before the first edge
+    assert all(abs(s.y) <= 0.1 and abs(s.yaw) <= 0.2 for s in starts)
+    assert random_start(world, 7) == random_start(world, 7)  # the episode seed decides
+    assert len({(s.x, s.y, s.yaw) for s in starts}) == 50
+    assert random_start(world, 7).segments == world.segments and random_start(world, 7).name == world.name

@@ -25,6 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-steps", type=int, default=None, help="sets of steps per GAIL rollout")
     parser.add_argument("--bc-epochs", type=int, default=None, help="BC epochs (alone or as warm start)")
     parser.add_argument("--no-bc-warm-start", action="store_true", help="GAIL from a fresh generator")
+    parser.add_argument("--bc-coef", type=float, default=None,
+                        help="GAIL: weight of the BC regulariser in every PPO minibatch (default: GAILConfig's, 0)")
     parser.add_argument("--init-log-std", type=float, default=None,
                         help="initial policy log std, normalised action units (default: TrainConfig's)")
     parser.add_argument("--actor", choices=("cnn", "per_leg"), default="cnn",
@@ -105,7 +107,7 @@ def merge_demos(sets, args):
 
 def train_config(args, cfg):
     """`cfg` with the command line's overrides (--iterations, --num-steps, --bc-epochs,
-    --init-log-std, --no-bc-warm-start)."""
+    --init-log-std, --no-bc-warm-start, --bc-coef)."""
     from dataclasses import replace
 
     if args.iterations is not None:
@@ -118,4 +120,6 @@ def train_config(args, cfg):
         cfg = replace(cfg, init_log_std=args.init_log_std)
     if args.no_bc_warm_start:
         cfg = replace(cfg, bc_warm_start=False)
+    if getattr(args, "bc_coef", None) is not None:
+        cfg = replace(cfg, gail=replace(cfg.gail, bc_coef=args.bc_coef))
     return cfg
