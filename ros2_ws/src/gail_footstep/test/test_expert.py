@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from gail_footstep.expert.planner import ExpertPlanner, nearest_in_intervals, safe_intervals
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner, nearest_in_intervals, safe_intervals
 from gail_footstep.evaluation.metrics import EpisodeMonitor, summarize
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.worlds.geometry import TerrainGeometry
@@ -116,3 +116,68 @@ def test_monitor_traversal_and_descent():
     mon.sample(1.0, np.array([ff.x_start + 0.5, 0.0, 0.45]), np.array([0, 0, 0, 1.0]), feet, np.full(4, 60.0), False)
     r = mon.record(0.1)
     assert r["traversed"] and r["descended"] and not r["fell"]
+
+
+def test_set_search_avoids_a_first_step_that_blocks_the_rest():
+    """Stubbed per-leg options (costs in m): LH may go to A (+0.10 m, cost 0) or B (+0.05 m,
+    cost 0.05); with LH at A no other leg has a passing foothold (each keeps, cost 0.3), with LH
+    at B each moves 0.1 m at cost 0. Greedy (set_branching=1) sum: 0 + 3 x 0.3 = 0.9 -> A; the
+    search with 2 options: 0.05 + 0 + 0 + 0 = 0.05 -> B and every leg moves."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[1.0, 0.25, 0.031], [1.0, -0.25, 0.031], [0.1, 0.25, 0.031], [0.1, -0.25, 0.031]])
+    A, B = feet[2] + [0.10, 0.0, 0.0], feet[2] + [0.05, 0.0, 0.0]
+
+    def fake_options(stance, leg, desired, half_x, half_w):  # the first set_branching passing
+        if leg == 2:
+            return [(A.copy(), 0.0), (B.copy(), 0.05)][: planner.config.set_branching], 0.3
+        if np.allclose(stance[2], B):
+            return [(feet[leg] + [0.1, 0.0, 0.0], 0.0)], 0.3
+        return [], 0.3
+
+    for branching, want_lh, moved in ((1, A, [2]), (2, B, [0, 1, 2, 3])):
+        planner = ExpertPlanner(g, ExpertConfig(set_branching=branching))
+        planner._leg_options = fake_options
+        out = planner._choose(feet, np.zeros((4, 2)), 0.3, 0.6)
+        np.testing.assert_allclose(out[2], want_lh)
+        assert [i for i in range(4) if not np.allclose(out[i], feet[i])] == moved
+
+
+def test_fallback_takes_a_failing_foothold_only_above_the_clearance_floor():
+    """No set passes: per leg the best-scoring failing candidate if its score (smallest shank
+    clearance at the pre-swing pose) >= fallback_min_clearance_m = -0.03 m, else the foot stays.
+    LH: scores -0.05 and -0.02 -> the -0.02 one; every other leg: only -0.05 -> stays."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[1.0, 0.25, 0.031], [1.0, -0.25, 0.031], [0.1, 0.25, 0.031], [0.1, -0.25, 0.031]])
+    planner = ExpertPlanner(g)
+
+    def fake_options(stance, leg, desired, half_x, half_w, scored=False):
+        assert scored
+        a, b = stance[leg] + [0.1, 0.0, 0.0], stance[leg] + [0.2, 0.0, 0.0]
+        return ([(a, 0.0, -0.05), (b, 0.1, -0.02)] if leg == 2 else [(a, 0.0, -0.05)]), 0.3
+
+    planner._leg_options = fake_options
+    out = planner._fallback(feet, np.zeros((4, 2)), 0.3, 0.6)
+    np.testing.assert_allclose(out[2], feet[2] + [0.2, 0.0, 0.0])
+    np.testing.assert_allclose(np.delete(out, 2, axis=0), np.delete(feet, 2, axis=0))
+
+
+def test_plan_reuses_an_all_keep_answer_for_the_same_feet():
+    """After a plan that kept every foot, feet within 5 mm get that answer without a new search;
+    feet 1 cm away are planned again."""
+    g = TerrainGeometry.from_spec(_world())
+    planner = ExpertPlanner(g)
+    calls = []
+
+    def fake_plan(feet, yaw):
+        calls.append(feet.copy())
+        return feet.copy()
+
+    planner._plan = fake_plan
+    feet = np.array([[1.0, 0.25, 0.031], [1.0, -0.25, 0.031], [0.1, 0.25, 0.031], [0.1, -0.25, 0.031]])
+    base = np.array([0.55, 0.0, 0.5])
+    planner.plan(feet, base, 0.0)
+    out = planner.plan(feet + 0.003, base, 0.0)
+    assert len(calls) == 1
+    np.testing.assert_allclose(out, feet)
+    planner.plan(feet + 0.01, base, 0.0)
+    assert len(calls) == 2

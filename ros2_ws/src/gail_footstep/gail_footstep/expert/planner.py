@@ -18,6 +18,10 @@ directly. The foothold rule, per set of steps:
    controller moves to before the leg lifts and at the pose fitted to the feet after the step);
    when the safe point nearest the desired x fails it, the foot steps over the edge instead of
    creeping toward it. A descent within descent_lookahead_m shortens the stance early.
+   The set is chosen by a small depth-first search (each leg's first set_branching passing
+   candidates or keeping the foot, least summed cost), not leg by leg: a first step may leave no
+   passing foothold for the later legs. A foothold that fails the replay is sent only when no set
+   moves any foot, and only if no shank is deeper than fallback_min_clearance_m in the terrain.
 4. Stuck (a set that moves the feet's centroid less than min_progress_m): replanned with the hind
    pair leading, a stride ahead of where it stands (a hind foot stays min_same_side_gap_m behind
    its side's front foot).
@@ -85,11 +89,25 @@ class ExpertConfig:
     lagging hind leg then pulled the base out of reach (train.yaml up12, updown02) [m]."""
     max_candidates: int = 40
     """Most alternative footholds (1 cm grid) tried per leg in the crawl replay [-]."""
+    set_branching: int = 2
+    """Passing candidates per leg that the search over a set of steps tries (besides keeping the
+    foot); 1 is a greedy choice leg by leg [-]."""
+    fallback_min_clearance_m: float = -0.03
+    """When no set passes the replay, a foothold that fails it is still taken if every foot is
+    reachable and no shank is deeper than this in the terrain at its pre-swing pose (see
+    ExpertPlanner._fallback) [m]."""
+    max_set_replays: int = 1500
+    """Most crawl replays per set in that search (~0.2 ms each) [-]."""
     min_progress_m: float = 0.02
     """A set that moves the feet's centroid less than this is stuck: replanned with the hind pair
     leading [m]."""
-    min_same_side_gap_m: float = 0.25
-    """A hind foot stays at least this far (x) behind its own side's front foot [m]."""
+    min_same_side_gap_m: float = 0.20
+    """A hind foot stays at least this far (x) behind its own side's front foot. 0.25 kept a
+    hind foot off the tread its front foot stood on at the top of a descent while the front foot
+    could not go on: every set kept every foot (test.yaml down01 stalled with LH 0.22 m behind
+    LF's tread); 0.15 let a hind foot swing down from the landing to 0.15 m behind its front foot,
+    out of its reach: it landed 19 cm short and the robot fell (train.yaml down07). The simulator
+    has no self-collision between the legs [m]."""
     max_pair_rise_m: float = 0.23
     """Most height difference between the two feet of a pair (one riser of <= 0.20 m plus
     jitter) [m]."""
@@ -112,6 +130,9 @@ class ExpertConfig:
             raise ValueError(f"behind_cost_factor: must be >= 1, got {self.behind_cost_factor}")
         if not self.max_span_slack_m >= 0.0:
             raise ValueError(f"max_span_slack_m: must be >= 0, got {self.max_span_slack_m}")
+        for name in ("set_branching", "max_set_replays"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
         if not self.max_candidates >= 1:
             raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
         for name in ("lateral_gain", "yaw_gain"):
@@ -177,6 +198,7 @@ class ExpertPlanner:
         # Never plan the front feet off the end of a short final flat.
         front_reach = float(np.max(self.p_base_nominal[:, 0])) + config.edge_margin_m + 0.05
         self.goal_x = min(ff.x_start + config.goal_into_final_flat_m, geometry.x_end - front_reach)
+        self._kept: np.ndarray | None = None  # the feet of the last call that kept every foot
 
     def done(self, p_world_base: np.ndarray) -> bool:
         return float(p_world_base[0]) >= self.goal_x
@@ -197,6 +219,16 @@ class ExpertPlanner:
         feet = np.asarray(p_world_feet, dtype=float)
         if self.done(p_world_base):
             return None
+        # The same feet (within 5 mm) as at a call that kept every foot: the same answer, without
+        # the search (the controller asks again every settle_s while the robot stands).
+        if self._kept is not None and np.allclose(feet, self._kept, atol=0.005):
+            return self._kept.copy()
+        targets = self._plan(feet, yaw_rad)
+        self._kept = feet.copy() if np.allclose(targets, feet) else None
+        return targets
+
+    def _plan(self, feet: np.ndarray, yaw_rad: float) -> np.ndarray:
+        cfg = self.config
         # 1. next base reference (steer toward y = 0, yaw = 0).
         # Lateral reference: the feet's centroid (the base sways toward each support triangle).
         y_ref = float(np.mean(feet[:, 1]))
@@ -241,59 +273,108 @@ class ExpertPlanner:
         return targets
 
     def _choose(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
-        """The four footholds for desired points (4, 2), legs in crawl order (see plan)."""
-        # 3. + 4. each leg in crawl order: the safe x (on a tread, off the edges) nearest to its
-        # desired x -- a point behind costs behind_cost_factor times more than one ahead, so a foot
-        # whose desired x lies in an edge's unsafe band steps over it rather than back -- that passes
-        # the crawl replay: at the base pose the controller moves to before this leg lifts, every
-        # foot reachable and every shank clear of the terrain. A front foot stays within
-        # 2 half_x + max_span_slack_m of its own side's (new) hind foot.
+        """The four footholds for desired points (4, 2), legs in crawl order (see plan).
+
+        Per leg (_leg_options): the safe x (on a tread, off the edges) nearest to its desired x --
+        a point behind costs behind_cost_factor times more than one ahead -- that passes the crawl
+        replay (_replay). Over the set: a depth-first search over each leg's first
+        set_branching passing candidates and keeping the foot (always possible: the controller
+        does not swing a foot that stays), minimising the summed cost. A greedy choice leg by leg
+        let the first hind step block every later leg of the set (a hind foot taken onto the next
+        tread pulls the pre-swing poses of the others out of their reach; train.yaml updown11,
+        down07), and the least-bad failing candidate it then sent was a fall. At most
+        max_set_replays replays; the best complete set found so far is taken."""
         cfg = self.config
-        targets = feet.copy()
+        best: list = [np.inf, feet.copy()]
+        self._replays = 0
+
+        def search(i: int, stance: np.ndarray, cost: float) -> None:
+            if cost >= best[0] or (self._replays >= cfg.max_set_replays and np.isfinite(best[0])):
+                return
+            if i == len(self.crawl.order):
+                best[0], best[1] = cost, stance.copy()
+                return
+            leg = self.crawl.order[i]
+            options, keep_cost = self._leg_options(stance, leg, desired, half_x, half_w)
+            for cand, c in options + [(stance[leg].copy(), keep_cost)]:
+                nxt = stance.copy()
+                nxt[leg] = cand
+                search(i + 1, nxt, cost + c)
+
+        search(0, feet.copy(), 0.0)
+        if np.allclose(best[1], feet):
+            return self._fallback(feet, desired, half_x, half_w)
+        return best[1]
+
+    def _fallback(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
+        """No set passes the replay (every foot would stay): leg by leg in crawl order the
+        candidate with the largest replay score (smallest shank clearance at its pre-swing pose,
+        -inf when a foot is out of reach) if that is at least fallback_min_clearance_m, else the
+        foot stays. At the top edge of a descent the replay refuses every step that the crawl
+        walks (test.yaml down01 stalled without this); a hind foot taken to the next tread with
+        the other hind shank 8 cm in the riser ahead was a fall (train.yaml updown11)."""
+        cfg = self.config
         stance = feet.copy()
         for leg in self.crawl.order:
-            x_cur = float(feet[leg, 0])
-            lo, hi = x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m
-            if leg < 2:  # front: LF pairs with LH (2), RF with RH (3)
-                hi = min(hi, float(stance[leg + 2, 0]) + 2.0 * half_x + cfg.max_span_slack_m)
-            else:  # hind: stays min_same_side_gap_m behind its side's front foot (knees, shins)
-                hi = min(hi, float(stance[leg - 2, 0]) - cfg.min_same_side_gap_m)
-            grid = np.arange(lo, hi + 1e-9, 0.01)
-            ok = np.zeros(grid.shape, dtype=bool)
-            for a, b in self.intervals:
-                ok |= (grid >= a) & (grid <= b)
-            # At most one tread above or below the other foot of its pair (LF-RF, LH-RH): a hind
-            # foot two treads above the other leaves a stance whose support triangle for the
-            # lagging leg's swing pulls the base out of that leg's reach (the lagging foot then
-            # never follows; test.yaml updown02, train.yaml updown11/updown23).
-            partner = stance[leg ^ 1]
-            z_grid = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
-            ok &= np.abs(z_grid + self.model.foot_radius_m - partner[2]) <= cfg.max_pair_rise_m
-            d = grid[ok] - desired[leg, 0]
-            keep = stance[leg].copy()
-            # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
-            # nearest to it fails the replay (a hind shank against the riser ahead, a front shank
-            # on the nosing behind): step over the edge (onto the next tread) rather than creep
-            # toward it; else nearest, behind costlier.
-            in_band = not np.any(np.abs(d) <= 0.01)
-            if not in_band:
-                nearest = self._foothold(float(grid[ok][np.argmin(np.abs(d))]), desired[leg, 1], half_w)
-                in_band = self._replay(stance, leg, nearest)[0] is False
-            factor = 10.0 * cfg.behind_cost_factor if in_band else cfg.behind_cost_factor
-            cost = np.where(d >= 0.0, d, -factor * d)
-            alt = grid[ok][np.argsort(cost, kind="stable")]
-            best, best_score = keep, -np.inf
-            for x in list(alt[: cfg.max_candidates]) + [None]:
-                cand = keep if x is None else self._foothold(float(x), desired[leg, 1], half_w)
-                passed, score = self._replay(stance, leg, cand)
-                if passed:
-                    best = cand
-                    break
-                if score > best_score:
+            options, _ = self._leg_options(stance, leg, desired, half_x, half_w, scored=True)
+            best, best_score = stance[leg].copy(), cfg.fallback_min_clearance_m
+            for cand, _, score in options:
+                if score >= best_score:
                     best, best_score = cand, score
-            targets[leg] = best
             stance[leg] = best
-        return targets
+        return stance
+
+    def _leg_options(
+        self, stance: np.ndarray, leg: int, desired: np.ndarray, half_x: float, half_w: float, scored: bool = False
+    ) -> tuple[list, float]:
+        """([(foothold (3,), cost)] of the first set_branching candidates for `leg` that pass the
+        replay, cheapest first; the cost of keeping the foot). A front foot stays within
+        2 half_x + max_span_slack_m of its own side's hind foot. scored: instead every one of the
+        first max_candidates with its replay score, [(foothold, cost, score)]."""
+        cfg = self.config
+        x_cur = float(stance[leg, 0])
+        lo, hi = x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m
+        if leg < 2:  # front: LF pairs with LH (2), RF with RH (3)
+            hi = min(hi, float(stance[leg + 2, 0]) + 2.0 * half_x + cfg.max_span_slack_m)
+        else:  # hind: stays min_same_side_gap_m behind its side's front foot (knees, shins)
+            hi = min(hi, float(stance[leg - 2, 0]) - cfg.min_same_side_gap_m)
+        grid = np.arange(lo, hi + 1e-9, 0.01)
+        ok = np.zeros(grid.shape, dtype=bool)
+        for a, b in self.intervals:
+            ok |= (grid >= a) & (grid <= b)
+        # At most one tread above or below the other foot of its pair (LF-RF, LH-RH): a hind
+        # foot two treads above the other leaves a stance whose support triangle for the
+        # lagging leg's swing pulls the base out of that leg's reach (the lagging foot then
+        # never follows; test.yaml updown02, train.yaml updown11/updown23).
+        partner = stance[leg ^ 1]
+        z_grid = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
+        ok &= np.abs(z_grid + self.model.foot_radius_m - partner[2]) <= cfg.max_pair_rise_m
+        d = grid[ok] - desired[leg, 0]
+        # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
+        # nearest to it fails the replay (a hind shank against the riser ahead, a front shank on
+        # the nosing behind): step over the edge (onto the next tread) rather than creep toward
+        # it; else nearest, behind costlier.
+        in_band = not np.any(np.abs(d) <= 0.01)
+        if not in_band:
+            nearest = self._foothold(float(grid[ok][np.argmin(np.abs(d))]), desired[leg, 1], half_w)
+            in_band = self._replay(stance, leg, nearest)[0] is False
+        factor = 10.0 * cfg.behind_cost_factor if in_band else cfg.behind_cost_factor
+
+        def cost_of(dx: float) -> float:
+            return dx if dx >= 0.0 else -factor * dx
+
+        cost = np.where(d >= 0.0, d, -factor * d)
+        order = np.argsort(cost, kind="stable")
+        out = []
+        for j in order[: cfg.max_candidates]:
+            cand = self._foothold(float(grid[ok][j]), desired[leg, 1], half_w)
+            if scored:
+                out.append((cand, float(cost[j]), self._replay(stance, leg, cand)[1]))
+            elif self._replay(stance, leg, cand)[0]:
+                out.append((cand, float(cost[j])))
+                if len(out) >= cfg.set_branching:
+                    break
+        return out, cost_of(x_cur - float(desired[leg, 0]))
 
     def _replay(self, stance: np.ndarray, leg: int, cand: np.ndarray) -> tuple[bool, float]:
         """(passed, score) of moving `leg` to cand: at the base pose the controller moves to before
@@ -301,6 +382,7 @@ class ExpertPlanner:
         at the pose fitted to the feet after this step (where the next legs' shifts go), so that
         a foot that is clear only while it lands (a hind shank over the nosing ahead once the base
         moves on) is not taken. score: the smallest shank clearance at the pre-swing pose."""
+        self._replays = getattr(self, "_replays", 0) + 1
         h = self.geometry.height_at
         p_base, R_base, _ = pre_swing_base_pose(stance, leg, cand, self.p_base_nominal, self.crawl, h)
         after = stance.copy()
