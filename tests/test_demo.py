@@ -21,9 +21,12 @@ def test_demo_writes_bag_json_plots_and_video(tmp_path):
     # 12 s of sim time is not enough to traverse: exit code 1 says so, and everything is written.
     assert res.returncode == 1, res.stdout[-3000:] + res.stderr[-3000:]
     evaluation = json.loads((out / "evaluation.json").read_text())
-    assert evaluation["via"] == "ros" and evaluation["policy"] == "expert"
+    # The default planner is the shipped GAIL policy; the expert's record on the same world (in
+    # process, for the footstep plot's reference footholds) rides along.
+    assert evaluation["via"] == "ros" and evaluation["policy"] == "gail"
     (world,) = evaluation["worlds"]
-    assert world["traversed"] is False and world["fell"] is False and world["touchdowns"] >= 1
+    assert world["traversed"] is False and world["touchdowns"] >= 1
+    assert evaluation["expert_inproc"]["name"] == world["name"] and evaluation["expert_inproc"]["touchdowns"] >= 1
     assert 11.0 <= world["sim_time_s"] <= 14.0
     assert set(evaluation["summary"]) >= {"worlds", "traversed_rate", "fall_rate", "edge_distance_p01_m"}
     assert (out / "bag" / "metadata.yaml").exists()

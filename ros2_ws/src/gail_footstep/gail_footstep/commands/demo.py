@@ -9,7 +9,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="outputs/demo", help="output directory (replaced)")
     parser.add_argument("--suite", default="test.yaml", help="suite file or installed name")
     parser.add_argument("--world", help="world name (default: the suite's first up-landing-down world)")
-    parser.add_argument("--policy", default="expert", help="'expert', a policy file or a shipped policy name")
+    parser.add_argument("--policy", default="gail", help="the shipped policy (gail, bc, gail-joint, bc-joint), 'expert' or a policy file")
     parser.add_argument("--max-sim-time", type=float, default=400.0, help="sim-time limit of the episode [s]")
     parser.add_argument("--frame-period", type=float, default=1.0, help="sim seconds between video frames [s]")
 

@@ -46,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--heldout", default=".cache_bags/heldout_test",
                         help="held-out expert bags of the suite (recorded here when missing)")
     parser.add_argument("--max-sim-time", type=float, default=400.0, help="sim-time limit per world [s]")
+    parser.add_argument("--reuse", action="store_true",
+                        help="keep OUT/<policy>.json where it exists for the same suite, policy and --via")
     parser.add_argument("--readme", help="rewrite the results block of this file")
     parser.add_argument("--figure", help="also copy results.png here (the picture the --readme block shows)")
 
@@ -56,7 +58,16 @@ def _label(policy: str) -> str:
 
 def _evaluate_all(args, out: Path) -> dict:
     """policy -> evaluate JSON, --jobs processes at a time."""
-    queue, running, done = list(args.policies), [], {}
+    queue, running, done = [], [], {}
+    for policy in args.policies:
+        path = out / f"{_label(policy)}.json"
+        if args.reuse and path.exists():
+            old = json.loads(path.read_text())
+            if old.get("policy") == policy and old.get("via") == args.via and old.get("suite") == _suite_name(args.suite):
+                done[policy] = old
+                print(f"[results] {policy}: reusing {path}", flush=True)
+                continue
+        queue.append(policy)
     while queue or running:
         while queue and len(running) < max(1, args.jobs):
             policy = queue.pop(0)
@@ -81,6 +92,12 @@ def _evaluate_all(args, out: Path) -> dict:
                   f"({time.perf_counter() - t0:.0f} s wall)", flush=True)
         time.sleep(1.0)
     return done
+
+
+def _suite_name(path: str) -> str:
+    from sim_bridge.worlds.spec import load_suite
+
+    return load_suite(path).name
 
 
 def _heldout_bags(args) -> str:

@@ -9,9 +9,15 @@ import torch
 
 
 def _policy():
+    """The shipped GAIL policy (its actor, as the demo runs it); a fresh CNN policy without one."""
     from gail_footstep.learning.models import ActorCritic
     from gail_footstep.learning.observation import FEET_DIM, ACTION_DIM, ViewConfig
-    from gail_footstep.learning.policy import FootstepPolicy
+    from gail_footstep.learning.policy import FootstepPolicy, resolve_policy_path
+
+    try:
+        return FootstepPolicy.from_file(resolve_policy_path("gail"))
+    except FileNotFoundError:
+        pass
 
     view = ViewConfig()
     ac = ActorCritic(FEET_DIM, ACTION_DIM, view.map_shape)
