@@ -6,8 +6,10 @@
 
 --via inproc (the default here, for speed) runs the cores in this process
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
-swing_controller_node and expert_planner_node as processes on sim time and monitors the episode
-from this process (gail_footstep.evaluation.ros_runner). --via fast runs the kinematic fast footstep
+swing_controller_node and the planner (expert_planner_node, or footstep_policy_node for a policy)
+as processes on sim time and monitors the episode from this process
+(gail_footstep.evaluation.ros_runner); a joint-mode policy file runs without swing_controller_node
+(footstep_policy_node commands the joints itself). --via fast runs the kinematic fast footstep
 env (gail_footstep.learning.fast_eval; no dynamics, an infeasible set ends the episode) with the
 expert or a policy file; --via inproc with a policy file runs it with an in-process mapper
 (gail_footstep.learning.envs.physics). All feed the same EpisodeMonitor, so the per-world records and the
