@@ -429,3 +429,12 @@ def test_clamp_to_crawl_reach_shortens_a_step_that_strands_a_stance_foot():
     flat = np.array([[0.45, 0.246, 0.031], [0.45, -0.246, 0.031], [-0.45, 0.246, 0.031], [-0.45, -0.246, 0.031]])
     step = flat + np.array([0.10, 0.0, 0.0])
     assert np.array_equal(clamp_to_crawl_reach(step, flat), step)
+
+
+def test_resume_at_the_stop_unit_returns_without_training(tmp_path):
+    out = str(tmp_path / "run")
+    first = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
+    assert first.train(stop_after=3) == {"stopped_at": 3}
+    again = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
+    assert again.train(resume=True, stop_after=3) == {"stopped_at": 3}
+    assert again.done_units == 3 and torch.equal(_params(first), _params(again))  # restored, not advanced

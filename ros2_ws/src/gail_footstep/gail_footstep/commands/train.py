@@ -35,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
     parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
     parser.add_argument("--no-tensorboard", action="store_true")
+    parser.add_argument("--stop-after", type=int, default=None, metavar="UNITS",
+                        help="stop after this many units (BC epochs + GAIL iterations; with --resume, at a "
+                             "checkpoint) and write RUN/policy.pt from there")
     from gail_footstep.commands.train_joint import add_joint_arguments  # issue 7: --joint-* options
 
     add_joint_arguments(parser)
@@ -75,7 +78,12 @@ def run(args: argparse.Namespace) -> int:
              "action": args.action}
     try:
         runner = Runner(cfg, demos, env, args.out, tensorboard=not args.no_tensorboard, extra_config=extra)
-        metrics = runner.train(resume=args.resume)
+        metrics = runner.train(resume=args.resume, stop_after=args.stop_after)
+        if "stopped_at" in metrics:  # the policy as it stands at that unit
+            from gail_footstep.learning.runners.checkpoint import save_atomic
+
+            save_atomic(runner.policy_dict(), os.path.join(args.out, "policy.pt"))
+            metrics = {**metrics, "algo": args.algo, **runner._open_loop()}
     except CheckpointError as exc:
         print(f"train: {exc}", file=sys.stderr)
         return 2

@@ -216,6 +216,8 @@ class Runner:
 
             bar = tqdm(total=total, initial=self.done_units, desc=f"train {self.cfg.algo}", unit="it")
         while self.done_units < total:
+            if stop_after is not None and self.done_units >= stop_after:  # resumed at or past the stop
+                return {"stopped_at": self.done_units}
             unit = self.done_units
             if unit < bc_epochs:
                 self.phase = "bc"
