@@ -27,11 +27,14 @@ directly. The foothold rule, per set of steps:
    its side's front foot).
 5. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
-Known limits (physics, evaluate --via inproc): every remaining failure is on a steep flight
-(rise >= 0.17 m). Going up, a hind leg swings near full reach, 0.8 m behind the base that the
-support triangle pulled forward, and lands short near an edge (test.yaml updown02: a touchdown
-2 cm from the edge, then a pitch fall). Going down, the feet do not get past the top edge
-(updown11_r198t269s7 stops there even in a kinematic walk).
+Known limits (physics, evaluate --via inproc, measured 2026-12-12): test.yaml 11/12 traversed,
+no fall (updown02_r187t286s8 stalls on the climb); train.yaml 32/36: updown11_r198t269s7 falls on
+the climb, down07_r188t316s8, updown14_r188t303s3 (descent tops) and updown17_r179t314s5 stall.
+All on rises >= 0.179 m. The stalls analysed (updown02, down07, updown14) are
+dead ends of the leg-by-leg crawl: one side a tread ahead of the other, the base pulled forward
+(climb) or back (descent) by the support triangle of the lagging leg until a shank of another
+stance leg is in a riser or a foot is out of reach at every candidate's pre-swing pose. The fall
+follows a stance hind foot dragged ~15 cm by the IK clamp before the set that fails.
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
