@@ -308,8 +308,10 @@ def run_episode_ros(
             "real_time_factor": config.real_time_factor,
             "lockstep": config.lockstep,
             "laser_enabled": config.laser_enabled,
-            # Joint mode: the first step waits for the policy node's matched subscriptions.
-            **({"start_gate_topic": _policy_ready_topic()} if planner.joint_commands else {}),
+            # The first step waits for the node that commands the joints to have matched its state
+            # subscriptions: the policy node (joint mode) or swing_controller_node (footstep mode;
+            # without it sim_node stood 7-46 s of sim time before the first command under load).
+            "start_gate_topic": _policy_ready_topic() if planner.joint_commands else _controller_ready_topic(),
             **config.sim_params,
         },
         nice=config.background_nice,
@@ -356,6 +358,12 @@ def run_episode_ros(
         context.try_shutdown()
     with mon.lock:
         return mon.mon.record(time.perf_counter() - wall0), mon.mon
+
+
+def _controller_ready_topic() -> str:
+    from gail_footstep.nodes.swing_controller_node import CONTROLLER_READY_TOPIC
+
+    return CONTROLLER_READY_TOPIC
 
 
 def _policy_ready_topic() -> str:

@@ -7,7 +7,8 @@ Subscribes  /footstep_plan (geometry_msgs/PoseArray: four foot-centre targets in
 Publishes   /joint_commands (sensor_msgs/JointState, 12 position targets, stamped with the tick's
             sim time), /gait_status (std_msgs/String, compact JSON, reliable, depth 100; the keys in
             gail_footstep.conversions.gait_status_msg: t, ready, phase, swing_leg, set_index, busy,
-            set_complete, completed_sets, last_completed_set, touchdowns, plans_refused, events).
+            set_complete, completed_sets, last_completed_set, touchdowns, plans_refused, events),
+            /controller_ready (std_msgs/String, latched, once the state subscriptions matched).
 Rate        one control tick per state stamp of sim_node (100 Hz of sim time, at least
             control_period_s apart), driven by message arrivals, not by a timer: the tick runs when
             /joint_states, /odom and the four contacts of one stamp are in (closed_loop.InputSync),
@@ -26,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -35,12 +37,16 @@ from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
+from gail_footstep.nodes.expert_planner_node import LATCHED
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
 
 STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+CONTROLLER_READY_TOPIC = "/controller_ready"
+"""std_msgs/String, latched: the controller's state subscriptions have matched sim_node's
+publishers (evaluation.ros_runner makes it sim_node's start gate in footstep mode)."""
 
 
 class SwingControllerNode(Node):
@@ -66,14 +72,25 @@ class SwingControllerNode(Node):
         self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
         self.pub_status = self.create_publisher(cv.String, "/gait_status", STATUS_QOS)
         self.create_subscription(PoseArray, "/footstep_plan", self._on_plan, 10)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, 10)
-        self.create_subscription(Odometry, "/odom", self._on_odom, 10)
+        state_subs = [self.create_subscription(JointState, "/joint_states", self._on_joints, 10),
+                      self.create_subscription(Odometry, "/odom", self._on_odom, 10)]
         for i, leg in enumerate(LEG_NAMES):
-            self.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_contact(i, m), 10)
+            state_subs.append(self.create_subscription(WrenchStamped, f"/contact_forces/{leg}",
+                                                       lambda m, i=i: self._on_contact(i, m), 10))
+        # The start gate (sim_node's start_gate_topic): announced once every state subscription has
+        # matched a publisher, polled on wall time (no /clock before the simulator steps).
+        self.pub_ready = self.create_publisher(cv.String, CONTROLLER_READY_TOPIC, LATCHED)
+        self.ready_timer = self.create_timer(0.05, lambda: self._announce_ready(state_subs),
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"swing controller: a tick per state stamp (>= {nc.control_period_s} s of sim time), plans in "
             f"'{nc.frame_id}', terrain: {terrain}; /gait_status JSON at events and every {nc.status_period_s} s"
         )
+
+    def _announce_ready(self, subs) -> None:
+        if all(sub.get_publisher_count() >= 1 for sub in subs):
+            self.pub_ready.publish(cv.String(data="ready: /joint_states, /odom and /contact_forces/* matched"))
+            self.ready_timer.cancel()
 
     # ------------------------------------------------------------------ inputs
     def _on_plan(self, msg: PoseArray) -> None:
