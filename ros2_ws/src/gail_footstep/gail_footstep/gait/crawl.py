@@ -26,11 +26,14 @@ Arrays: feet (4, 3) in leg order LF RF LH RH, world frame (`odom`), metres.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from sim_bridge.robot.kinematics import ik_leg
+# The scalar IK core, its per-model constants and their cache (ik_leg without the array wrapping).
+from sim_bridge.robot.kinematics import _by_model, _ik_constants, _ik_leg_xyz
 from sim_bridge.robot.model import ANYMAL_B, LEG_SIGN_X, LEG_SIGN_Y, RobotModel
 
 # LH, LF, RH, RF as indices into LEG_NAMES = (LF, RF, LH, RH).
@@ -108,11 +111,50 @@ class CrawlConfig:
 
 
 # ----------------------------------------------------------------------------- polygon math
-def _ccw(poly: np.ndarray) -> np.ndarray:
-    """The polygon (N, 2) with counter-clockwise vertex order."""
-    x, y = poly[:, 0], poly[:, 1]
-    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-    return poly if area2 >= 0.0 else poly[::-1]
+# The polygon and base-pose math runs on Python floats (points as (x, y) / (x, y, z) tuples, R as
+# three row tuples): on 2- and 3-vectors numpy's per-call overhead is most of the cost
+# (pre_swing_base_pose, called 5-13 times per policy step, took ~1.4 ms in array code). The public
+# functions take and return arrays as before.
+def _hypot(x: float, y: float) -> float:
+    """sqrt(x^2 + y^2) by libm's hypot (abs of a complex calls it, as np.hypot does)."""
+    try:
+        return abs(complex(x, y))
+    except OverflowError:
+        return math.inf
+
+
+def _ccw(poly: list) -> list:
+    """The polygon [(x, y), ...] with counter-clockwise vertex order: twice its signed area,
+    sum_i (x_i y_{i+1} - x_{i+1} y_i), is >= 0."""
+    n = len(poly)
+    s_fwd = s_bwd = 0.0
+    for i in range(n):
+        (x0, y0), (x1, y1) = poly[i], poly[(i + 1) % n]
+        s_fwd += x0 * y1
+        s_bwd += x1 * y0
+    return poly if s_fwd - s_bwd >= 0.0 else poly[::-1]
+
+
+def _xy_list(poly_xy) -> list:
+    """An (N, 2) array-like as [(x, y), ...] of floats."""
+    return [(x, y) for x, y in np.asarray(poly_xy, dtype=float).tolist()]
+
+
+def _edge_distance(px: float, py: float, poly: list) -> float:
+    """signed_edge_distance for a CCW polygon [(x, y), ...] (NaN if any edge gives NaN)."""
+    n = len(poly)
+    best = math.inf
+    for i in range(n):
+        (ax, ay), (bx, by) = poly[i], poly[(i + 1) % n]
+        ux, uy = bx - ax, by - ay
+        length = max(math.sqrt(ux * ux + uy * uy), 1e-12)
+        ux, uy = ux / length, uy / length
+        d = -uy * (px - ax) + ux * (py - ay)  # n . (p - a), n = (-u_y, u_x)
+        if d != d:
+            return d
+        if d < best:
+            best = d
+    return best
 
 
 def signed_edge_distance(p_xy: np.ndarray, poly_xy: np.ndarray) -> float:
@@ -122,14 +164,8 @@ def signed_edge_distance(p_xy: np.ndarray, poly_xy: np.ndarray) -> float:
     distance of p from that edge's line is n . (p - a); the minimum over edges is the distance to
     the boundary for points inside (and a lower bound of minus the distance outside).
     """
-    poly = _ccw(np.asarray(poly_xy, dtype=float))
-    p = np.asarray(p_xy, dtype=float)
-    a, b = poly, np.roll(poly, -1, axis=0)
-    u = b - a
-    length = np.linalg.norm(u, axis=1)
-    u = u / np.maximum(length, 1e-12)[:, None]
-    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
-    return float(np.min(np.einsum("ij,ij->i", n, p - a)))
+    px, py = np.asarray(p_xy, dtype=float).reshape(2).tolist()
+    return _edge_distance(px, py, _ccw(_xy_list(poly_xy)))
 
 
 def support_margin_ok(p_com_xy: np.ndarray, stance_xy: np.ndarray, margin_m: float) -> bool:
@@ -137,53 +173,95 @@ def support_margin_ok(p_com_xy: np.ndarray, stance_xy: np.ndarray, margin_m: flo
     return signed_edge_distance(p_com_xy, stance_xy) >= margin_m
 
 
-def shrink_triangle(tri_xy: np.ndarray, margin_m: float) -> np.ndarray | None:
-    """The triangle (3, 2) with every edge moved inward by margin_m, or None when the margin is at
-    least the inradius (nothing is left). For a triangle the inset is homothetic about the
-    incentre I with ratio (r - margin) / r, r the inradius."""
-    tri = _ccw(np.asarray(tri_xy, dtype=float))
-    a, b, c = tri
-    la, lb, lc = np.linalg.norm(b - c), np.linalg.norm(c - a), np.linalg.norm(a - b)
+def _shrink_triangle(tri: list, margin_m: float) -> list | None:
+    """shrink_triangle on [(x, y)] * 3; the result is CCW."""
+    tri = _ccw(tri)
+    (ax, ay), (bx, by), (cx, cy) = tri
+    # side lengths opposite each vertex
+    la = math.sqrt((bx - cx) * (bx - cx) + (by - cy) * (by - cy))
+    lb = math.sqrt((cx - ax) * (cx - ax) + (cy - ay) * (cy - ay))
+    lc = math.sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by))
     perimeter = la + lb + lc
-    area = 0.5 * abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+    area = 0.5 * abs((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
     if perimeter <= 0.0 or area <= 0.0:
         return None
     r = 2.0 * area / perimeter
     if margin_m >= r:
         return None
-    incentre = (la * a + lb * b + lc * c) / perimeter
-    return incentre + (tri - incentre) * ((r - margin_m) / r)
+    # incentre I = (la a + lb b + lc c) / perimeter; vertices v -> I + (v - I) (r - margin) / r
+    ix = (la * ax + lb * bx + lc * cx) / perimeter
+    iy = (la * ay + lb * by + lc * cy) / perimeter
+    ratio = (r - margin_m) / r
+    return [(ix + (x - ix) * ratio, iy + (y - iy) * ratio) for x, y in tri]
+
+
+def shrink_triangle(tri_xy: np.ndarray, margin_m: float) -> np.ndarray | None:
+    """The triangle (3, 2) with every edge moved inward by margin_m, or None when the margin is at
+    least the inradius (nothing is left). For a triangle the inset is homothetic about the
+    incentre I with ratio (r - margin) / r, r the inradius."""
+    tri = _shrink_triangle(_xy_list(tri_xy), margin_m)
+    return None if tri is None else np.array(tri)
+
+
+def _closest_point_in_triangle(px: float, py: float, tri: list) -> tuple[float, float] | None:
+    """closest_point_in_triangle on floats and [(x, y)] * 3."""
+    tri = _ccw(tri)
+    if _edge_distance(px, py, tri) >= 0.0:
+        return px, py
+    best, best_d = None, math.inf
+    for i in range(3):
+        (ax, ay), (bx, by) = tri[i], tri[(i + 1) % 3]
+        abx, aby = bx - ax, by - ay
+        # q = a + s (b - a), s = clip((p - a) . ab / |ab|^2, 0, 1): the nearest point of the edge
+        s = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-12)
+        s = min(max(s, 0.0), 1.0)
+        qx, qy = ax + s * abx, ay + s * aby
+        d = math.sqrt((px - qx) * (px - qx) + (py - qy) * (py - qy))
+        if d < best_d:
+            best, best_d = (qx, qy), d
+    return best
 
 
 def closest_point_in_triangle(p_xy: np.ndarray, tri_xy: np.ndarray) -> np.ndarray:
     """The point of the (closed) triangle (3, 2) nearest to p (2,)."""
-    p = np.asarray(p_xy, dtype=float)
-    tri = _ccw(np.asarray(tri_xy, dtype=float))
-    if signed_edge_distance(p, tri) >= 0.0:
-        return p.copy()
-    best, best_d = None, np.inf
-    for i in range(3):
-        a, b = tri[i], tri[(i + 1) % 3]
-        ab = b - a
-        s = float(np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
-        q = a + s * ab
-        d = float(np.linalg.norm(p - q))
-        if d < best_d:
-            best, best_d = q, d
-    return best
+    px, py = np.asarray(p_xy, dtype=float).reshape(2).tolist()
+    q = _closest_point_in_triangle(px, py, _xy_list(tri_xy))
+    return None if q is None else np.array(q)
 
 
 # ----------------------------------------------------------------------------- base pose
+def _rotation_ypr(yaw: float, pitch: float, roll: float) -> tuple:
+    """rotation_ypr as three row tuples."""
+    cy, sy, cp, sp, cr, sr = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+    return (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+
+
 def rotation_ypr(yaw: float, pitch: float, roll: float) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) (3, 3)."""
-    cy, sy, cp, sp, cr, sr = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+    return np.array(_rotation_ypr(yaw, pitch, roll))
+
+
+def _rows(a) -> list:
+    """An (N, 3) array-like (or R (3, 3)) as a list of rows of floats."""
+    return np.asarray(a, dtype=float).tolist()
+
+
+def _base_orientation(f: list, config: CrawlConfig) -> tuple[float, float, float]:
+    """base_orientation_for_footholds on four (x, y, z) rows. The angles use np.arctan2 (its last
+    bit differs from math.atan2's), so R is bit for bit the array code's."""
+    (f0x, f0y, f0z), (f1x, f1y, f1z), (f2x, f2y, f2z), (f3x, f3y, f3z) = f[0], f[1], f[2], f[3]
+    # d = fore-mid - hind-mid; lr = left-mid - right-mid
+    dx, dy, dz = 0.5 * (f0x + f1x) - 0.5 * (f2x + f3x), 0.5 * (f0y + f1y) - 0.5 * (f2y + f3y), 0.5 * (f0z + f1z) - 0.5 * (f2z + f3z)
+    lrx, lry, lrz = 0.5 * (f0x + f2x) - 0.5 * (f1x + f3x), 0.5 * (f0y + f2y) - 0.5 * (f1y + f3y), 0.5 * (f0z + f2z) - 0.5 * (f1z + f3z)
+    yaw = float(np.arctan2(dy, dx))
+    pitch = -config.pitch_gain * float(np.arctan2(dz, _hypot(dx, dy)))
+    roll = config.roll_gain * float(np.arctan2(-lrz, max(_hypot(lrx, lry), 1e-6)))
+    lim = config.max_tilt_rad
+    return yaw, min(max(pitch, -lim), lim), min(max(roll, -lim), lim)
 
 
 def base_orientation_for_footholds(p_world_feet: np.ndarray, config: CrawlConfig) -> tuple[float, float, float]:
@@ -192,16 +270,34 @@ def base_orientation_for_footholds(p_world_feet: np.ndarray, config: CrawlConfig
     yaw: direction of fore-mid minus hind-mid; pitch = -pitch_gain * atan(dz_fore-hind / dxy) (nose up is
     negative pitch about +y); roll = roll_gain * atan(dz_right-left / dy_left-right).
     """
-    f = np.asarray(p_world_feet, dtype=float)
-    fore, hind = 0.5 * (f[0] + f[1]), 0.5 * (f[2] + f[3])
-    left, right = 0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3])
-    d = fore - hind
-    yaw = float(np.arctan2(d[1], d[0]))
-    pitch = -config.pitch_gain * float(np.arctan2(d[2], np.hypot(d[0], d[1])))
-    lr = left - right
-    roll = config.roll_gain * float(np.arctan2(-lr[2], max(np.hypot(lr[0], lr[1]), 1e-6)))
-    lim = config.max_tilt_rad
-    return yaw, float(np.clip(pitch, -lim, lim)), float(np.clip(roll, -lim, lim))
+    return _base_orientation(_rows(p_world_feet), config)
+
+
+def _base_pose(f: list, p_nom: list, config: CrawlConfig, height_fn=None) -> tuple[list, tuple]:
+    """base_pose_for_footholds on rows of floats: ([x, y, z], R as row tuples)."""
+    yaw, pitch, roll = _base_orientation(f, config)
+    R = _rotation_ypr(yaw, pitch, roll)
+    # r = mean_i (p_foot_i - R_yaw p_nom_i), R_yaw p = (cos(yaw) x - sin(yaw) y, sin(yaw) x + cos(yaw) y, z)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    rx = ry = rz = 0.0
+    for (fx, fy, fz), (nx, ny, nz) in zip(f, p_nom):
+        rx += fx - (cy * nx - sy * ny)
+        ry += fy - (sy * nx + cy * ny)
+        rz += fz - nz
+    rx, ry, rz = rx / 4.0, ry / 4.0, rz / 4.0
+    # slope of the fore-mid minus hind-mid vector d
+    dx = 0.5 * (f[0][0] + f[1][0]) - 0.5 * (f[2][0] + f[3][0])
+    dy = 0.5 * (f[0][1] + f[1][1]) - 0.5 * (f[2][1] + f[3][1])
+    dz = 0.5 * (f[0][2] + f[1][2]) - 0.5 * (f[2][2] + f[3][2])
+    slope = abs(dz) / max(_hypot(dx, dy), 1e-6)
+    if dz >= 0.0:
+        rz += config.height_offset_m - config.crouch_per_slope_m * min(slope, 1.0)
+    else:
+        rz += config.height_offset_m - config.descent_crouch_per_slope_m * min(slope, 1.0)
+    r = _lower_for_reach([rx, ry, rz], R, f, config.max_leg_length_m, ANYMAL_B)
+    if height_fn is not None:
+        r[2] = max(r[2], terrain_max_near(height_fn, r[0], r[1], config.base_height_window_m) + config.min_base_height_m)
+    return r, R
 
 
 def base_pose_for_footholds(
@@ -212,21 +308,43 @@ def base_pose_for_footholds(
     on a climb, descent_crouch_per_slope_m on a descent).
     With height_fn(x, y) (terrain top surface, vectorised) the height is raised, if needed, to
     min_base_height_m above the highest terrain within base_height_window_m of (r_x, r_y)."""
-    yaw, pitch, roll = base_orientation_for_footholds(p_world_feet, config)
-    R = rotation_ypr(yaw, pitch, roll)
-    R_yaw = rotation_ypr(yaw, 0.0, 0.0)
-    r = np.mean(np.asarray(p_world_feet) - np.asarray(p_base_nominal) @ R_yaw.T, axis=0)
-    f = np.asarray(p_world_feet, dtype=float)
-    d = 0.5 * (f[0] + f[1]) - 0.5 * (f[2] + f[3])
-    slope = abs(d[2]) / max(float(np.hypot(d[0], d[1])), 1e-6)
-    if d[2] >= 0.0:
-        r[2] += config.height_offset_m - config.crouch_per_slope_m * min(slope, 1.0)
-    else:
-        r[2] += config.height_offset_m - config.descent_crouch_per_slope_m * min(slope, 1.0)
-    r = lower_for_reach(r, R, f, config)
-    if height_fn is not None:
-        r[2] = max(r[2], terrain_max_near(height_fn, r[0], r[1], config.base_height_window_m) + config.min_base_height_m)
-    return r, R
+    r, R = _base_pose(_rows(p_world_feet), _rows(p_base_nominal), config, height_fn)
+    return np.array(r), np.array(R)
+
+
+@_by_model
+def _hfe_positions(model: RobotModel) -> tuple:
+    """Base -> HFE joint r0 + r1 per leg at q = 0 (HAA rotation ignored, as lower_for_reach does)."""
+    return tuple(tuple((model.leg_vectors(i)[0] + model.leg_vectors(i)[1]).tolist()) for i in range(4))
+
+
+def _lower_for_reach(p: list, R: tuple, feet: list, max_len: float, model: RobotModel) -> list:
+    """lower_for_reach on floats: p [x, y, z], R row tuples, feet rows; returns a new list."""
+    px, py, pz = p
+    (R00, R01, R02), (R10, R11, R12), (R20, R21, R22) = R
+    ez0, ez2 = R20, R22  # R^T e_z, x and z
+    hfe = _hfe_positions(model)
+    for _ in range(3):
+        worst = -1
+        for i, (fx, fy, fz) in enumerate(feet[:4]):
+            # v = R^T (f - p) - p_HFE, L = |(v_x, v_z)|
+            dx, dy, dz = fx - px, fy - py, fz - pz
+            vx = dx * R00 + dy * R10 + dz * R20 - hfe[i][0]
+            vz = dx * R02 + dy * R12 + dz * R22 - hfe[i][2]
+            length = _hypot(vx, vz)
+            e = length - max_len
+            if worst < 0 or e > excess or e != e:  # np.argmax: the first maximum, NaN first
+                worst, excess, wx, wz, wl = i, e, vx, vz, length
+                if e != e:
+                    break
+        if excess <= 1e-4:
+            break
+        # d(length)/d(p_z) = -(v_x ez_x + v_z ez_z) / length (v = R^T (f - p) - hfe).
+        rate = (wx * ez0 + wz * ez2) / wl
+        if rate >= -1e-3:  # raising the base would be needed (foot above the hip): leave it
+            break
+        pz -= excess / -rate
+    return [px, py, pz]
 
 
 def lower_for_reach(
@@ -237,24 +355,10 @@ def lower_for_reach(
     config.max_leg_length_m) of its HFE joint in the base x-z plane. For a foot at v = R^T (p_foot - p) - p_HFE (base frame) with
     sagittal length L = |(v_x, v_z)|, lowering the base by dz changes v by R^T (0, 0, dz), so
     dL/dz ~ -(v . R^T e_z)_xz / L; three Newton steps on the worst leg."""
-    p = np.asarray(p_world_base, dtype=float).copy()
-    feet = np.asarray(p_world_feet, dtype=float)
     max_len = config.max_leg_length_m if max_length_m is None else float(max_length_m)
-    hfe = np.array([model.leg_vectors(i)[0] + model.leg_vectors(i)[1] for i in range(4)])
-    ez_b = R_world_base.T @ np.array([0.0, 0.0, 1.0])
-    for _ in range(3):
-        v = (feet - p) @ R_world_base - hfe
-        length = np.hypot(v[:, 0], v[:, 2])
-        worst = int(np.argmax(length - max_len))
-        excess = float(length[worst] - max_len)
-        if excess <= 1e-4:
-            break
-        # d(length)/d(p_z) = -(v_x ez_x + v_z ez_z) / length (v = R^T (f - p) - hfe).
-        rate = (v[worst, 0] * ez_b[0] + v[worst, 2] * ez_b[2]) / length[worst]
-        if rate >= -1e-3:  # raising the base would be needed (foot above the hip): leave it
-            break
-        p[2] -= excess / -rate
-    return p
+    R = tuple(tuple(row) for row in _rows(R_world_base))
+    p = np.asarray(p_world_base, dtype=float).reshape(3).tolist()
+    return np.array(_lower_for_reach(p, R, _rows(p_world_feet), max_len, model))
 
 
 def terrain_max_near(height_fn, x: float, y: float, window_m: float) -> float:
@@ -268,6 +372,60 @@ def com_xy(p_world_base: np.ndarray, R_world_base: np.ndarray, config: CrawlConf
     return (np.asarray(p_world_base) + R_world_base @ np.asarray(config.com_offset_base_m))[:2]
 
 
+class _ComConstants(NamedTuple):
+    """Per-model constants of com_base_from_q, as floats."""
+
+    acc0: tuple[float, float, float]
+    """m_base c_base + m_laser p_laser."""
+    total_kg: float
+    hip_kg: float
+    thigh_kg: float
+    shank_kg: float
+    legs: tuple
+    """Per leg (r0, r1, r2, c_hip, c_thigh, c_shank), the link CoMs flipped for that leg."""
+    q_nominal: tuple[float, ...]
+
+
+@_by_model
+def _com_constants(model: RobotModel) -> _ComConstants:
+    """Cached per model (kinematics._by_model)."""
+    acc0 = model.base_mass_kg * np.asarray(model.base_com_m) + model.laser_mass_kg * np.asarray(model.laser_mount_xyz_m)
+    total = model.base_mass_kg + model.laser_mass_kg
+    legs = []
+    for leg in range(4):
+        r0, r1, r2, _ = model.leg_vectors(leg)
+        flip = np.array([LEG_SIGN_X[leg], LEG_SIGN_Y[leg], 1.0])
+        legs.append(tuple(tuple(v.tolist()) for v in (r0, r1, r2, np.asarray(model.hip_com_m) * flip,
+                                                      np.asarray(model.thigh_com_m) * flip, np.asarray(model.shank_com_m) * flip)))
+        total += model.hip_mass_kg + model.thigh_mass_kg + model.shank_mass_kg
+    return _ComConstants(tuple(acc0.tolist()), total, model.hip_mass_kg, model.thigh_mass_kg, model.shank_mass_kg,
+                         tuple(legs), tuple(model.nominal_joint_positions().tolist()))
+
+
+def _com_base_from_q(q, consts: _ComConstants) -> tuple[float, float, float]:
+    """com_base_from_q on 12 floats. Ry(a) v = (c v_x + s v_z, v_y, -s v_x + c v_z) and
+    Rx(a) v = (v_x, c v_y - s v_z, s v_y + c v_z), applied along the chain (innermost first)."""
+    ax, ay, az = consts.acc0
+    m_h, m_t, m_s = consts.hip_kg, consts.thigh_kg, consts.shank_kg
+    for leg, ((r0x, r0y, r0z), (r1x, r1y, r1z), (r2x, r2y, r2z), (hx, hy, hz), (tx, ty, tz), (sx, sy, sz)) in enumerate(consts.legs):
+        c0, s0 = math.cos(q[3 * leg]), math.sin(q[3 * leg])
+        c1, s1 = math.cos(q[3 * leg + 1]), math.sin(q[3 * leg + 1])
+        c2, s2 = math.cos(q[3 * leg + 2]), math.sin(q[3 * leg + 2])
+        # thigh: r1 + Ry(q1) c_t (HAA frame)
+        tx1, ty1, tz1 = r1x + (c1 * tx + s1 * tz), r1y + ty, r1z + (-s1 * tx + c1 * tz)
+        # shank: r1 + Ry(q1) (r2 + Ry(q2) c_s) (HAA frame)
+        bx, by, bz = r2x + (c2 * sx + s2 * sz), r2y + sy, r2z + (-s2 * sx + c2 * sz)
+        sx1, sy1, sz1 = r1x + (c1 * bx + s1 * bz), r1y + by, r1z + (-s1 * bx + c1 * bz)
+        # r0 + Rx(q0) (.) for hip, thigh, shank, each weighted by its mass
+        ax = ax + m_h * (r0x + hx) + m_t * (r0x + tx1) + m_s * (r0x + sx1)
+        ay = (ay + m_h * (r0y + (c0 * hy - s0 * hz)) + m_t * (r0y + (c0 * ty1 - s0 * tz1))
+              + m_s * (r0y + (c0 * sy1 - s0 * sz1)))
+        az = (az + m_h * (r0z + (s0 * hy + c0 * hz)) + m_t * (r0z + (s0 * ty1 + c0 * tz1))
+              + m_s * (r0z + (s0 * sy1 + c0 * sz1)))
+    total = consts.total_kg
+    return ax / total, ay / total, az / total
+
+
 def com_base_from_q(q: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
     """Whole-body CoM (3,) in the base frame for joint angles q (12,): base (+ laser payload) and
     every leg's hip, thigh and shank+foot masses at their CoMs. The link CoMs (model.*_com_m, given
@@ -277,41 +435,73 @@ def com_base_from_q(q: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
         c_shank = r0 + Rx(q0) (r1 + Ry(q1) (r2 + Ry(q2) c_s)).
     On a 0.5 rad-pitched stair stance the legs (45 % of the mass) pull the CoM ~5 cm behind the
     base origin, enough to tip the robot over a diagonal when a hind leg lifts."""
-    def rx(a):
-        c, s = np.cos(a), np.sin(a)
-        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    return np.array(_com_base_from_q(np.asarray(q, dtype=float).tolist(), _com_constants(model)))
 
-    def ry(a):
-        c, s = np.cos(a), np.sin(a)
-        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
-    q = np.asarray(q, dtype=float)
-    m_base = model.base_mass_kg + model.laser_mass_kg
-    acc = model.base_mass_kg * np.asarray(model.base_com_m) + model.laser_mass_kg * np.asarray(model.laser_mount_xyz_m)
-    total = m_base
+def _com_base_from_feet(pf: list, model: RobotModel) -> tuple[float, float, float]:
+    """com_base_from_feet on four (x, y, z) rows (base frame)."""
+    consts, ik = _com_constants(model), _ik_constants(model)
+    q = list(consts.q_nominal)
     for leg in range(4):
-        r0, r1, r2, _ = model.leg_vectors(leg)
-        flip = np.array([LEG_SIGN_X[leg], LEG_SIGN_Y[leg], 1.0])
-        A = rx(q[3 * leg])
-        B = A @ ry(q[3 * leg + 1])
-        C = B @ ry(q[3 * leg + 2])
-        c_hip = r0 + A @ (np.asarray(model.hip_com_m) * flip)
-        c_thigh = r0 + A @ r1 + B @ (np.asarray(model.thigh_com_m) * flip)
-        c_shank = r0 + A @ r1 + B @ r2 + C @ (np.asarray(model.shank_com_m) * flip)
-        acc = acc + model.hip_mass_kg * c_hip + model.thigh_mass_kg * c_thigh + model.shank_mass_kg * c_shank
-        total += model.hip_mass_kg + model.thigh_mass_kg + model.shank_mass_kg
-    return acc / total
+        x, y, z = pf[leg]
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            q_haa, q_hfe, q_kfe, reason = _ik_leg_xyz(x, y, z, ik[leg])
+            if not reason:
+                q[3 * leg : 3 * leg + 3] = q_haa, q_hfe, q_kfe
+    return _com_base_from_q(q, consts)
 
 
 def com_base_from_feet(p_base_feet: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
     """Whole-body CoM (3,) in the base frame with the feet at p_base_feet (4, 3) (IK; a leg whose
     foot is out of reach keeps its nominal angles)."""
-    q = model.nominal_joint_positions().copy()
-    for leg in range(4):
-        res = ik_leg(np.asarray(p_base_feet[leg], dtype=float), leg, model)
-        if res.ok:
-            q[3 * leg : 3 * leg + 3] = res.q
-    return com_base_from_q(q, model)
+    return np.array(_com_base_from_feet(_rows(p_base_feet), model))
+
+
+def _com_offset_xy(p: list, R: tuple, feet: list, model: RobotModel) -> tuple[float, float]:
+    """(R c_base)_xy for the whole-body CoM c_base with the legs at feet (world rows): the feet in
+    the base frame are R^T (p_foot - p)."""
+    px, py, pz = p
+    (R00, R01, R02), (R10, R11, R12), (R20, R21, R22) = R
+    pf = []
+    for fx, fy, fz in feet[:4]:
+        dx, dy, dz = fx - px, fy - py, fz - pz
+        pf.append((dx * R00 + dy * R10 + dz * R20, dx * R01 + dy * R11 + dz * R21, dx * R02 + dy * R12 + dz * R22))
+    cx, cy, cz = _com_base_from_feet(pf, model)
+    return R00 * cx + R01 * cy + R02 * cz, R10 * cx + R11 * cy + R12 * cz
+
+
+def _shift_base_into_support(p: list, R: tuple, stance_xy: list, config: CrawlConfig, feet: list | None,
+                             model: RobotModel) -> tuple[list, bool]:
+    """shift_base_into_support on floats: p [x, y, z], R row tuples, stance [(x, y)] * 3, feet rows."""
+    px, py, pz = p
+    # The shrunk triangle depends on the stance only: computed once (it was rebuilt per pass).
+    tri_t = _shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
+    if feet is not None:  # whole-body CoM with the legs at these feet (fixed point, 2 passes)
+        for _ in range(2):
+            ox, oy = _com_offset_xy([px, py, pz], R, feet, model)
+            cx, cy = px + ox, py + oy
+            if tri_t is None:
+                break
+            tx, ty = _closest_point_in_triangle(cx, cy, tri_t)
+            px += tx - cx
+            py += ty - cy
+        ox, oy = _com_offset_xy([px, py, pz], R, feet, model)
+        cx, cy = px + ox, py + oy
+    else:
+        o0, o1, o2 = config.com_offset_base_m
+        cx = px + (R[0][0] * o0 + R[0][1] * o1 + R[0][2] * o2)
+        cy = py + (R[1][0] * o0 + R[1][1] * o1 + R[1][2] * o2)
+    tri, ok = tri_t, True
+    if tri is None:
+        tri = _shrink_triangle(stance_xy, config.support_margin_m)
+        ok = tri is not None
+        if tri is None:  # nothing left even of the bare margin: the stance triangle's centroid
+            (ax, ay), (bx, by), (qx, qy) = stance_xy
+            px += (ax + bx + qx) / 3.0 - cx
+            py += (ay + by + qy) / 3.0 - cy
+            return [px, py, pz], False
+    tx, ty = _closest_point_in_triangle(cx, cy, tri)
+    return [px + (tx - cx), py + (ty - cy), pz], ok
 
 
 def shift_base_into_support(
@@ -327,30 +517,11 @@ def shift_base_into_support(
     the triangle is too small for even the bare support margin (the base is then put at the
     incentre, the safest point there is). With p_world_feet (4, 3) the CoM is the whole-body CoM
     (com_base_from_feet) of the legs reaching those feet, else the base plus com_offset_base_m."""
-    p = np.asarray(p_world_base, dtype=float).copy()
-    c = com_xy(p, R_world_base, config)
-    if p_world_feet is not None:  # whole-body CoM with the legs at these feet (fixed point, 2 passes)
-        for _ in range(2):
-            off = R_world_base @ com_base_from_feet((np.asarray(p_world_feet) - p) @ R_world_base, model)
-            c = p[:2] + off[:2]
-            tri_t = shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
-            if tri_t is None:
-                break
-            p[:2] += closest_point_in_triangle(c, tri_t) - c
-        c = p[:2] + (R_world_base @ com_base_from_feet((np.asarray(p_world_feet) - p) @ R_world_base, model))[:2]
-    tri = shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
-    ok = True
-    if tri is None:
-        tri = shrink_triangle(stance_xy, config.support_margin_m)
-        ok = tri is not None
-        if tri is None:
-            tri = np.asarray(stance_xy, dtype=float)
-            target = tri.mean(axis=0)
-            p[:2] += target - c
-            return p, False
-    target = closest_point_in_triangle(c, tri)
-    p[:2] += target - c
-    return p, ok
+    R = tuple(tuple(row) for row in _rows(R_world_base))
+    feet = None if p_world_feet is None else _rows(p_world_feet)
+    p = np.asarray(p_world_base, dtype=float).reshape(3).tolist()
+    p, ok = _shift_base_into_support(p, R, _xy_list(stance_xy), config, feet, model)
+    return np.array(p), ok
 
 
 def shift_duration_s(dp_m: float, dangle_rad: float, config: CrawlConfig) -> float:
@@ -370,17 +541,19 @@ def pre_swing_base_pose(
     already at its target, then shifted so the CoM is inside the other three feet's shrunk
     triangle (whole-body CoM, legs at the stance feet and the swing leg at its target).
     height_fn: see base_pose_for_footholds. Returns (p_world_base, R_world_base, support_ok)."""
-    feet = np.asarray(p_world_stance, dtype=float).copy()
-    feet[leg] = p_world_target
-    p, R = base_pose_for_footholds(feet, p_base_nominal, config, height_fn)
-    stance = [i for i in range(4) if i != leg]
-    p, ok = shift_base_into_support(p, R, np.asarray(p_world_stance, dtype=float)[stance, :2], config, feet)
+    stance_arr = np.asarray(p_world_stance, dtype=float)
+    feet_arr = stance_arr.copy()
+    feet_arr[leg] = p_world_target
+    stance, feet = stance_arr.tolist(), feet_arr.tolist()
+    p, R = _base_pose(feet, _rows(p_base_nominal), config, height_fn)
+    stance_xy = [(stance[i][0], stance[i][1]) for i in range(4) if i != leg]
+    p, ok = _shift_base_into_support(p, R, stance_xy, config, feet, ANYMAL_B)
     # The shift moved the base horizontally: both rules again, and the swing leg's foot must stay
     # within reach where it stands until it lifts (it carries load through the shift): at the top
     # of a flight the pose fitted with a hind foot already on the top lifts the base 7 cm above
     # what that foot, still a tread lower, can reach (a fall on train.yaml up00_r196t338s3).
-    p = lower_for_reach(p, R, feet, config)
-    p = lower_for_reach(p, R, np.asarray(p_world_stance, dtype=float), config, config.max_lift_leg_length_m)
+    p = _lower_for_reach(p, R, feet, config.max_leg_length_m, ANYMAL_B)
+    p = _lower_for_reach(p, R, stance, config.max_lift_leg_length_m, ANYMAL_B)
     if height_fn is not None:
         p[2] = max(p[2], terrain_max_near(height_fn, p[0], p[1], config.base_height_window_m) + config.min_base_height_m)
-    return p, R, ok
+    return np.array(p), np.array(R), ok

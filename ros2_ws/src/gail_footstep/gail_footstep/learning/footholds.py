@@ -297,7 +297,18 @@ def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, cr
 
     def reachable_from_pre_swing(stance: np.ndarray, leg: int, land: np.ndarray) -> bool:
         p_b, R_b, support_ok = pre_swing_base_pose(stance, leg, land, p_nom, crawl)
-        return support_ok and all(is_reachable(R_b.T @ ((land if i == leg else stance[i]) - p_b), i, model) for i in range(4))
+        if not support_ok:
+            return False
+        # every foot in the base frame, R^T (p_foot - p_b), in scalars (3-vector numpy is slow)
+        (px, py, pz), R = p_b.tolist(), R_b.tolist()
+        for i, (fx, fy, fz) in enumerate(stance.tolist()):
+            if i == leg:
+                fx, fy, fz = land.tolist()
+            dx, dy, dz = fx - px, fy - py, fz - pz
+            v = [R[0][k] * dx + R[1][k] * dy + R[2][k] * dz for k in range(3)]
+            if not is_reachable(v, i, model):
+                return False
+        return True
 
     def executable(leg: int, target: np.ndarray) -> bool:
         # The foot lands where the surface is, landing_drop_m (TargetHeightConfig.known_margin_m)

@@ -38,7 +38,8 @@ Inverse kinematics (closed form), derivation:
 
 from __future__ import annotations
 
-from functools import lru_cache
+import math
+from functools import lru_cache, wraps
 from typing import NamedTuple
 
 import numpy as np
@@ -136,9 +137,10 @@ def leg_length_range_m(leg: int, model: RobotModel = ANYMAL_B) -> tuple[float, f
 
 
 class _LegIK(NamedTuple):
-    """Per-leg constants of the closed form (see the module docstring)."""
+    """Per-leg constants of the closed form (see the module docstring), as Python floats: the IK
+    runs on scalars (numpy's per-call overhead on 3-vectors was most of its cost)."""
 
-    r0: np.ndarray
+    r0: tuple[float, float, float]
     w1: complex
     w2: complex
     w3: complex
@@ -146,8 +148,14 @@ class _LegIK(NamedTuple):
     beta: float
     min_len: float
     max_len: float
-    lo: np.ndarray
-    hi: np.ndarray
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+    L1: float
+    """|w2|, thigh length in the sagittal plane."""
+    L2: float
+    """|w3|, shank length in the sagittal plane."""
+    k: float
+    """model.knee_sign(leg)."""
 
 
 @lru_cache(maxsize=64)
@@ -156,13 +164,82 @@ def _leg_ik_constants(leg: int, model: RobotModel) -> _LegIK:
     w1, w2, w3, d = _planar_links(leg, model)
     lo, hi = model.joint_limits()
     sl = slice(3 * leg, 3 * leg + 3)
-    return _LegIK(model.leg_vectors(leg)[0], w1, w2, w3, d, float(np.angle(w3) - np.angle(w2)),
-                  *leg_length_range_m(leg, model), lo[sl] - _LIMIT_TOL_RAD, hi[sl] + _LIMIT_TOL_RAD)
+    r0 = model.leg_vectors(leg)[0]
+    return _LegIK(tuple(r0.tolist()), w1, w2, w3, d, float(np.angle(w3) - np.angle(w2)),
+                  *leg_length_range_m(leg, model), tuple((lo[sl] - _LIMIT_TOL_RAD).tolist()),
+                  tuple((hi[sl] + _LIMIT_TOL_RAD).tolist()), abs(w2), abs(w3), model.knee_sign(leg))
+
+
+def _by_model(fn):
+    """Memoise fn(model) on the model's identity first, then (lru_cache) on its value. RobotModel
+    is a frozen, hashable dataclass, but hashing its ~40 fields takes ~2.5 us, more than the
+    scalar IK; the stored reference keeps id(model) from being reused while it is cached."""
+    by_value = lru_cache(maxsize=16)(fn)
+    by_id: dict[int, tuple] = {}
+
+    @wraps(fn)
+    def get(model):
+        hit = by_id.get(id(model))
+        if hit is None or hit[0] is not model:
+            if len(by_id) >= 64:
+                by_id.clear()
+            hit = by_id[id(model)] = (model, by_value(model))
+        return hit[1]
+
+    return get
+
+
+@_by_model
+def _ik_constants(model: RobotModel) -> tuple[_LegIK, ...]:
+    """_leg_ik_constants of the four legs."""
+    return tuple(_leg_ik_constants(leg, model) for leg in range(NUM_LEGS))
 
 
 def _wrap(a: float) -> float:
-    """Angle wrapped to (-pi, pi]."""
-    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+    """Angle wrapped to (-pi, pi]: pi - ((pi - a) mod 2 pi) (Python's % is numpy's mod)."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+def _ik_leg_xyz(x: float, y: float, z: float, consts: _LegIK) -> tuple[float, float, float, str]:
+    """ik_leg on a finite foot-centre position given as floats: (q_haa, q_hfe, q_kfe, reason), q NaN
+    when reason is 'out of reach'. Scalar code; the few transcendental functions are numpy's
+    (np.arctan2, np.arccos differ from math's in the last bit), hypot is libm's (abs of a complex,
+    the same function as np.hypot), so the angles are bit for bit those of the array code."""
+    w1, w2, w3, d = consts.w1, consts.w2, consts.w3, consts.d
+    px, py, pz = x - consts.r0[0], y - consts.r0[1], z - consts.r0[2]
+    # Step 1: HAA from the y-z projection (u_y = d).
+    try:
+        rho = abs(complex(py, pz))
+    except OverflowError:
+        rho = math.inf
+    if rho < abs(d) or rho == 0.0:
+        return math.nan, math.nan, math.nan, "out of reach"
+    phi = float(np.arctan2(pz, py))
+    delta = float(np.arccos(min(max(d / rho, -1.0), 1.0)))
+    uz_down = -math.sqrt(max(rho * rho - d * d, 0.0))
+    # Step 2, per HAA branch (standing one first): the planar 2-link problem in the rotated frame.
+    L1, L2, k = consts.L1, consts.L2, consts.k
+    lo0, lo1, lo2 = consts.lo
+    hi0, hi1, hi2 = consts.hi
+    first: tuple[float, float, float] | None = None
+    for q_haa, u_z in ((phi + delta, uz_down), (phi - delta, -uz_down)):
+        e = complex(px, u_z) - w1  # HFE -> foot, x + i z, in the HAA-rotated frame
+        length = abs(e)
+        if not (consts.min_len - _LENGTH_TOL_M <= length <= consts.max_len + _LENGTH_TOL_M):
+            continue
+        C = (length * length - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+        q_kfe = consts.beta + k * float(np.arccos(min(max(C, -1.0), 1.0)))
+        # V = w2 + exp(-i q_kfe) w3;  q_hfe = arg(V) - arg(w_u - w1)
+        v = w2 + complex(math.cos(q_kfe), -math.sin(q_kfe)) * w3
+        q_hfe = _wrap(float(np.arctan2(v.imag, v.real)) - float(np.arctan2(e.imag, e.real)))
+        q_haa = _wrap(q_haa)
+        if lo0 <= q_haa <= hi0 and lo1 <= q_hfe <= hi1 and lo2 <= q_kfe <= hi2:
+            return q_haa, q_hfe, q_kfe, ""
+        if first is None:
+            first = (q_haa, q_hfe, q_kfe)
+    if first is None:
+        return math.nan, math.nan, math.nan, "out of reach"
+    return first[0], first[1], first[2], "joint limit"
 
 
 def ik_leg(p_base_foot: np.ndarray, leg: int, model: RobotModel = ANYMAL_B) -> IKResult:
@@ -171,41 +248,11 @@ def ik_leg(p_base_foot: np.ndarray, leg: int, model: RobotModel = ANYMAL_B) -> I
     "X" knees (model.knee_sign): front KFE < 0, hind KFE > 0. See the module docstring for the
     derivation and for what 'out of reach' and 'joint limit' mean.
     """
-    p = np.asarray(p_base_foot, dtype=float).reshape(3)
-    nan_q = np.full(3, np.nan)
-    if not np.all(np.isfinite(p)):
-        return IKResult(nan_q, False, "nan input")
-    consts = _leg_ik_constants(leg, model)
-    w1, w2, w3, d = consts.w1, consts.w2, consts.w3, consts.d
-    px, py, pz = p - consts.r0
-    # Step 1: HAA from the y-z projection (u_y = d).
-    rho = float(np.hypot(py, pz))
-    if rho < abs(d) or rho == 0.0:
-        return IKResult(nan_q, False, "out of reach")
-    phi = float(np.arctan2(pz, py))
-    delta = float(np.arccos(np.clip(d / rho, -1.0, 1.0)))
-    uz_down = -np.sqrt(max(rho * rho - d * d, 0.0))
-    # Step 2, per HAA branch (standing one first): the planar 2-link problem in the rotated frame.
-    L1, L2 = abs(w2), abs(w3)
-    k = model.knee_sign(leg)
-    first: np.ndarray | None = None
-    for q_haa, u_z in ((phi + delta, uz_down), (phi - delta, -uz_down)):
-        e = complex(px, u_z) - w1  # HFE -> foot, x + i z, in the HAA-rotated frame
-        length = abs(e)
-        if not (consts.min_len - _LENGTH_TOL_M <= length <= consts.max_len + _LENGTH_TOL_M):
-            continue
-        C = (length * length - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-        q_kfe = consts.beta + k * float(np.arccos(np.clip(C, -1.0, 1.0)))
-        v = w2 + np.exp(-1j * q_kfe) * w3
-        q_hfe = _wrap(float(np.angle(v) - np.angle(e)))
-        q = np.array([_wrap(q_haa), q_hfe, q_kfe])
-        if np.all(q >= consts.lo) and np.all(q <= consts.hi):
-            return IKResult(q, True, "")
-        if first is None:
-            first = q
-    if first is None:
-        return IKResult(nan_q, False, "out of reach")
-    return IKResult(first, False, "joint limit")
+    x, y, z = np.asarray(p_base_foot, dtype=float).reshape(3).tolist()
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        return IKResult(np.full(3, np.nan), False, "nan input")
+    q_haa, q_hfe, q_kfe, reason = _ik_leg_xyz(x, y, z, _ik_constants(model)[leg])
+    return IKResult(np.array([q_haa, q_hfe, q_kfe]), not reason, reason)
 
 
 def ik_all(p_base_feet: np.ndarray, model: RobotModel = ANYMAL_B) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -224,9 +271,20 @@ def ik_all(p_base_feet: np.ndarray, model: RobotModel = ANYMAL_B) -> tuple[np.nd
 
 def is_reachable(p_base_foot: np.ndarray, leg: int, model: RobotModel = ANYMAL_B) -> bool:
     """True when ik_leg finds angles within every joint limit for this foot-centre position."""
-    return ik_leg(p_base_foot, leg, model).ok
+    x, y, z = np.asarray(p_base_foot, dtype=float).reshape(3).tolist()
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        return False
+    return not _ik_leg_xyz(x, y, z, _ik_constants(model)[leg])[3]
+
+
+@_by_model
+def _nominal_foot_positions(model: RobotModel) -> np.ndarray:
+    p = fk_all(model.nominal_joint_positions(), model)
+    p.flags.writeable = False
+    return p
 
 
 def nominal_foot_positions(model: RobotModel = ANYMAL_B) -> np.ndarray:
-    """Foot-sphere centres (4, 3) in the base frame at model.nominal_joint_positions()."""
-    return fk_all(model.nominal_joint_positions(), model)
+    """Foot-sphere centres (4, 3) in the base frame at model.nominal_joint_positions() (a fresh
+    copy of a per-model cache: FK took ~0.15 ms and the footstep clamps ask for it each step)."""
+    return _nominal_foot_positions(model).copy()
