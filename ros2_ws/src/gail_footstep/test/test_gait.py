@@ -248,6 +248,35 @@ def test_whole_body_com_at_zero_configuration_hand_computed():
     assert com_base_from_q(q)[0] == pytest.approx(x + 2 * 0.3474 * dx / total, abs=1e-9)
 
 
+def test_whole_body_com_haa_and_hfe_rotations_hand_computed():
+    from gail_footstep.gait.crawl import com_base_from_q
+
+    total = 16.7935 + 0.21 + 4 * (1.4246 + 1.635 + 0.3474)
+    c0 = com_base_from_q(np.zeros(12))
+    # LF HAA = a rotates hip, thigh and shank about +x through the HAA joint, (y, z) -> (c y - s z,
+    # s y + c z). Their CoMs relative to the HAA at q = 0 (y, z): hip (-0.0038, 0), thigh
+    # 0.041 + 0.054, -0.215, shank 0.041 + 0.109 - 0.011, -0.25 - 0.098.
+    a = 0.3
+    Y = 1.4246 * -0.0038 + 1.635 * 0.095 + 0.3474 * 0.139
+    Z = 1.635 * -0.215 + 0.3474 * -0.348
+    q = np.zeros(12)
+    q[0] = a
+    dy = ((np.cos(a) - 1.0) * Y - np.sin(a) * Z) / total
+    dz = (np.sin(a) * Y + (np.cos(a) - 1.0) * Z) / total
+    np.testing.assert_allclose(com_base_from_q(q) - c0, [0.0, dy, dz], atol=1e-12)
+    # RH HFE = b rotates thigh and shank about +y through the HFE, (x, z) -> (c x + s z, -s x + c z).
+    # Hind flips x, right flips y: CoMs relative to the HFE (x, z): thigh (+0.004, -0.215), shank
+    # (-0.059, -0.25 - 0.098).
+    b = 0.5
+    X = 1.635 * 0.004 + 0.3474 * -0.059
+    Z = 1.635 * -0.215 + 0.3474 * -0.348
+    q = np.zeros(12)
+    q[10] = b
+    dx = ((np.cos(b) - 1.0) * X + np.sin(b) * Z) / total
+    dz = (-np.sin(b) * X + (np.cos(b) - 1.0) * Z) / total
+    np.testing.assert_allclose(com_base_from_q(q) - c0, [dx, 0.0, dz], atol=1e-12)
+
+
 def test_shift_check_names_stance_feet_left_out_of_reach():
     """Standing at the nominal pose (feet 0.466 m below the base, x = +-0.451 m), a base shift of
     0.25 m forward leaves each hind foot 0.451 + 0.25 - 0.3405 = 0.3605 m behind its HFE and
