@@ -142,6 +142,50 @@ def test_set_search_avoids_a_first_step_that_blocks_the_rest():
         assert [i for i in range(4) if not np.allclose(out[i], feet[i])] == moved
 
 
+def test_pair_split_cost_hand_computed():
+    """_splits: max(|z_LF - z_RF| - 0.05, 0) / 0.1. Fronts 0.2 m apart -> 1.5; 0.15 m -> 1.0; 3 cm
+    -> 0; the hind feet, a tread apart, do not count."""
+    feet = np.array([[2.0, 0.25, 0.231], [2.0, -0.25, 0.031], [1.4, 0.25, 0.181], [1.4, -0.25, 0.031]])
+    assert ExpertPlanner._splits(feet) == pytest.approx(1.5)
+    feet[0, 2] = 0.181
+    assert ExpertPlanner._splits(feet) == pytest.approx(1.0)
+    feet[0, 2] = 0.061
+    assert ExpertPlanner._splits(feet) == 0.0
+
+
+def test_set_search_keeps_a_pair_on_one_tread():
+    """Stubbed options: only RF (the last leg) can step, onto the next tread 0.2 m lower, at cost
+    0; keeping it costs 4.0 (its desired x is past an edge). Without the split cost the set moves
+    RF alone (0 + 3 keeps of 0 < 4.0) and leaves LF a tread behind; with pair_split_cost_m = 10
+    that set costs 10 x 1.5 = 15 > 4.0, and the search keeps RF with its partner."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[1.9, 0.25, 0.031], [1.9, -0.25, 0.031], [1.4, 0.25, 0.031], [1.4, -0.25, 0.031]])
+    down = feet[1] + [0.3, 0.0, -0.2]
+
+    def fake_options(stance, leg, desired, half_x, half_w):
+        return ([(down.copy(), 0.0)], 4.0) if leg == 1 else ([], 0.0)
+
+    for cost, rf in ((0.0, down), (10.0, feet[1])):
+        planner = ExpertPlanner(g, ExpertConfig(pair_split_cost_m=cost))
+        planner._leg_options = fake_options
+        planner._fallback = lambda f, *a: f.copy()  # an all-keep answer stays all-keep here
+        np.testing.assert_allclose(planner._choose(feet, np.zeros((4, 2)), 0.3, 0.6)[1], rf)
+
+
+def test_pair_split_cost_on_the_descent_that_stalled():
+    """train.yaml down07_r188t316s8, the feet measured in physics before the set that began its
+    dead end (fronts on the first tread down, hinds on the landing): without the split cost the
+    planner sends RF one tread lower alone (LF stayed a tread behind and never followed: the
+    robot stalled); with the default it moves neither front foot this set."""
+    g = TerrainGeometry.from_spec(load_suite(os.path.join(ROOT, "worlds", "train.yaml")).world("down07_r188t316s8"))
+    feet = np.array([[1.982, 0.25, -0.157], [1.978, -0.242, -0.157], [1.554, 0.25, 0.031], [1.548, -0.242, 0.031]])
+    base = np.array([1.77, 0.0, 0.34])
+    split = ExpertPlanner(g, ExpertConfig(pair_split_cost_m=0.0)).plan(feet, base, 0.0)
+    assert split[1, 2] < split[0, 2] - 0.15  # RF a tread below LF
+    paired = ExpertPlanner(g).plan(feet, base, 0.0)
+    assert abs(paired[0, 2] - paired[1, 2]) < 0.05
+
+
 def test_fallback_takes_a_failing_foothold_only_above_the_clearance_floor():
     """No set passes: per leg the best-scoring failing candidate if its score (smallest shank
     clearance at the pre-swing pose) >= fallback_min_clearance_m = -0.03 m, else the foot stays.

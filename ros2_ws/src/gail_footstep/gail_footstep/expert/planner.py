@@ -27,14 +27,18 @@ directly. The foothold rule, per set of steps:
    its side's front foot).
 5. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
-Known limits (physics, evaluate --via inproc, measured 2026-12-12): test.yaml 11/12 traversed,
-no fall (updown02_r187t286s8 stalls on the climb); train.yaml 32/36: updown11_r198t269s7 falls on
-the climb, down07_r188t316s8, updown14_r188t303s3 (descent tops) and updown17_r179t314s5 stall.
-All on rises >= 0.179 m. The stalls analysed (updown02, down07, updown14) are
-dead ends of the leg-by-leg crawl: one side a tread ahead of the other, the base pulled forward
-(climb) or back (descent) by the support triangle of the lagging leg until a shank of another
-stance leg is in a riser or a foot is out of reach at every candidate's pre-swing pose. The fall
-follows a stance hind foot dragged ~15 cm by the IK clamp before the set that fails.
+Known limits (physics, evaluate --via inproc --max-sim-time 400, measured 2026-12-12 after the
+crawl speed-up and with pair_split_cost_m): test.yaml 11/12 traversed (up03_r200t304s7 falls on
+the climb: a hind swing out of reach with the base pitch at max_tilt_rad), descended 8/8;
+train.yaml 32/36: updown11_r198t269s7 falls on the climb, up12_r174t263s4, updown14_r188t303s3
+and updown23_r186t272s8 stall. All on rises >= 0.174 m. The outcome of these steep worlds is
+sensitive to the last bits of the base-pose arithmetic: the same planner on the crawl code before
+its scalar rewrite (identical to ~1e-13) traversed up03 and up12, and failed others. The stalls
+analysed are dead ends of the leg-by-leg crawl: one side a tread ahead of the other, or a hind
+foot held before a riser, the base pulled by the support triangle of the lagging leg until a
+shank of another stance leg is in a riser or a foot is out of reach at every candidate's
+pre-swing pose; the controller also refuses a step the planner's replay passed (measured feet
+differ from planned ones by a few mm; up12).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
@@ -111,6 +115,18 @@ class ExpertConfig:
     LF's tread); 0.15 let a hind foot swing down from the landing to 0.15 m behind its front foot,
     out of its reach: it landed 19 cm short and the robot fell (train.yaml down07). The simulator
     has no self-collision between the legs [m]."""
+    pair_split_cost_m: float = 10.0
+    """Cost added to a set per 0.1 m of height difference beyond 5 cm between the two front feet
+    where the set ends (ExpertPlanner._splits: 1.5 for one 0.2 m riser), in metres of foothold
+    displacement. The crawl moves both front feet in the same set; a set that takes only one of
+    them onto the next tread leaves one side a tread ahead, the start of the dead ends of the
+    crawl on steep flights (on descents the right front foot, which swings last, led its partner
+    by a tread for sets on end: train.yaml updown14, updown17 and down07 stalled). It is larger
+    than any per-leg cost (keeping a foot whose desired x is past an edge costs 20x its distance,
+    at most 20 x max_foot_step_m = 8.8), so the search takes a set that moves neither front foot
+    onto the next tread over one that moves only one. The hind pair is not charged: a hind foot
+    that climbs a tread one set before its partner is the normal way up (charging it too stalled
+    train.yaml up18 and updown20 at the foot of the flight). 0 disables [m]."""
     max_pair_rise_m: float = 0.23
     """Most height difference between the two feet of a pair (one riser of <= 0.20 m plus
     jitter) [m]."""
@@ -295,7 +311,9 @@ class ExpertPlanner:
             if cost >= best[0] or (self._replays >= cfg.max_set_replays and np.isfinite(best[0])):
                 return
             if i == len(self.crawl.order):
-                best[0], best[1] = cost, stance.copy()
+                cost += cfg.pair_split_cost_m * self._splits(stance)
+                if cost < best[0]:
+                    best[0], best[1] = cost, stance.copy()
                 return
             leg = self.crawl.order[i]
             options, keep_cost = self._leg_options(stance, leg, desired, half_x, half_w)
@@ -308,6 +326,12 @@ class ExpertPlanner:
         if np.allclose(best[1], feet):
             return self._fallback(feet, desired, half_x, half_w)
         return best[1]
+
+    @staticmethod
+    def _splits(stance: np.ndarray) -> float:
+        """How far apart the two front feet stand in height, in units of 0.1 m beyond 5 cm (0 on
+        the same tread; 1.5 for one 0.2 m riser between them)."""
+        return max(abs(float(stance[0, 2] - stance[1, 2])) - 0.05, 0.0) / 0.1
 
     def _fallback(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
         """No set passes the replay (every foot would stay): leg by leg in crawl order the
