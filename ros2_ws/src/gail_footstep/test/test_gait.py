@@ -14,7 +14,7 @@ from gail_footstep.gait.crawl import (
     support_margin_ok,
 )
 from gail_footstep.gait.swing import SwingConfig, SwingTrajectory, hermite_tangents, knot_times, swing_knots
-from sim_bridge.robot.kinematics import fk_all, nominal_foot_positions
+from sim_bridge.robot.kinematics import fk_all, ik_leg, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
 
 
@@ -55,7 +55,7 @@ def test_base_height_rule_above_terrain_near_the_base():
 
 def test_lower_for_reach_hand_computed():
     nom = nominal_foot_positions(ANYMAL_B)  # (+-0.45130, +-0.246, -0.46580); HFE at (+-0.3405, +-0.157, 0)
-    cfg = CrawlConfig()
+    cfg = CrawlConfig(max_leg_length_m=0.51)
     # Nominal: sagittal length sqrt(0.11080^2 + 0.46580^2) = 0.4788 < 0.51: unchanged.
     np.testing.assert_allclose(lower_for_reach(np.zeros(3), np.eye(3), nom, cfg), np.zeros(3))
     # Hind feet 0.1 m lower: L = 0.5765; lowered by dz with sqrt(0.1108^2 + (0.5658 - dz)^2) = 0.51,
@@ -309,3 +309,49 @@ def test_step_shorter_than_min_step_length_is_not_swung():
         done += [0.01 * i for e in events if e["event"] == "set_complete"]
     assert done and done[0] == pytest.approx(0.01 + 0.15, abs=0.011)
     assert ctrl.stats.touchdowns == 0 and not ctrl.busy
+
+
+def test_unloaded_stance_foot_is_pressed_down_until_contact():
+    """stance_search: with RF reading no contact for 0.2 s at 0.05 m/s its held position goes
+    0.01 m lower (the IK target of RF's foot moves 0.01 m down in the base frame: the base is
+    level, so RF's joint command is the IK of that point); it stops at stance_search_depth_m (0.03 m after 0.6 s, still 0.03 m at 1 s); it holds
+    while RF reads contact again; the leg a shift is for (LH here) is not pressed; re-anchoring
+    at the measured feet resets it."""
+    ctrl = StepController(ControllerConfig(stance_search_speed_m_s=0.05, stance_search_depth_m=0.03))
+    q, p, quat = _standing_state()
+    loaded = np.full(4, 70.0)
+    ctrl.update(0.0, q, p, quat, loaded)
+    no_rf = loaded.copy()
+    no_rf[1] = 0.0
+    t = 0.0
+    for _ in range(20):  # 0.2 s
+        t += 0.01
+        ctrl.update(t, q, p, quat, no_rf)
+    assert ctrl.stance_search_m[1] == pytest.approx(0.01, abs=1e-9)
+    want = ik_leg(ctrl.R_des.T @ (ctrl.p_world_stance[1] - np.array([0.0, 0.0, 0.01]) - ctrl.p_des), 1)
+    assert want.ok
+    np.testing.assert_allclose(ctrl.q_cmd[3:6], want.q, atol=1e-6)
+    for _ in range(80):  # to 1.0 s: capped
+        t += 0.01
+        ctrl.update(t, q, p, quat, no_rf)
+    assert ctrl.stance_search_m[1] == pytest.approx(0.03)
+    assert np.all(ctrl.stance_search_m[[0, 2, 3]] == 0.0)
+    for _ in range(10):  # contact again: held
+        t += 0.01
+        ctrl.update(t, q, p, quat, loaded)
+    assert ctrl.stance_search_m[1] == pytest.approx(0.03)
+    ctrl._reanchor(ctrl._p_world_feet, np.ones(4, dtype=bool))
+    assert np.all(ctrl.stance_search_m == 0.0)
+    # the leg a shift is for unloads by design: no press
+    targets = ctrl.p_world_stance.copy()
+    targets[2, 0] += 0.1
+    ctrl.set_plan(targets)
+    no_lh = loaded.copy()
+    no_lh[2] = 0.0
+    while ctrl.phase.name != "shift":
+        t += 0.01
+        ctrl.update(t, q, p, quat, loaded)
+    for _ in range(10):
+        t += 0.01
+        ctrl.update(t, q, p, quat, no_lh)
+    assert ctrl.phase.leg == 2 and ctrl.stance_search_m[2] == 0.0

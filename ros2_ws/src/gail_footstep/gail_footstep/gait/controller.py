@@ -84,6 +84,17 @@ class ControllerConfig:
     """Extra time after the search before a step is ended on time-out [s]."""
     stance_press_m: float = 0.005
     """A touched-down foot is held this much below its contact position (keeps it loaded) [m]."""
+    stance_search_speed_m_s: float = 0.05
+    """A stance foot (not the leg the current shift or swing is for) that reads no contact is
+    pressed down at this speed, up to stance_search_depth_m below where it is held, until it
+    reads contact again. On a steep climb (test.yaml up03_r200t304s7) the base rose 6 cm during a
+    pre-swing shift with the legs near full extension; the right feet lifted 1.5-2 cm off the
+    treads, the robot stood on the left front foot alone and rolled over when the left hind
+    lifted (with this search it traversed). Over test.yaml and train.yaml together the expert
+    traversed 43 of 48 worlds with and without it (other worlds flipped both ways). Reset to 0
+    when the foot is re-anchored at its measured position [m/s]."""
+    stance_search_depth_m: float = 0.03
+    """Most extra press of that search below the held stance position [m]."""
     settle_s: float = 0.15
     """Four-foot stance after each touchdown [s]."""
     support_wait_s: float = 1.0
@@ -106,6 +117,8 @@ class ControllerConfig:
             "touchdown_search_speed_m_s",
             "swing_timeout_margin_s",
             "stance_press_m",
+            "stance_search_speed_m_s",
+            "stance_search_depth_m",
             "settle_s",
             "support_wait_s",
             "max_step_length_m",
@@ -219,6 +232,8 @@ class StepController:
         self.last_completed_index = -1
         self.touchdown_log: list[dict] = []
         self._swung_in_set = False
+        self.stance_search_m = np.zeros(NUM_LEGS)  # extra press of each stance foot that lost contact [m]
+        self._t_last: float | None = None
 
     # ------------------------------------------------------------------ plans
     @property
@@ -383,6 +398,7 @@ class StepController:
         self._p_world_feet, self._contact = p_world_feet, contact
         self._q_meas = np.asarray(q_meas, dtype=float)
         self._advance(t, p_meas, R_meas, p_world_feet, contact)
+        self._stance_search(t, contact)
 
         q = np.empty(12)
         for leg in range(NUM_LEGS):
@@ -390,10 +406,25 @@ class StepController:
                 p_foot = self._swing_point(t)
                 p_base_foot = R_meas.T @ (p_foot - p_meas)
             else:
-                p_base_foot = self.R_des.T @ (self.p_world_stance[leg] - self.p_des)
+                p_hold = self.p_world_stance[leg] - np.array([0.0, 0.0, self.stance_search_m[leg]])
+                p_base_foot = self.R_des.T @ (p_hold - self.p_des)
             q[3 * leg : 3 * leg + 3] = self._ik_clamped(p_base_foot, leg)
         self.q_cmd = np.clip(q, self.q_lo, self.q_hi)
         return self.q_cmd.copy(), self._events
+
+    def _stance_search(self, t: float, contact: np.ndarray) -> None:
+        """Press each unloaded stance foot down: d_leg += stance_search_speed * dt while it reads
+        no contact (capped at stance_search_depth_m); held while it reads contact. The leg the
+        current shift or swing is for is exempt (it unloads by design)."""
+        dt = 0.0 if self._t_last is None else max(t - self._t_last, 0.0)
+        self._t_last = t
+        active = self.phase.leg if self.phase.name in ("shift", "swing") else -1
+        cfg = self.config
+        for leg in range(NUM_LEGS):
+            if leg == active:
+                continue
+            if not contact[leg]:
+                self.stance_search_m[leg] = min(self.stance_search_m[leg] + cfg.stance_search_speed_m_s * dt, cfg.stance_search_depth_m)
 
     def _swing_point(self, t: float) -> np.ndarray:
         ph = self.phase
@@ -455,6 +486,7 @@ class StepController:
         self.stats.early_touchdowns += int(early)
         self.stats.timeouts += int(timeout)
         self.p_world_stance[leg] = p_foot - np.array([0.0, 0.0, self.config.stance_press_m])
+        self.stance_search_m[leg] = 0.0
         record = {
             "event": "touchdown",
             "leg": LEG_NAMES[leg],
@@ -478,6 +510,7 @@ class StepController:
         slip = p_world_feet[legs] - (self.p_world_stance[legs] + np.array([0.0, 0.0, self.config.stance_press_m]))
         self.p_des = self.p_des + slip.mean(axis=0)
         self.p_world_stance[legs] = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m])
+        self.stance_search_m[legs] = 0.0
 
     def _next_leg(self, t: float) -> None:
         self._reanchor(self._p_world_feet, self._contact)
