@@ -27,18 +27,17 @@ directly. The foothold rule, per set of steps:
    its side's front foot).
 5. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
-Known limits (physics, evaluate --via inproc --max-sim-time 400, measured 2026-12-12 after the
-crawl speed-up and with pair_split_cost_m): test.yaml 11/12 traversed (up03_r200t304s7 falls on
-the climb: a hind swing out of reach with the base pitch at max_tilt_rad), descended 8/8;
-train.yaml 32/36: updown11_r198t269s7 falls on the climb, up12_r174t263s4, updown14_r188t303s3
-and updown23_r186t272s8 stall. All on rises >= 0.174 m. The outcome of these steep worlds is
-sensitive to the last bits of the base-pose arithmetic: the same planner on the crawl code before
-its scalar rewrite (identical to ~1e-13) traversed up03 and up12, and failed others. The stalls
-analysed are dead ends of the leg-by-leg crawl: one side a tread ahead of the other, or a hind
-foot held before a riser, the base pulled by the support triangle of the lagging leg until a
-shank of another stance leg is in a riser or a foot is out of reach at every candidate's
-pre-swing pose; the controller also refuses a step the planner's replay passed (measured feet
-differ from planned ones by a few mm; up12).
+Known limits (physics, evaluate --via inproc --max-sim-time 400, measured 2026-12-12 with
+pair_split_cost_m and the controller's stance search, commit 1aeb957): test.yaml 11/12 traversed
+(updown02_r187t286s8 falls on the climb); train.yaml 32/36: up09_r192t289s5 falls on the climb,
+updown11_r198t269s7, updown23_r186t272s8 and updown35_r175t259s5 stall. All on rises >= 0.175 m.
+The outcome of these steep worlds is sensitive to the last bits of the base-pose arithmetic: the
+crawl code before its scalar rewrite (identical to ~1e-13) passed and failed other worlds, with
+the same totals. The stalls analysed are dead ends of the leg-by-leg crawl: one side a tread
+ahead of the other, or a hind foot held before a riser, the base pulled by the support triangle
+of the lagging leg until a shank of another stance leg is in a riser or a foot is out of reach
+at every candidate's pre-swing pose; the controller also refuses a step the planner's replay
+passed (measured feet differ from planned ones by a few mm; train up12 in one run).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
