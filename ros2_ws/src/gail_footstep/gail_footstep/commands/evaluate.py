@@ -2,7 +2,7 @@
 
     gail-footstep evaluate --suite worlds/test.yaml --policy expert --json OUT [--plots DIR]
                            [--via inproc|ros|fast] [--worlds NAME ...] [--max-sim-time S]
-                           [--real-time-factor R]
+                           [--real-time-factor R] [--episodes N [--seed S]]
 
 --via inproc (the default here, for speed) runs the cores in this process
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
@@ -15,6 +15,12 @@ expert or a policy file; --via inproc with a policy file runs it with an in-proc
 (gail_footstep.learning.envs.physics). All feed the same EpisodeMonitor, so the per-world records and the
 summary have the same keys and definitions. JSON: {"suite", "policy",
 "via", "worlds": [per-world records], "summary": {...}} (gail_footstep.evaluation.metrics).
+
+--episodes N (--via inproc) runs each world N times, episode 0 from the suite's start pose and
+episodes 1..N-1 from start poses jittered by up to 5 cm and 0.05 rad (evaluation/episodes.py,
+seeded by --seed): one episode per world is a single draw of a chaotic system. Each record then
+carries "episode" and "start" ([x, y, yaw]); the summary's rates are over all N x worlds
+episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 """
 
 from __future__ import annotations
@@ -40,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--real-time-factor", type=float, default=None,
         help="--via ros: sim_node's pacing (0 = as fast as possible; default: RosEpisodeConfig's, see ros_runner)",
     )
+    parser.add_argument("--episodes", type=int, default=1,
+                        help="--via inproc: episodes per world (episode 0: the suite's start; others jittered)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
     parser.add_argument(
         "--no-lockstep", action="store_true",
         help="--via ros: let sim_node free-run instead of waiting for each control tick's command",
@@ -132,27 +141,43 @@ def run(args: argparse.Namespace) -> int:
     from gail_footstep.evaluation.metrics import summarize
     from sim_bridge.worlds.spec import load_suite
 
+    from gail_footstep.evaluation.episodes import episode_world
+
     suite = load_suite(args.suite)
     names = list(args.worlds) if args.worlds else list(suite.names)
     for n in names:
         suite.world(n)  # KeyError listing the names
+    if args.episodes < 1:
+        raise SystemExit(f"evaluate: --episodes must be >= 1, got {args.episodes}")
+    if args.episodes > 1 and args.via != "inproc":
+        raise SystemExit(f"evaluate: --episodes {args.episodes} needs --via inproc (the ROS graph and the fast env "
+                         "load each world's start pose from the suite file)")
     run_episode = _episode_runner(args, os.path.abspath(args.suite))
     records, distances = [], []
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
-    for name in tqdm(names, desc="worlds", unit="world"):
-        world = suite.world(name)
+    all_names = list(suite.names)
+    runs = [(name, k) for name in names for k in range(args.episodes)]
+    for name, k in tqdm(runs, desc="episodes" if args.episodes > 1 else "worlds", unit="episode" if args.episodes > 1 else "world"):
+        world = episode_world(suite.world(name), k, all_names.index(name), args.seed)
         rec, mon = run_episode(world)
+        label = name if args.episodes == 1 else f"{name}_e{k}"
+        if args.episodes > 1:
+            rec = {**rec, "episode": k, "start": [world.start.x, world.start.y, world.start.yaw]}
         records.append(rec)
         distances.extend(t["edge_distance_m"] for t in mon.touchdowns)
         if args.plots:
             from gail_footstep.evaluation.plots import plot_side_profile
 
             status = "traversed" if rec["traversed"] else ("fell" if rec["fell"] else "not traversed")
-            plot_side_profile(mon.geometry, mon.touchdowns, os.path.join(args.plots, f"{name}.png"), f"{name}: {status}")
-        tqdm.write(f"[evaluate] {name}: traversed={rec['traversed']} fell={rec['fell']} stalled={rec['stalled']} "
+            plot_side_profile(mon.geometry, mon.touchdowns, os.path.join(args.plots, f"{label}.png"), f"{label}: {status}")
+        tqdm.write(f"[evaluate] {label}: traversed={rec['traversed']} fell={rec['fell']} stalled={rec['stalled']} "
                    f"touchdowns={rec['touchdowns']} min_edge={rec['min_edge_distance_m']} sim={rec['sim_time_s']} s")
-    out = {"suite": suite.name, "policy": args.policy, "via": args.via, "worlds": records, "summary": summarize(records, distances)}
+    summary = summarize(records, distances)
+    if args.episodes > 1:
+        summary = {**summary, "worlds": len(names), "episodes": len(records),
+                   "traversed_per_world": {n: sum(bool(r["traversed"]) for r in records if r["name"] == n) for n in names}}
+    out = {"suite": suite.name, "policy": args.policy, "via": args.via, "worlds": records, "summary": summary}
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as f:
         json.dump(out, f, indent=2)

@@ -1,0 +1,59 @@
+"""Several episodes per world: the start-pose jitter and evaluate's --episodes checks."""
+
+import argparse
+import os
+
+import numpy as np
+import pytest
+
+from gail_footstep.commands import evaluate
+from gail_footstep.evaluation.episodes import StartJitter, episode_world
+from sim_bridge.worlds.spec import load_suite
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", ".."))
+SUITE = os.path.join(ROOT, "worlds", "test.yaml")
+
+
+def test_episode_zero_is_the_suite_world_and_others_stay_within_the_jitter():
+    world = load_suite(SUITE).world("up03_r200t304s7")  # start (1.03, 0, 0)
+    assert episode_world(world, 0, 3) is world
+    jitter = StartJitter(0.05, 0.02, 0.01)
+    starts = np.array([[episode_world(world, k, 3, seed=7, jitter=jitter).start.x - 1.03,
+                        episode_world(world, k, 3, seed=7, jitter=jitter).start.y,
+                        episode_world(world, k, 3, seed=7, jitter=jitter).start.yaw] for k in range(1, 40)])
+    assert np.all(np.abs(starts) <= [0.05, 0.02, 0.01])
+    # uniform over the box: 39 draws use most of it, and no two episodes share a start
+    assert np.all(np.abs(starts).max(axis=0) > [0.04, 0.016, 0.008])
+    assert len({tuple(s) for s in np.round(starts, 9)}) == 39
+    # only the start changes
+    w1 = episode_world(world, 1, 3, seed=7, jitter=jitter)
+    assert w1.name == world.name and w1.segments == world.segments and w1.width == world.width
+
+
+def test_episode_jitter_is_reproducible_and_depends_on_seed_and_world():
+    suite = load_suite(SUITE)
+    world = suite.world("down01_r176t339s4")
+    a = episode_world(world, 2, 1, seed=0).start
+    assert episode_world(world, 2, 1, seed=0).start == a
+    assert episode_world(world, 2, 1, seed=1).start != a
+    assert episode_world(world, 2, 4, seed=0).start != a
+    with pytest.raises(ValueError, match="episode"):
+        episode_world(world, -1, 1)
+    with pytest.raises(ValueError, match="y_m"):
+        StartJitter(y_m=-0.1)
+
+
+def _args(**kw):
+    parser = argparse.ArgumentParser()
+    evaluate.add_arguments(parser)
+    argv = ["--suite", SUITE, "--json", "/nonexistent/out.json"]
+    for k, v in kw.items():
+        argv += [f"--{k.replace('_', '-')}", str(v)]
+    return parser.parse_args(argv)
+
+
+def test_episodes_need_inproc_and_a_positive_count():
+    with pytest.raises(SystemExit, match="needs --via inproc"):
+        evaluate.run(_args(episodes=3, via="fast"))
+    with pytest.raises(SystemExit, match=">= 1"):
+        evaluate.run(_args(episodes=0))
