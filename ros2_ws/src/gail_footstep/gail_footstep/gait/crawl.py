@@ -515,7 +515,7 @@ def shift_base_into_support(
     """Move the base horizontally (least distance) so the CoM projection lies in the stance triangle
     (3, 2) shrunk by support_margin + com_inset. Returns (p_world_base (3,), ok); ok is False when
     the triangle is too small for even the bare support margin (the base is then put at the
-    incentre, the safest point there is). With p_world_feet (4, 3) the CoM is the whole-body CoM
+    centroid of the stance triangle). With p_world_feet (4, 3) the CoM is the whole-body CoM
     (com_base_from_feet) of the legs reaching those feet, else the base plus com_offset_base_m."""
     R = tuple(tuple(row) for row in _rows(R_world_base))
     feet = None if p_world_feet is None else _rows(p_world_feet)
