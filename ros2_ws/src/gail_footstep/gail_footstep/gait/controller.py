@@ -25,7 +25,10 @@ One set of steps (`set_plan`) moves the four legs one at a time in the crawl ord
 3. SETTLE  settle_s with all four feet in stance before the next leg.
 
 Stance legs hold their feet at their world positions (recorded at touchdown) under the *desired*
-base pose: q = IK(T_des^-1 p_world_foot). The swing leg is placed under the *measured* base pose so
+base pose: q = IK(T_des^-1 p_world_foot). A stance foot that reads no contact (other than the leg the
+current shift or swing is for) is pressed down at stance_search_speed_m_s, up to
+stance_search_depth_m, until it does: the held height is a few mm off and a leg near full
+extension lifts its foot otherwise. The swing leg is placed under the *measured* base pose so
 the foothold is accurate even when the base sways. Every command is clipped to the joint limits;
 a foot position the IK cannot reach is pulled toward the leg's nominal position until it can.
 
