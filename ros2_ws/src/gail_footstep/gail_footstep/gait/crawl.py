@@ -32,8 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-# The scalar IK core, its per-model constants and their cache (ik_leg without the array wrapping).
-from sim_bridge.robot.kinematics import _by_model, _ik_constants, _ik_leg_xyz
+# The scalar kinematics API: the IK core, its per-model constants and their cache, libm's hypot.
+from sim_bridge.robot.kinematics import by_model, hypot, ik_constants, ik_leg_xyz
 from sim_bridge.robot.model import ANYMAL_B, LEG_SIGN_X, LEG_SIGN_Y, RobotModel
 
 # LH, LF, RH, RF as indices into LEG_NAMES = (LF, RF, LH, RH).
@@ -115,14 +115,6 @@ class CrawlConfig:
 # three row tuples): on 2- and 3-vectors numpy's per-call overhead is most of the cost
 # (pre_swing_base_pose, called 5-13 times per policy step, took ~1.4 ms in array code). The public
 # functions take and return arrays as before.
-def _hypot(x: float, y: float) -> float:
-    """sqrt(x^2 + y^2) by libm's hypot (abs of a complex calls it, as np.hypot does)."""
-    try:
-        return abs(complex(x, y))
-    except OverflowError:
-        return math.inf
-
-
 def _ccw(poly: list) -> list:
     """The polygon [(x, y), ...] with counter-clockwise vertex order: twice its signed area,
     sum_i (x_i y_{i+1} - x_{i+1} y_i), is >= 0."""
@@ -250,16 +242,21 @@ def _rows(a) -> list:
     return np.asarray(a, dtype=float).tolist()
 
 
+def _fore_minus_hind(f: list) -> tuple[float, float, float]:
+    """d = fore-mid - hind-mid = (f_LF + f_RF) / 2 - (f_LH + f_RH) / 2 on four (x, y, z) rows."""
+    return tuple(0.5 * (f[0][j] + f[1][j]) - 0.5 * (f[2][j] + f[3][j]) for j in range(3))
+
+
 def _base_orientation(f: list, config: CrawlConfig) -> tuple[float, float, float]:
     """base_orientation_for_footholds on four (x, y, z) rows. The angles use np.arctan2 (its last
     bit differs from math.atan2's), so R is bit for bit the array code's."""
     (f0x, f0y, f0z), (f1x, f1y, f1z), (f2x, f2y, f2z), (f3x, f3y, f3z) = f[0], f[1], f[2], f[3]
-    # d = fore-mid - hind-mid; lr = left-mid - right-mid
-    dx, dy, dz = 0.5 * (f0x + f1x) - 0.5 * (f2x + f3x), 0.5 * (f0y + f1y) - 0.5 * (f2y + f3y), 0.5 * (f0z + f1z) - 0.5 * (f2z + f3z)
+    dx, dy, dz = _fore_minus_hind(f)
+    # lr = left-mid - right-mid
     lrx, lry, lrz = 0.5 * (f0x + f2x) - 0.5 * (f1x + f3x), 0.5 * (f0y + f2y) - 0.5 * (f1y + f3y), 0.5 * (f0z + f2z) - 0.5 * (f1z + f3z)
     yaw = float(np.arctan2(dy, dx))
-    pitch = -config.pitch_gain * float(np.arctan2(dz, _hypot(dx, dy)))
-    roll = config.roll_gain * float(np.arctan2(-lrz, max(_hypot(lrx, lry), 1e-6)))
+    pitch = -config.pitch_gain * float(np.arctan2(dz, hypot(dx, dy)))
+    roll = config.roll_gain * float(np.arctan2(-lrz, max(hypot(lrx, lry), 1e-6)))
     lim = config.max_tilt_rad
     return yaw, min(max(pitch, -lim), lim), min(max(roll, -lim), lim)
 
@@ -285,11 +282,8 @@ def _base_pose(f: list, p_nom: list, config: CrawlConfig, height_fn=None) -> tup
         ry += fy - (sy * nx + cy * ny)
         rz += fz - nz
     rx, ry, rz = rx / 4.0, ry / 4.0, rz / 4.0
-    # slope of the fore-mid minus hind-mid vector d
-    dx = 0.5 * (f[0][0] + f[1][0]) - 0.5 * (f[2][0] + f[3][0])
-    dy = 0.5 * (f[0][1] + f[1][1]) - 0.5 * (f[2][1] + f[3][1])
-    dz = 0.5 * (f[0][2] + f[1][2]) - 0.5 * (f[2][2] + f[3][2])
-    slope = abs(dz) / max(_hypot(dx, dy), 1e-6)
+    dx, dy, dz = _fore_minus_hind(f)  # the slope of d
+    slope = abs(dz) / max(hypot(dx, dy), 1e-6)
     if dz >= 0.0:
         rz += config.height_offset_m - config.crouch_per_slope_m * min(slope, 1.0)
     else:
@@ -312,7 +306,7 @@ def base_pose_for_footholds(
     return np.array(r), np.array(R)
 
 
-@_by_model
+@by_model
 def _hfe_positions(model: RobotModel) -> tuple:
     """Base -> HFE joint r0 + r1 per leg at q = 0 (HAA rotation ignored, as lower_for_reach does)."""
     return tuple(tuple((model.leg_vectors(i)[0] + model.leg_vectors(i)[1]).tolist()) for i in range(4))
@@ -331,7 +325,7 @@ def _lower_for_reach(p: list, R: tuple, feet: list, max_len: float, model: Robot
             dx, dy, dz = fx - px, fy - py, fz - pz
             vx = dx * R00 + dy * R10 + dz * R20 - hfe[i][0]
             vz = dx * R02 + dy * R12 + dz * R22 - hfe[i][2]
-            length = _hypot(vx, vz)
+            length = hypot(vx, vz)
             e = length - max_len
             if worst < 0 or e > excess or e != e:  # np.argmax: the first maximum, NaN first
                 worst, excess, wx, wz, wl = i, e, vx, vz, length
@@ -386,9 +380,9 @@ class _ComConstants(NamedTuple):
     q_nominal: tuple[float, ...]
 
 
-@_by_model
+@by_model
 def _com_constants(model: RobotModel) -> _ComConstants:
-    """Cached per model (kinematics._by_model)."""
+    """Cached per model (kinematics.by_model)."""
     acc0 = model.base_mass_kg * np.asarray(model.base_com_m) + model.laser_mass_kg * np.asarray(model.laser_mount_xyz_m)
     total = model.base_mass_kg + model.laser_mass_kg
     legs = []
@@ -440,12 +434,12 @@ def com_base_from_q(q: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
 
 def _com_base_from_feet(pf: list, model: RobotModel) -> tuple[float, float, float]:
     """com_base_from_feet on four (x, y, z) rows (base frame)."""
-    consts, ik = _com_constants(model), _ik_constants(model)
+    consts, ik = _com_constants(model), ik_constants(model)
     q = list(consts.q_nominal)
     for leg in range(4):
         x, y, z = pf[leg]
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
-            q_haa, q_hfe, q_kfe, reason = _ik_leg_xyz(x, y, z, ik[leg])
+            q_haa, q_hfe, q_kfe, reason = ik_leg_xyz(x, y, z, ik[leg])
             if not reason:
                 q[3 * leg : 3 * leg + 3] = q_haa, q_hfe, q_kfe
     return _com_base_from_q(q, consts)

@@ -170,7 +170,7 @@ def _leg_ik_constants(leg: int, model: RobotModel) -> _LegIK:
                   tuple((hi[sl] + _LIMIT_TOL_RAD).tolist()), abs(w2), abs(w3), model.knee_sign(leg))
 
 
-def _by_model(fn):
+def by_model(fn):
     """Memoise fn(model) on the model's identity first, then (lru_cache) on its value. RobotModel
     is a frozen, hashable dataclass, but hashing its ~40 fields takes ~2.5 us, more than the
     scalar IK; the stored reference keeps id(model) from being reused while it is cached."""
@@ -189,10 +189,19 @@ def _by_model(fn):
     return get
 
 
-@_by_model
-def _ik_constants(model: RobotModel) -> tuple[_LegIK, ...]:
+@by_model
+def ik_constants(model: RobotModel) -> tuple[_LegIK, ...]:
     """_leg_ik_constants of the four legs."""
     return tuple(_leg_ik_constants(leg, model) for leg in range(NUM_LEGS))
+
+
+def hypot(x: float, y: float) -> float:
+    """sqrt(x^2 + y^2) on floats by libm's hypot (abs of a complex calls it, as np.hypot does, so
+    the result is np.hypot's bit for bit, without numpy's per-call overhead)."""
+    try:
+        return abs(complex(x, y))
+    except OverflowError:
+        return math.inf
 
 
 def _wrap(a: float) -> float:
@@ -200,18 +209,15 @@ def _wrap(a: float) -> float:
     return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
-def _ik_leg_xyz(x: float, y: float, z: float, consts: _LegIK) -> tuple[float, float, float, str]:
-    """ik_leg on a finite foot-centre position given as floats: (q_haa, q_hfe, q_kfe, reason), q NaN
+def ik_leg_xyz(x: float, y: float, z: float, consts: _LegIK) -> tuple[float, float, float, str]:
+    """ik_leg on a finite foot-centre position given as floats (consts: ik_constants(model)[leg]): (q_haa, q_hfe, q_kfe, reason), q NaN
     when reason is 'out of reach'. Scalar code; the few transcendental functions are numpy's
     (np.arctan2, np.arccos differ from math's in the last bit), hypot is libm's (abs of a complex,
     the same function as np.hypot), so the angles are bit for bit those of the array code."""
     w1, w2, w3, d = consts.w1, consts.w2, consts.w3, consts.d
     px, py, pz = x - consts.r0[0], y - consts.r0[1], z - consts.r0[2]
     # Step 1: HAA from the y-z projection (u_y = d).
-    try:
-        rho = abs(complex(py, pz))
-    except OverflowError:
-        rho = math.inf
+    rho = hypot(py, pz)
     if rho < abs(d) or rho == 0.0:
         return math.nan, math.nan, math.nan, "out of reach"
     phi = float(np.arctan2(pz, py))
@@ -251,7 +257,7 @@ def ik_leg(p_base_foot: np.ndarray, leg: int, model: RobotModel = ANYMAL_B) -> I
     x, y, z = np.asarray(p_base_foot, dtype=float).reshape(3).tolist()
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         return IKResult(np.full(3, np.nan), False, "nan input")
-    q_haa, q_hfe, q_kfe, reason = _ik_leg_xyz(x, y, z, _ik_constants(model)[leg])
+    q_haa, q_hfe, q_kfe, reason = ik_leg_xyz(x, y, z, ik_constants(model)[leg])
     return IKResult(np.array([q_haa, q_hfe, q_kfe]), not reason, reason)
 
 
@@ -274,10 +280,10 @@ def is_reachable(p_base_foot: np.ndarray, leg: int, model: RobotModel = ANYMAL_B
     x, y, z = np.asarray(p_base_foot, dtype=float).reshape(3).tolist()
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         return False
-    return not _ik_leg_xyz(x, y, z, _ik_constants(model)[leg])[3]
+    return not ik_leg_xyz(x, y, z, ik_constants(model)[leg])[3]
 
 
-@_by_model
+@by_model
 def _nominal_foot_positions(model: RobotModel) -> np.ndarray:
     p = fk_all(model.nominal_joint_positions(), model)
     p.flags.writeable = False
