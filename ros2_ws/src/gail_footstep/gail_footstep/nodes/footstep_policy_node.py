@@ -29,7 +29,6 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
@@ -42,6 +41,7 @@ from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, pol
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
+from gail_footstep.nodes.start_gate import announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
@@ -86,15 +86,9 @@ class FootstepPolicyNode(Node):
                 self.create_subscription(JointState, "/joint_states", self._on_joints, 10)]
         self.create_subscription(PointCloud2, "/elevation_map", self._on_map, 2)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
-        if self.joint:  # the start gate: wall-time polling (no /clock before the simulator steps)
-            self.pub_ready = self.create_publisher(String, POLICY_READY_TOPIC, LATCHED)
-            self.ready_timer = self.create_timer(0.05, lambda: self._announce_ready(subs), clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.joint:  # sim_node's start gate (nodes/start_gate.py)
+            announce_when_matched(self, POLICY_READY_TOPIC, subs, "ready: /joint_states and /odom matched")
         self.get_logger().info(f"footstep policy {path} ({self.policy.algo}) on world '{world.name}'")
-
-    def _announce_ready(self, subs) -> None:
-        if all(sub.get_publisher_count() >= 1 for sub in subs):
-            self.pub_ready.publish(String(data="ready: /joint_states and /odom matched"))
-            self.ready_timer.cancel()
 
     def _on_odom(self, msg: Odometry) -> None:
         self.p_base, self.q_base = cv.odom_pose(msg)

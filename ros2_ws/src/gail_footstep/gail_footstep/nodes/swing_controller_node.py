@@ -27,7 +27,6 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -37,7 +36,7 @@ from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
-from gail_footstep.nodes.expert_planner_node import LATCHED
+from gail_footstep.nodes.start_gate import announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
@@ -77,20 +76,13 @@ class SwingControllerNode(Node):
         for i, leg in enumerate(LEG_NAMES):
             state_subs.append(self.create_subscription(WrenchStamped, f"/contact_forces/{leg}",
                                                        lambda m, i=i: self._on_contact(i, m), 10))
-        # The start gate (sim_node's start_gate_topic): announced once every state subscription has
-        # matched a publisher, polled on wall time (no /clock before the simulator steps).
-        self.pub_ready = self.create_publisher(cv.String, CONTROLLER_READY_TOPIC, LATCHED)
-        self.ready_timer = self.create_timer(0.05, lambda: self._announce_ready(state_subs),
-                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # sim_node's start gate (nodes/start_gate.py): once every state subscription has matched.
+        announce_when_matched(self, CONTROLLER_READY_TOPIC, state_subs,
+                              "ready: /joint_states, /odom and /contact_forces/* matched")
         self.get_logger().info(
             f"swing controller: a tick per state stamp (>= {nc.control_period_s} s of sim time), plans in "
             f"'{nc.frame_id}', terrain: {terrain}; /gait_status JSON at events and every {nc.status_period_s} s"
         )
-
-    def _announce_ready(self, subs) -> None:
-        if all(sub.get_publisher_count() >= 1 for sub in subs):
-            self.pub_ready.publish(cv.String(data="ready: /joint_states, /odom and /contact_forces/* matched"))
-            self.ready_timer.cancel()
 
     # ------------------------------------------------------------------ inputs
     def _on_plan(self, msg: PoseArray) -> None:
