@@ -80,10 +80,7 @@ def run(args: argparse.Namespace) -> int:
         runner = Runner(cfg, demos, env, args.out, tensorboard=not args.no_tensorboard, extra_config=extra)
         metrics = runner.train(resume=args.resume, stop_after=args.stop_after)
         if "stopped_at" in metrics:  # the policy as it stands at that unit
-            from gail_footstep.learning.runners.checkpoint import save_atomic
-
-            save_atomic(runner.policy_dict(), os.path.join(args.out, "policy.pt"))
-            metrics = {**metrics, "algo": args.algo, **runner._open_loop()}
+            metrics = {**metrics, "algo": args.algo, **runner.write_policy()}
     except CheckpointError as exc:
         print(f"train: {exc}", file=sys.stderr)
         return 2

@@ -197,6 +197,13 @@ class Runner:
         for k, v in scalars.items():
             self.writer.add_scalar(k, v, step)
 
+    def write_policy(self) -> dict:
+        """Write RUN/policy.pt (atomically) from the generator as it stands; returns its open-loop
+        figures on the held-out pairs. train() calls it at the end; `train --stop-after` after a
+        stop."""
+        save_atomic(self.policy_dict(), os.path.join(self.out, "policy.pt"))
+        return self._open_loop()
+
     def train(self, resume: bool = False, stop_after: int | None = None) -> dict:
         """Run to the end (or, for tests and time-boxed runs, stop like a kill after `stop_after`
         units, a checkpoint having been written there) and write policy.pt and metrics.json."""
@@ -242,9 +249,9 @@ class Runner:
                 return {"stopped_at": self.done_units}
         if bar is not None:
             bar.close()
-        save_atomic(self.policy_dict(), os.path.join(self.out, "policy.pt"))
+        open_loop = self.write_policy()
         metrics = {"algo": self.cfg.algo, "train_time_s": self.elapsed_s, "train_pairs": len(self.train_demos),
-                   "heldout_pairs": len(self.heldout), **self._open_loop()}
+                   "heldout_pairs": len(self.heldout), **open_loop}
         last_gail = [h for h in self.history if "losses/discriminator" in h]
         if last_gail:
             for k in ("charts/d_accuracy_expert", "charts/d_accuracy_policy", "charts/episode_success", "charts/reward_mean"):
