@@ -355,3 +355,42 @@ def test_unloaded_stance_foot_is_pressed_down_until_contact():
         t += 0.01
         ctrl.update(t, q, p, quat, no_lh)
     assert ctrl.phase.leg == 2 and ctrl.stance_search_m[2] == 0.0
+
+
+def _run_set(ctrl, q, p, quat, ticks=3000):
+    events = []
+    for i in range(ticks):
+        _, ev = ctrl.update(0.01 * (i + 1), q, p, quat, np.full(4, 70.0))
+        events += ev
+        if any(e["event"] == "set_complete" for e in ev):
+            break
+    return events
+
+
+@pytest.mark.parametrize("cut", [True, False])
+def test_a_refused_step_ends_the_set_so_the_planner_replans(cut):
+    """LH (first in the crawl order) is sent into a 0.2 m block: refused, foot kept. With
+    end_set_on_refusal the legs after it (LF, RH, RF), planned for a stance with LH moved, are
+    dropped and the set completes at once; without it the next leg in the order shifts."""
+    # Ground one foot radius below the standing state's foot centres; a 0.2 m block behind.
+    height = lambda x, y: np.where(np.asarray(x) < -0.5, 0.2, -ANYMAL_B.foot_radius_m)  # noqa: E731
+    ctrl = StepController(ControllerConfig(end_set_on_refusal=cut), height_fn=height)
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    targets = ctrl.p_world_stance.copy()
+    targets[2] = [-0.6, 0.25, 0.031]  # LH back into the block
+    targets[:2, 0] += 0.05  # LF, RF forward on flat ground
+    targets[3, 0] += 0.05  # RH too
+    assert ctrl.set_plan(targets, index=0)[0]
+    if cut:
+        events = _run_set(ctrl, q, p, quat)
+        kinds = [e["event"] for e in events]
+        assert kinds[0] == "refused" and events[0]["leg"] == "LH"
+        assert {"event": "set_cut", "set": 0, "legs_dropped": ["LF", "RH", "RF"]} in events
+        assert "swing" not in kinds and kinds[-1] == "set_complete"
+        assert ctrl.stats.cut_sets == 1 and not ctrl.busy
+    else:
+        _, events = ctrl.update(0.01, q, p, quat, np.full(4, 70.0))
+        assert [e["event"] for e in events] == ["refused"]
+        assert ctrl.phase.name == "shift" and ctrl.phase.leg == 0  # LF goes on
+        assert ctrl.stats.cut_sets == 0

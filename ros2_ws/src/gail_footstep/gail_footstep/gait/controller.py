@@ -111,6 +111,12 @@ class ControllerConfig:
     with 0.005) [m]."""
     riser_tolerance_m: float = 0.01
     """A target's sphere bottom this far below the terrain surface is "inside a riser" [m]."""
+    end_set_on_refusal: bool = True
+    """A set in which a step is refused (the foot kept, or the step shortened) ends after that
+    leg: the planner replans from the feet as they stand. The legs after it were planned for a
+    stance that did not happen; on train.yaml updown35 the right hind step was refused (its shift
+    put LF out of reach), RF then went on to 0.85 m ahead of RH, and no later set could bring
+    RH up (a stall)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -167,6 +173,7 @@ class ControllerStats:
     shortened_targets: int = 0
     ik_fallbacks: int = 0
     skipped_steps: int = 0
+    cut_sets: int = 0
     refusals: list = field(default_factory=list)
 
 
@@ -237,6 +244,7 @@ class StepController:
         self._swung_in_set = False
         self.stance_search_m = np.zeros(NUM_LEGS)  # extra press of each stance foot that lost contact [m]
         self._t_last: float | None = None
+        self._refused_in_step = False
 
     # ------------------------------------------------------------------ plans
     @property
@@ -375,6 +383,7 @@ class StepController:
         return ",".join(LEG_NAMES[i] for i in sorted(bad))
 
     def _refuse(self, leg: int, reason: str) -> None:
+        self._refused_in_step = True
         self.stats.refused_targets += 1
         self.stats.refusals.append((LEG_NAMES[leg], reason))
         self._events.append({"event": "refused", "leg": LEG_NAMES[leg], "reason": reason, "set": self.plan_index})
@@ -521,14 +530,18 @@ class StepController:
             leg = self.queue.pop(0)
             if np.linalg.norm(self.plan[leg] - self.p_world_stance[leg]) < self.config.min_step_length_m:
                 continue  # the planner keeps this foot: no feasibility check, no refusal
+            self._refused_in_step = False
             target, p_to, R_to = self._feasible_target(leg, self.plan[leg])
             if np.linalg.norm(target - self.p_world_stance[leg]) < self.config.min_step_length_m:
+                self._cut_set_if_refused()
                 continue
             unreachable = self._shift_unreachable(leg, p_to, R_to)
             if unreachable:
                 self.stats.skipped_steps += 1
                 self._refuse(leg, f"the base shift for this step puts {unreachable} out of reach: keeping the foot")
+                self._cut_set_if_refused()
                 continue
+            self._cut_set_if_refused()
             duration = shift_duration_s(
                 float(np.linalg.norm(p_to - self.p_des)), _angle_between(self.R_des, R_to), self.crawl
             )
@@ -550,6 +563,14 @@ class StepController:
         self.completed_sets += 1
         self.plan = None
         self.phase = _Phase("idle", t0=t)
+
+    def _cut_set_if_refused(self) -> None:
+        """end_set_on_refusal: drop the legs still queued in this set after a refusal."""
+        if self._refused_in_step and self.config.end_set_on_refusal and self.queue:
+            self.stats.cut_sets += 1
+            self._events.append({"event": "set_cut", "set": self.plan_index,
+                                 "legs_dropped": [LEG_NAMES[i] for i in self.queue]})
+            self.queue = []
 
     def status(self) -> dict:
         """A JSON-able summary for /gait_status."""
