@@ -111,6 +111,14 @@ class ControllerConfig:
     with 0.005) [m]."""
     riser_tolerance_m: float = 0.01
     """A target's sphere bottom this far below the terrain surface is "inside a riser" [m]."""
+    stance_search_relative: bool = True
+    """The stance search presses a foot only relative to the other stance feet (the least-pressed
+    one is at 0). Rocking on two diagonal feet unloads every foot in turn; each got pressed the
+    full stance_search_depth_m, which lifted the base 3 cm above its command with the legs near
+    full extension on steep climbs (train.yaml up12 and updown20 before their falls) [-]."""
+    reanchor_keeps_press: bool = True
+    """Re-anchoring a stance foot that was being pressed moves the base command by the press, so
+    the joint commands do not jump (see StepController._reanchor) [-]."""
     end_set_on_refusal: bool = True
     """A set in which a step is refused (the foot kept, or the step shortened) ends after that
     leg: the planner replans from the feet as they stand. The legs after it were planned for a
@@ -427,16 +435,20 @@ class StepController:
     def _stance_search(self, t: float, contact: np.ndarray) -> None:
         """Press each unloaded stance foot down: d_leg += stance_search_speed * dt while it reads
         no contact (capped at stance_search_depth_m); held while it reads contact. The leg the
-        current shift or swing is for is exempt (it unloads by design)."""
+        current shift or swing is for is exempt (it unloads by design). stance_search_relative:
+        then d_leg -= min over those legs of d, so the least-pressed one is at 0."""
         dt = 0.0 if self._t_last is None else max(t - self._t_last, 0.0)
         self._t_last = t
         active = self.phase.leg if self.phase.name in ("shift", "swing") else -1
         cfg = self.config
-        for leg in range(NUM_LEGS):
-            if leg == active:
-                continue
+        others = [leg for leg in range(NUM_LEGS) if leg != active]
+        for leg in others:
             if not contact[leg]:
                 self.stance_search_m[leg] = min(self.stance_search_m[leg] + cfg.stance_search_speed_m_s * dt, cfg.stance_search_depth_m)
+        if cfg.stance_search_relative:
+            # Only the press of one foot relative to the others moves load between them; a press
+            # common to every stance foot only lifts the base (see the config's docstring).
+            self.stance_search_m[others] -= float(np.min(self.stance_search_m[others]))
 
     def _swing_point(self, t: float) -> np.ndarray:
         ph = self.phase
@@ -515,11 +527,21 @@ class StepController:
 
     def _reanchor(self, p_world_feet: np.ndarray, contact: np.ndarray) -> None:
         """Stance feet := measured positions of the loaded feet; the desired base moves by their
-        mean slip so the stance commands do not jump (a whole-body slide is absorbed exactly)."""
+        mean slip so the stance commands do not jump (a whole-body slide is absorbed exactly).
+
+        Leg i was commanded to c_i = h_i - d_i z (held point h_i, stance-search press d_i) and is
+        held at h'_i = m_i - press z afterwards (m_i measured); its base-frame command is
+        unchanged when p_des moves by h'_i - c_i = m_i - h_i - (press - d_i) z, averaged over the
+        legs. Without the d_i term a 3 cm press dropped out at once: the base fell 3 cm in one
+        tick and hopped, all four feet off the ground (train.yaml up12, updown20 fell on the
+        climb so, tipping backward over the hind feet)."""
         legs = [i for i in range(NUM_LEGS) if contact[i]]
         if not legs:
             return
-        slip = p_world_feet[legs] - (self.p_world_stance[legs] + np.array([0.0, 0.0, self.config.stance_press_m]))
+        held_cmd = self.p_world_stance[legs] - np.outer(self.stance_search_m[legs], [0.0, 0.0, 1.0])
+        slip = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m]) - held_cmd
+        if not self.config.reanchor_keeps_press:
+            slip[:, 2] -= self.stance_search_m[legs]  # the old rule (press dropped at once)
         self.p_des = self.p_des + slip.mean(axis=0)
         self.p_world_stance[legs] = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m])
         self.stance_search_m[legs] = 0.0
