@@ -357,6 +357,60 @@ def test_unloaded_stance_foot_is_pressed_down_until_contact():
     assert ctrl.phase.leg == 2 and ctrl.stance_search_m[2] == 0.0
 
 
+def test_stance_search_presses_relative_to_the_other_stance_feet():
+    """stance_search_relative: every foot unloaded for 0.2 s at 0.05 m/s presses none of them
+    (0.01 m each, minus the least, 0.01 m); LF and RF unloaded for 0.2 s and then all four for
+    0.2 s leave LF and RF at 0.01 m and the hind feet at 0. Without it each foot is at 0.02 m
+    (front) and 0.01 m (hind)."""
+    for relative, want_front, want_hind in ((True, 0.01, 0.0), (False, 0.02, 0.01)):
+        ctrl = StepController(ControllerConfig(stance_search_speed_m_s=0.05, stance_search_relative=relative))
+        q, p, quat = _standing_state()
+        ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+        t = 0.0
+        front_off = np.array([0.0, 0.0, 70.0, 70.0])
+        for forces in [front_off] * 20 + [np.zeros(4)] * 20:
+            t += 0.01
+            ctrl.update(t, q, p, quat, forces)
+        np.testing.assert_allclose(ctrl.stance_search_m, [want_front, want_front, want_hind, want_hind], atol=1e-9)
+    ctrl = StepController(ControllerConfig(stance_search_speed_m_s=0.05))
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    for i in range(20):
+        ctrl.update(0.01 * (i + 1), q, p, quat, np.zeros(4))
+    np.testing.assert_allclose(ctrl.stance_search_m, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("keeps_press", [True, False])
+def test_reanchoring_a_pressed_foot_keeps_the_joint_commands(keeps_press):
+    """All four feet pressed d = 0.01 m (relative search off); the robot, unable to push its feet
+    into the ground, stands d higher with the commanded angles, so the measured feet are at the
+    held points h_i. Re-anchoring (held := measured - press) moves the desired base by
+    h_i - press - (h_i - d) = d - press = +0.005 m and the joint commands do not change; the old
+    rule (reanchor_keeps_press=False) moves it by -press = -0.005 m and every foot command
+    rises d in the base frame (the base drops 1 cm in one tick)."""
+    cfg = ControllerConfig(stance_search_speed_m_s=0.05, stance_search_relative=False, reanchor_keeps_press=keeps_press)
+    ctrl = StepController(cfg)
+    q, p, quat = _standing_state()
+    ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    for i in range(20):
+        ctrl.update(0.01 * (i + 1), q, p, quat, np.zeros(4))
+    np.testing.assert_allclose(ctrl.stance_search_m, 0.01, atol=1e-9)
+    q_pressed, p_des0 = ctrl.q_cmd.copy(), ctrl.p_des.copy()
+    p_up = p_des0 + np.array([0.0, 0.0, 0.01])
+    ctrl.update(0.21, q_pressed, p_up, quat, np.full(4, 70.0))
+    np.testing.assert_allclose(ctrl._p_world_feet, ctrl.p_world_stance, atol=1e-9)  # measured = held
+    ctrl._reanchor(ctrl._p_world_feet, np.ones(4, dtype=bool))
+    q_after, _ = ctrl.update(0.22, q_pressed, p_up, quat, np.full(4, 70.0))
+    dz = ctrl.p_des[2] - p_des0[2]
+    if keeps_press:
+        assert dz == pytest.approx(0.01 - cfg.stance_press_m, abs=1e-9)
+        np.testing.assert_allclose(q_after, q_pressed, atol=1e-9)
+    else:
+        assert dz == pytest.approx(-cfg.stance_press_m, abs=1e-9)
+        feet_before = fk_all(q_pressed, ANYMAL_B)
+        feet_after = fk_all(q_after, ANYMAL_B)
+        np.testing.assert_allclose(feet_after[:, 2] - feet_before[:, 2], 0.01, atol=1e-6)
+
+
 def _run_set(ctrl, q, p, quat, ticks=3000):
     events = []
     for i in range(ticks):
