@@ -119,6 +119,17 @@ class ControllerConfig:
     reanchor_keeps_press: bool = True
     """Re-anchoring a stance foot that was being pressed moves the base command by the press, so
     the joint commands do not jump (see StepController._reanchor) [-]."""
+    settle_contact_wait_s: float = 0.5
+    """After settle_s the next leg waits up to this long for all four feet to read contact. On
+    test.yaml up03 (a jittered start) a hind foot landed hard, the robot bounced onto one foot,
+    and the next leg's shift was planned from (and re-anchored at) that one loaded foot: the
+    others had slipped 8 cm, the base was 0.21 rad off its commanded yaw, and it rolled over
+    during the following shift [s]."""
+    reanchor_yaw: bool = True
+    """Re-anchoring fits the horizontal slip of the loaded feet (two or more) as a rotation about
+    z plus a translation (2-D Kabsch) and moves the desired base and the unloaded feet's held
+    points by it, so a robot that yawed on slipping feet is not twisted back against its feet
+    (see StepController._reanchor) [-]."""
     end_set_on_refusal: bool = True
     """A set in which a step is refused (the foot kept, or the step shortened) ends after that
     leg: the planner replans from the feet as they stand. The legs after it were planned for a
@@ -177,6 +188,7 @@ class ControllerStats:
     timeouts: int = 0
     ignored_contacts: int = 0
     support_waits_expired: int = 0
+    settle_waits_expired: int = 0
     refused_targets: int = 0
     shortened_targets: int = 0
     ik_fallbacks: int = 0
@@ -491,8 +503,14 @@ class StepController:
             elif tau >= timeout:
                 self._touchdown(t, leg, p_world_feet[leg], early=False, timeout=True)
         elif ph.name == "settle":
-            if t - ph.t0 >= ph.duration:
-                self._next_leg(t)
+            waited = t - ph.t0 - ph.duration
+            if waited >= 0.0:
+                # A robot that bounced at touchdown stands on one or two feet for a moment: the
+                # next shift starts only once every foot reads contact again (or after the wait).
+                if bool(np.all(contact)) or waited >= cfg.settle_contact_wait_s:
+                    if not np.all(contact):
+                        self.stats.settle_waits_expired += 1
+                    self._next_leg(t)
         elif ph.name == "idle" and self.plan is not None:
             self._next_leg(t)
 
@@ -539,10 +557,32 @@ class StepController:
         if not legs:
             return
         held_cmd = self.p_world_stance[legs] - np.outer(self.stance_search_m[legs], [0.0, 0.0, 1.0])
-        slip = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m]) - held_cmd
+        new_held = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m])
+        slip = new_held - held_cmd
         if not self.config.reanchor_keeps_press:
             slip[:, 2] -= self.stance_search_m[legs]  # the old rule (press dropped at once)
-        self.p_des = self.p_des + slip.mean(axis=0)
+        if self.config.reanchor_yaw and len(legs) >= 2:
+            # 2-D Kabsch: the yaw theta and translation that best map the commanded feet c_i onto
+            # their new held points h'_i (xy): theta = atan2(sum(a x b), sum(a . b)) with a, b the
+            # centred c_i and h'_i. The base and every held point move rigidly with it.
+            c_xy, h_xy = held_cmd[:, :2], held_cmd[:, :2] + slip[:, :2]
+            a, b = c_xy - c_xy.mean(axis=0), h_xy - h_xy.mean(axis=0)
+            theta = float(np.arctan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.sum(a * b)))
+            cz, sz = np.cos(theta), np.sin(theta)
+            Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+            pivot = np.append(c_xy.mean(axis=0), 0.0)
+            shift = np.append(h_xy.mean(axis=0) - c_xy.mean(axis=0), float(slip[:, 2].mean()))
+
+            def move(p: np.ndarray) -> np.ndarray:
+                return (p - pivot) @ Rz.T + pivot + shift
+
+            self.p_des = move(self.p_des)
+            self.R_des = Rz @ self.R_des
+            others = [i for i in range(NUM_LEGS) if i not in legs]
+            if others:
+                self.p_world_stance[others] = move(self.p_world_stance[others])
+        else:
+            self.p_des = self.p_des + slip.mean(axis=0)
         self.p_world_stance[legs] = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m])
         self.stance_search_m[legs] = 0.0
 
