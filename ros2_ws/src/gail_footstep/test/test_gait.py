@@ -411,6 +411,52 @@ def test_reanchoring_a_pressed_foot_keeps_the_joint_commands(keeps_press):
         np.testing.assert_allclose(feet_after[:, 2] - feet_before[:, 2], 0.01, atol=1e-6)
 
 
+@pytest.mark.parametrize("fit_yaw", [True, False])
+def test_reanchoring_absorbs_a_whole_body_yaw_slip(fit_yaw):
+    """The robot (rigid, the commanded angles) yawed 0.05 rad about its base on slipping feet: the
+    measured feet are the held points rotated by Rz(0.05) about the base. Re-anchoring with
+    reanchor_yaw fits theta = 0.05 (2-D Kabsch), turns the desired base by it and moves it by
+    -press in z, and the joint commands stay as they were; without it the desired yaw stays 0 and
+    the stance legs are commanded to twist the body back (commands change)."""
+    cfg = ControllerConfig(reanchor_yaw=fit_yaw)
+    ctrl = StepController(cfg)
+    q, p, quat = _standing_state()
+    q0, _ = ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    theta = 0.05
+    q_yawed = np.array([0.0, 0.0, np.sin(theta / 2), np.cos(theta / 2)])
+    ctrl.update(0.01, q0, p, q_yawed, np.full(4, 70.0))
+    ctrl._reanchor(ctrl._p_world_feet, np.ones(4, dtype=bool))
+    q1, _ = ctrl.update(0.02, q0, p, q_yawed, np.full(4, 70.0))
+    yaw = float(np.arctan2(ctrl.R_des[1, 0], ctrl.R_des[0, 0]))
+    if fit_yaw:
+        assert yaw == pytest.approx(theta, abs=1e-9)
+        np.testing.assert_allclose(ctrl.p_des, p - np.array([0.0, 0.0, cfg.stance_press_m]), atol=1e-9)
+        np.testing.assert_allclose(q1, q0, atol=1e-9)
+    else:
+        assert yaw == pytest.approx(0.0, abs=1e-12)
+        assert np.max(np.abs(q1 - q0)) > 0.01
+
+
+def test_next_leg_waits_for_every_foot_to_read_contact():
+    """After a touchdown the next leg starts only when all four feet read contact: with RF
+    reading none, the settle phase lasts settle_s + settle_contact_wait_s (0.15 + 0.5 s) and the
+    wait is counted; with all four loaded it lasts settle_s."""
+    for rf_force, want_s, expired in ((0.0, 0.65, 1), (70.0, 0.15, 0)):
+        ctrl = StepController(ControllerConfig(settle_contact_wait_s=0.5))
+        q, p, quat = _standing_state()
+        ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+        ctrl.phase = type(ctrl.phase)("settle", leg=2, t0=0.0, duration=ctrl.config.settle_s)
+        forces = np.array([70.0, rf_force, 70.0, 70.0])
+        t, left = 0.0, None
+        while t < 2.0 and left is None:
+            t += 0.01
+            ctrl.update(t, q, p, quat, forces)
+            if ctrl.phase.name != "settle" or ctrl.phase.t0 > 0.0:  # next phase (or a new settle)
+                left = t
+        assert left == pytest.approx(want_s, abs=0.011)
+        assert ctrl.stats.settle_waits_expired == expired
+
+
 def _run_set(ctrl, q, p, quat, ticks=3000):
     events = []
     for i in range(ticks):
