@@ -1,6 +1,7 @@
 """Several episodes per world: the start-pose jitter and evaluate's --episodes checks."""
 
 import argparse
+import json
 import os
 
 import numpy as np
@@ -57,3 +58,29 @@ def test_episodes_need_inproc_and_a_positive_count():
         evaluate.run(_args(episodes=3, via="fast"))
     with pytest.raises(SystemExit, match=">= 1"):
         evaluate.run(_args(episodes=0))
+
+
+def test_jobs_need_a_positive_count_and_no_ros_graph():
+    with pytest.raises(SystemExit, match="--jobs must be >= 1"):
+        evaluate.run(_args(jobs=0))
+    with pytest.raises(SystemExit, match="--jobs needs --via inproc or fast"):
+        evaluate.run(_args(jobs=2, via="ros"))
+
+
+def test_parallel_episodes_give_the_same_records_in_the_same_order(tmp_path):
+    """evaluate --jobs 2: two spawned processes run the 2 x 2 episodes (8 s of sim each); every
+    record but the wall time equals the serial run's, in the same order."""
+    out = {}
+    for jobs in (1, 2):
+        path = tmp_path / f"jobs{jobs}.json"
+        args = _args(jobs=jobs, episodes=2, max_sim_time=8.0)
+        args.json, args.worlds = str(path), ["up00_r160t277s3", "down10_r110t265s3"]
+        assert evaluate.run(args) == 0
+        with open(path) as f:
+            out[jobs] = json.load(f)
+    strip = [[{k: v for k, v in r.items() if k != "wall_time_s"} for r in out[j]["worlds"]] for j in (1, 2)]
+    assert [(r["name"], r["episode"]) for r in strip[0]] == [
+        ("up00_r160t277s3", 0), ("up00_r160t277s3", 1), ("down10_r110t265s3", 0), ("down10_r110t265s3", 1)]
+    assert strip[0] == strip[1]
+    assert all(r["touchdowns"] > 0 for r in strip[0])  # the episodes walked
+    assert out[1]["summary"] == out[2]["summary"]

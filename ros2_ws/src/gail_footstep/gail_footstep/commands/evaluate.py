@@ -2,7 +2,7 @@
 
     gail-footstep evaluate --suite worlds/test.yaml --policy expert --json OUT [--plots DIR]
                            [--via inproc|ros|fast] [--worlds NAME ...] [--max-sim-time S]
-                           [--real-time-factor R] [--episodes N [--seed S]]
+                           [--real-time-factor R] [--episodes N [--seed S]] [--jobs N]
 
 --via inproc (the default here, for speed) runs the cores in this process
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
@@ -21,6 +21,10 @@ episodes 1..N-1 from start poses jittered by up to 5 cm and 0.05 rad (evaluation
 seeded by --seed): one episode per world is a single draw of a chaotic system. Each record then
 carries "episode" and "start" ([x, y, yaw]); the summary's rates are over all N x worlds
 episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
+
+--jobs N (--via inproc or fast) runs N episodes at once, each in a process of its own (spawned;
+every episode builds its own simulator, so a record does not depend on which process ran it or
+on what ran before it there); the JSON lists the records in the same order as with --jobs 1.
 """
 
 from __future__ import annotations
@@ -49,6 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=1,
                         help="--via inproc: episodes per world (episode 0: the suite's start; others jittered)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="--via inproc or fast: episodes run at once, one process each (records keep their order)")
     parser.add_argument(
         "--no-lockstep", action="store_true",
         help="--via ros: let sim_node free-run instead of waiting for each control tick's command",
@@ -129,6 +135,38 @@ def _inproc_policy_runner(args: argparse.Namespace):
     return lambda world: run_episode_physics(world, policy, config)
 
 
+_WORKER: dict = {}
+
+
+def _worker_init(arg_dict: dict) -> None:
+    """Build this process's episode runner (in the parent for --jobs 1, in each pool worker else)."""
+    from sim_bridge.worlds.spec import load_suite
+
+    args = argparse.Namespace(**arg_dict)
+    suite = load_suite(args.suite)
+    _WORKER.update(args=args, suite=suite, names=list(suite.names),
+                   run=_episode_runner(args, os.path.abspath(args.suite)))
+
+
+def _worker_episode(job: tuple[str, int]) -> tuple[str, dict, list]:
+    """(world name, episode) -> (label, record, touchdown edge distances); writes its plot."""
+    from gail_footstep.evaluation.episodes import episode_world
+
+    args, suite = _WORKER["args"], _WORKER["suite"]
+    name, k = job
+    world = episode_world(suite.world(name), k, _WORKER["names"].index(name), args.seed)
+    rec, mon = _WORKER["run"](world)
+    label = name if args.episodes == 1 else f"{name}_e{k}"
+    if args.episodes > 1:
+        rec = {**rec, "episode": k, "start": [world.start.x, world.start.y, world.start.yaw]}
+    if args.plots:
+        from gail_footstep.evaluation.plots import plot_side_profile
+
+        status = "traversed" if rec["traversed"] else ("fell" if rec["fell"] else "not traversed")
+        plot_side_profile(mon.geometry, mon.touchdowns, os.path.join(args.plots, f"{label}.png"), f"{label}: {status}")
+    return label, rec, [t["edge_distance_m"] for t in mon.touchdowns]
+
+
 def tqdm_write(text: str) -> None:
     from tqdm import tqdm
 
@@ -141,8 +179,6 @@ def run(args: argparse.Namespace) -> int:
     from gail_footstep.evaluation.metrics import summarize
     from sim_bridge.worlds.spec import load_suite
 
-    from gail_footstep.evaluation.episodes import episode_world
-
     suite = load_suite(args.suite)
     names = list(args.worlds) if args.worlds else list(suite.names)
     for n in names:
@@ -152,27 +188,39 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes > 1 and args.via != "inproc":
         raise SystemExit(f"evaluate: --episodes {args.episodes} needs --via inproc (the ROS graph and the fast env "
                          "load each world's start pose from the suite file)")
-    run_episode = _episode_runner(args, os.path.abspath(args.suite))
+    if args.jobs < 1:
+        raise SystemExit(f"evaluate: --jobs must be >= 1, got {args.jobs}")
+    if args.jobs > 1 and args.via == "ros":
+        raise SystemExit("evaluate: --jobs needs --via inproc or fast (each ROS graph episode already runs its nodes "
+                         "as processes, on a domain of its own)")
     records, distances = [], []
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
-    all_names = list(suite.names)
     runs = [(name, k) for name in names for k in range(args.episodes)]
-    for name, k in tqdm(runs, desc="episodes" if args.episodes > 1 else "worlds", unit="episode" if args.episodes > 1 else "world"):
-        world = episode_world(suite.world(name), k, all_names.index(name), args.seed)
-        rec, mon = run_episode(world)
-        label = name if args.episodes == 1 else f"{name}_e{k}"
-        if args.episodes > 1:
-            rec = {**rec, "episode": k, "start": [world.start.x, world.start.y, world.start.yaw]}
-        records.append(rec)
-        distances.extend(t["edge_distance_m"] for t in mon.touchdowns)
-        if args.plots:
-            from gail_footstep.evaluation.plots import plot_side_profile
+    progress = tqdm(total=len(runs), desc="episodes" if args.episodes > 1 else "worlds",
+                    unit="episode" if args.episodes > 1 else "world")
+    if args.jobs == 1:
+        _worker_init(vars(args))
+        results = map(_worker_episode, runs)
+        pool = None
+    else:
+        import multiprocessing
 
-            status = "traversed" if rec["traversed"] else ("fell" if rec["fell"] else "not traversed")
-            plot_side_profile(mon.geometry, mon.touchdowns, os.path.join(args.plots, f"{label}.png"), f"{label}: {status}")
-        tqdm.write(f"[evaluate] {label}: traversed={rec['traversed']} fell={rec['fell']} stalled={rec['stalled']} "
-                   f"touchdowns={rec['touchdowns']} min_edge={rec['min_edge_distance_m']} sim={rec['sim_time_s']} s")
+        # spawn: each worker imports and builds its own runner (no PyBullet client or torch
+        # thread pool is shared with the parent); imap keeps the records in run order.
+        pool = multiprocessing.get_context("spawn").Pool(args.jobs, initializer=_worker_init, initargs=(vars(args),))
+        results = pool.imap(_worker_episode, runs)
+    try:
+        for label, rec, dist in results:
+            records.append(rec)
+            distances.extend(dist)
+            progress.update(1)
+            tqdm.write(f"[evaluate] {label}: traversed={rec['traversed']} fell={rec['fell']} stalled={rec['stalled']} "
+                       f"touchdowns={rec['touchdowns']} min_edge={rec['min_edge_distance_m']} sim={rec['sim_time_s']} s")
+    finally:
+        progress.close()
+        if pool is not None:
+            pool.terminate()
     summary = summarize(records, distances)
     if args.episodes > 1:
         summary = {**summary, "worlds": len(names), "episodes": len(records),
