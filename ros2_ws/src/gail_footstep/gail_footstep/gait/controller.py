@@ -119,12 +119,14 @@ class ControllerConfig:
     reanchor_keeps_press: bool = True
     """Re-anchoring a stance foot that was being pressed moves the base command by the press, so
     the joint commands do not jump (see StepController._reanchor) [-]."""
-    settle_contact_wait_s: float = 0.5
-    """After settle_s the next leg waits up to this long for all four feet to read contact. On
-    test.yaml up03 (a jittered start) a hind foot landed hard, the robot bounced onto one foot,
-    and the next leg's shift was planned from (and re-anchored at) that one loaded foot: the
-    others had slipped 8 cm, the base was 0.21 rad off its commanded yaw, and it rolled over
-    during the following shift [s]."""
+    settle_contact_wait_s: float = 0.0
+    """After settle_s the next leg waits up to this long for all four feet to read contact (0:
+    it does not wait). On test.yaml up03 (a jittered start) a hind foot landed hard, the robot
+    bounced onto one foot, and the next leg's shift was planned from (and re-anchored at) that one
+    loaded foot: the others had slipped 8 cm, the base was 0.21 rad off its commanded yaw, and it
+    rolled over during the following shift. Off by default: with 0.5 s (and reanchor_yaw) the
+    expert failed 5 of the first 15 episodes of the steep worlds (rise >= 0.165 m, 3 episodes
+    each) against 2 of those 15 without both [s]."""
     reanchor_yaw: bool = True
     """Re-anchoring fits the horizontal slip of the loaded feet (two or more) as a rotation about
     z plus a translation (2-D Kabsch) and moves the desired base and the unloaded feet's held
