@@ -125,8 +125,8 @@ class ControllerConfig:
     bounced onto one foot, and the next leg's shift was planned from (and re-anchored at) that one
     loaded foot: the others had slipped 8 cm, the base was 0.21 rad off its commanded yaw, and it
     rolled over during the following shift. Off by default: with 0.5 s (and reanchor_yaw) the
-    expert failed 5 of the first 15 episodes of the steep worlds (rise >= 0.165 m, 3 episodes
-    each) against 2 of those 15 without both [s]."""
+    expert failed 3 of 8 episodes on test.yaml's steep worlds (down01, updown02, up03; --episodes
+    3) where it failed 1 of the same 8 without both [s]."""
     reanchor_yaw: bool = True
     """Re-anchoring fits the horizontal slip of the loaded feet (two or more) as a rotation about
     z plus a translation (2-D Kabsch) and moves the desired base and the unloaded feet's held
