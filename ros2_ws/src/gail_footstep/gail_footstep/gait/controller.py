@@ -127,11 +127,14 @@ class ControllerConfig:
     rolled over during the following shift. Off by default: with 0.5 s (and reanchor_yaw) the
     expert failed 3 of 8 episodes on test.yaml's steep worlds (down01, updown02, up03; --episodes
     3) where it failed 1 of the same 8 without both [s]."""
-    reanchor_yaw: bool = True
+    reanchor_yaw: bool = False
     """Re-anchoring fits the horizontal slip of the loaded feet (two or more) as a rotation about
     z plus a translation (2-D Kabsch) and moves the desired base and the unloaded feet's held
     points by it, so a robot that yawed on slipping feet is not twisted back against its feet
-    (see StepController._reanchor) [-]."""
+    (see StepController._reanchor). Off by default, not shown to help: on test.yaml's steep
+    worlds (down01, updown02, up03, updown11; --episodes 3) the expert traversed 10 of 12
+    episodes with it and without it. In the up03 fall it was aimed at, the re-anchor right after
+    the bounce saw one loaded foot, too few for the fit [-]."""
     end_set_on_refusal: bool = True
     """A set in which a step is refused (the foot kept, or the step shortened) ends after that
     leg: the planner replans from the feet as they stand. The legs after it were planned for a
