@@ -27,17 +27,21 @@ directly. The foothold rule, per set of steps:
    its side's front foot).
 5. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
-Known limits (physics, evaluate --via inproc --max-sim-time 400, measured 2026-12-12 with
-pair_split_cost_m and the controller's stance search, commit 1aeb957): test.yaml 11/12 traversed
-(updown02_r187t286s8 falls on the climb); train.yaml 32/36: up09_r192t289s5 falls on the climb,
-updown11_r198t269s7, updown23_r186t272s8 and updown35_r175t259s5 stall. All on rises >= 0.175 m.
-The outcome of these steep worlds is sensitive to the last bits of the base-pose arithmetic: the
-crawl code before its scalar rewrite (identical to ~1e-13) passed and failed other worlds, with
-the same totals. The stalls analysed are dead ends of the leg-by-leg crawl: one side a tread
-ahead of the other, or a hind foot held before a riser, the base pulled by the support triangle
-of the lagging leg until a shank of another stance leg is in a riser or a foot is out of reach
-at every candidate's pre-swing pose; the controller also refuses a step the planner's replay
-passed (measured feet differ from planned ones by a few mm; train up12 in one run).
+Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0, measured
+2026-12-17 at commit 4906cfd with the controller's end_set_on_refusal and relative stance search):
+test.yaml 34 of 36 episodes traversed (updown02_r187t286s8 and up03_r200t304s7 each fell once);
+train.yaml 100 of 108 (5 falls, 3 stalls; updown11_r198t269s7 1 of 3). Every failure is on a rise
+>= 0.166 m. The outcome of these steep worlds is sensitive to the last bits of the base-pose
+arithmetic (a rewrite identical to ~1e-13 passed and failed other worlds, with the same totals),
+so one episode per world is a draw. The stalls analysed are dead ends of the leg-by-leg crawl:
+one side a tread ahead of the other, or a hind foot held before a riser (or shortened by the
+controller), the base pulled by the support triangle of the lagging leg until a shank of another
+stance leg is in a riser or a foot is out of reach at every candidate's pre-swing pose. The
+replay does not check the controller's own shift-reach test along the shift from the current
+desired pose, so the controller still refuses steps the replay passed (it then ends the set and
+the planner replans from the feet as they stand). The falls analysed are physical events the
+replay cannot see: rocking on two diagonal feet, a bounce after a hard touchdown, a front foot
+sliding off its tread at the top of a descent.
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
