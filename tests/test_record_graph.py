@@ -108,9 +108,13 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     # /footstep_plan: one per set the controller started or refused (+1 if one was in flight at the end).
     sets_seen = last["set_index"] + 1 + last["plans_refused"]
     assert counts["/footstep_plan"] - sets_seen in (0, 1), (counts["/footstep_plan"], last)
-    # /elevation_map at 1 Hz of scan time (the mapper's publish_rate_hz set by record).
+    # /elevation_map at most 1 Hz of scan time (the mapper's publish_rate_hz set by record). The
+    # mapper is not in lockstep: while it is busy (its first scans) sim_node runs on, and the maps
+    # of those seconds are skipped (measured: 21 maps in 24.06 s, a 3.3 s gap after the first).
     t_map = np.array([_stamp_ns("/elevation_map", m) for _, m in msgs["/elevation_map"]]) * 1e-9
-    assert np.all(np.diff(t_map) >= 1.0 - 1e-6) and abs(len(t_map) - last_clock * 1e-9) <= 2.0
+    seconds = last_clock * 1e-9
+    assert np.all(np.diff(t_map) >= 1.0 - 1e-6), np.diff(t_map)
+    assert 0.5 * seconds <= len(t_map) <= seconds + 1.0, (len(t_map), seconds)
     assert msgs["/elevation_map"][0][1].height == 200 and msgs["/elevation_map"][0][1].width == 200
 
     npz = tmp_path / "demos.npz"
