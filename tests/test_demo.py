@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 
 import imageio.v2 as imageio
@@ -32,6 +33,11 @@ def test_demo_writes_bag_json_plots_and_video(tmp_path):
     assert (out / "bag" / "metadata.yaml").exists()
     for png in ("footsteps.png", "elevation_map.png"):
         assert (out / png).stat().st_size > 5000
+    # 12 s at one frame per 2 s of sim time: at least 5 renders. The GIF writer (Pillow) merges
+    # identical consecutive frames (the robot standing still between two renders), so the file
+    # may hold fewer: at least two different ones.
+    rendered = re.search(r"climb\.gif \((\d+) frames\)", res.stdout)
+    assert rendered and int(rendered.group(1)) >= 5, res.stdout[-2000:]
     frames = imageio.mimread(out / "climb.gif")
-    assert len(frames) >= 5
+    assert 2 <= len(frames) <= int(rendered.group(1))
     assert "[demo] wrote" in res.stdout
