@@ -22,7 +22,8 @@ One set of steps (`set_plan`) moves the four legs one at a time in the crawl ord
            the spline is abandoned where the foot is); earlier contacts (a scuff on a riser) are
            counted and ignored. Time-out: duration + search time + swing_timeout_margin_s; the step
            then ends where the foot is ("timeout" in the touchdown event).
-3. SETTLE  settle_s with all four feet in stance before the next leg.
+3. SETTLE  settle_s with all four feet in stance before the next leg (optionally longer, up to
+           settle_contact_wait_s, until all four read contact).
 
 Stance legs hold their feet at their world positions (recorded at touchdown) under the *desired*
 base pose: q = IK(T_des^-1 p_world_foot). A stance foot that reads no contact (other than the leg the
@@ -570,7 +571,7 @@ class StepController:
             # 2-D Kabsch: the yaw theta and translation that best map the commanded feet c_i onto
             # their new held points h'_i (xy): theta = atan2(sum(a x b), sum(a . b)) with a, b the
             # centred c_i and h'_i. The base and every held point move rigidly with it.
-            c_xy, h_xy = held_cmd[:, :2], held_cmd[:, :2] + slip[:, :2]
+            c_xy, h_xy = held_cmd[:, :2], new_held[:, :2]
             a, b = c_xy - c_xy.mean(axis=0), h_xy - h_xy.mean(axis=0)
             theta = float(np.arctan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.sum(a * b)))
             cz, sz = np.cos(theta), np.sin(theta)
