@@ -191,8 +191,8 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise SystemExit(f"evaluate: --jobs must be >= 1, got {args.jobs}")
     if args.jobs > 1 and args.via == "ros":
-        raise SystemExit("evaluate: --jobs needs --via inproc or fast (each ROS graph episode already runs its nodes "
-                         "as processes, on a domain of its own)")
+        raise SystemExit("evaluate: --jobs needs --via inproc or fast (the ROS graphs of one evaluate share its "
+                         "ROS_DOMAIN_ID: graphs run at once would hear each other)")
     records, distances = [], []
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
