@@ -225,3 +225,38 @@ def test_plan_reuses_an_all_keep_answer_for_the_same_feet():
     np.testing.assert_allclose(out, feet)
     planner.plan(feet + 0.01, base, 0.0)
     assert len(calls) == 2
+
+
+def test_stuck_escalation_breaks_the_descent_dead_end():
+    """train.yaml down07_r188t316s8 episode 2, the feet measured in physics 110 s in (front pair on
+    a tread, hind pair one tread up and min_same_side_gap_m behind them; every plan moved a foot
+    by 1-3 cm and the robot stalled): the default rules give the same stuck plan (the feet's
+    centroid moves < min_progress_m) call after call. After stuck_escalate_calls = 3 such calls
+    the relaxed rules (no pair split cost, ...) send RF one tread (0.188 m) down and the stuck
+    count restarts; with stuck_escalate_calls = 0 the fifth call is still the stuck plan."""
+    g = TerrainGeometry.from_spec(load_suite(os.path.join(ROOT, "worlds", "train.yaml")).world("down07_r188t316s8"))
+    feet = np.array([[2.903, 0.27, -0.721], [2.818, -0.225, -0.72], [2.644, 0.253, -0.524], [2.598, -0.232, -0.533]])
+    base = np.array([2.714, 0.057, -0.237])
+    planner = ExpertPlanner(g)
+    assert planner.config.stuck_escalate_calls == 3
+    for k in range(3):
+        t = planner.plan(feet, base, 0.042)
+        assert np.mean(t[:, 0] - feet[:, 0]) < planner.config.min_progress_m
+        assert planner.stuck_calls == k + 1 and planner.relaxed_plans == 0
+    t = planner.plan(feet, base, 0.042)
+    assert planner.relaxed_plans == 1 and planner.stuck_calls == 0
+    assert t[1, 2] == pytest.approx(feet[1, 2] - 0.188, abs=0.01)  # RF one tread down
+    assert t[1, 0] - feet[1, 0] > 0.3
+    never = ExpertPlanner(g, ExpertConfig(stuck_escalate_calls=0))
+    for _ in range(5):
+        t = never.plan(feet, base, 0.042)
+    assert never.relaxed_plans == 0 and np.all(np.abs(t[:, 2] - feet[:, 2]) < 0.02)
+    planner.reset()
+    assert planner.stuck_calls == 0
+
+
+def test_stuck_relaxed_names_config_fields():
+    with pytest.raises(ValueError, match="stuck_relaxed"):
+        ExpertConfig(stuck_relaxed=(("no_such_field", 1.0),))
+    with pytest.raises(ValueError, match="stuck_escalate_calls"):
+        ExpertConfig(stuck_escalate_calls=-1)

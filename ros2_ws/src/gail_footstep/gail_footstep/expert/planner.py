@@ -48,7 +48,7 @@ Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -138,6 +138,22 @@ class ExpertConfig:
     (by the slope from the feet's centroid to there) [m]."""
     goal_into_final_flat_m: float = 0.7
     """The expert stops when the base is this far into the final flat (traversed needs 0.5) [m]."""
+    reach_margin_down_m: float = 0.02
+    """The replay needs every foot reachable this much below its point (the controller's stance
+    search presses a foot down, and it searches below a target for the touchdown) [m]."""
+    reach_margin_out_m: float = 0.015
+    """... and this much farther from the base in x (the pose is re-fitted to measured feet) [m]."""
+    stuck_escalate_calls: int = 3
+    """After this many consecutive stuck plans (min_progress_m, after the hind-lead retry) the
+    next plans use stuck_relaxed (the crawl's dead ends, see ExpertPlanner.plan); 0 never [-]."""
+    stuck_relaxed: tuple = (
+        ("pair_split_cost_m", 0.0),
+        ("reach_margin_down_m", 0.005),
+        ("reach_margin_out_m", 0.0),
+        ("min_shank_clearance_m", 0.015),
+        ("max_span_slack_m", 0.08),
+    )
+    """(field, value) pairs of this config replaced while the planner is stuck [-]."""
 
     def __post_init__(self) -> None:
         for name in ("stride_m", "steep_stride_m", "max_foot_step_m"):
@@ -155,6 +171,12 @@ class ExpertConfig:
         for name in ("set_branching", "max_set_replays"):
             if not getattr(self, name) >= 1:
                 raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if not self.stuck_escalate_calls >= 0:
+            raise ValueError(f"stuck_escalate_calls: must be >= 0, got {self.stuck_escalate_calls}")
+        names = {f.name for f in fields(self)}
+        for item in self.stuck_relaxed:
+            if len(item) != 2 or item[0] not in names or item[0].startswith("stuck_"):
+                raise ValueError(f"stuck_relaxed: {item!r} is not a (field, value) pair of ExpertConfig")
         if not self.max_candidates >= 1:
             raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
         for name in ("lateral_gain", "yaw_gain"):
@@ -221,6 +243,14 @@ class ExpertPlanner:
         front_reach = float(np.max(self.p_base_nominal[:, 0])) + config.edge_margin_m + 0.05
         self.goal_x = min(ff.x_start + config.goal_into_final_flat_m, geometry.x_end - front_reach)
         self._kept: np.ndarray | None = None  # the feet of the last call that kept every foot
+        self._relaxed = replace(config, **dict(config.stuck_relaxed))
+        self.stuck_calls = 0  # consecutive stuck plans
+        self.relaxed_plans = 0  # plans made with the relaxed config (a statistic)
+
+    def reset(self) -> None:
+        """Forget the state of the last episode (the kept feet, the stuck count)."""
+        self._kept = None
+        self.stuck_calls = 0
 
     def done(self, p_world_base: np.ndarray) -> bool:
         return float(p_world_base[0]) >= self.goal_x
@@ -243,10 +273,24 @@ class ExpertPlanner:
             return None
         # The same feet (within 5 mm) as at a call that kept every foot: the same answer, without
         # the search (the controller asks again every settle_s while the robot stands).
-        if self._kept is not None and np.allclose(feet, self._kept, atol=0.005):
+        relaxed = cfg.stuck_escalate_calls > 0 and self.stuck_calls >= cfg.stuck_escalate_calls
+        if not relaxed and self._kept is not None and np.allclose(feet, self._kept, atol=0.005):
+            self.stuck_calls += 1
             return self._kept.copy()
-        targets = self._plan(feet, yaw_rad)
-        self._kept = feet.copy() if np.allclose(targets, feet) else None
+        if relaxed:
+            # A dead end of the crawl (every plan for stuck_escalate_calls calls moved the feet's
+            # centroid less than min_progress_m; e.g. the front pair at the top edge of a descent
+            # whose lower tread it could reach only one foot at a time, and the hind pair held
+            # min_same_side_gap_m behind them): plan with the relaxed rules until a set progresses.
+            self.relaxed_plans += 1
+            self.config = self._relaxed
+        try:
+            targets = self._plan(feet, yaw_rad)
+        finally:
+            self.config = cfg
+        stuck = float(np.mean(targets[:, 0] - feet[:, 0])) < cfg.min_progress_m
+        self.stuck_calls = self.stuck_calls + 1 if stuck else 0
+        self._kept = feet.copy() if np.allclose(targets, feet) and not relaxed else None
         return targets
 
     def _plan(self, feet: np.ndarray, yaw_rad: float) -> np.ndarray:
@@ -434,8 +478,11 @@ class ExpertPlanner:
         if c < (self.config.min_shank_clearance_m if strict else 0.0):
             return False
         # Reach margin: the controller re-fits the pose to measured feet and searches below the
-        # target for the touchdown; the target must stay reachable 3 cm lower and 2 cm farther out.
-        for dp in ((0.0, 0.0, -0.02), (0.015 * np.sign(p_foot[0] - p_base[0]), 0.0, 0.0)):
+        # target for the touchdown; the target must stay reachable reach_margin_down_m lower and
+        # reach_margin_out_m farther out.
+        cfg = self.config
+        out = cfg.reach_margin_out_m * np.sign(p_foot[0] - p_base[0])
+        for dp in ((0.0, 0.0, -cfg.reach_margin_down_m), (out, 0.0, 0.0)):
             if not ik_leg(R_base.T @ (p_foot + np.array(dp) - p_base), leg, self.model).ok:
                 return False
         return True

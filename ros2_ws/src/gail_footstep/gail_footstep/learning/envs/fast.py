@@ -172,6 +172,7 @@ class FastFootstepEnv(FootstepEnv):
         name = (options or {}).get("world") or names[int(self.np_random.integers(len(names)))]
         self.world_name = name
         self.geometry, self.planner = self._world(name)
+        self.planner.reset()  # cached per world: no stuck count from the last episode
         self.scanner = LaserScanner(self.laser_config, self.geometry, seed=int(self.np_random.integers(2**31)))
         self.map = ElevationMap(self.map_config)
         sp = self.geometry.start_pose
