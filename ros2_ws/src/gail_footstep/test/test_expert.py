@@ -255,8 +255,13 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
     assert planner.stuck_calls == 0
 
 
-def test_stuck_relaxed_names_config_fields():
-    with pytest.raises(ValueError, match="stuck_relaxed"):
-        ExpertConfig(stuck_relaxed=(("no_such_field", 1.0),))
+def test_stuck_config_is_the_config_with_the_stuck_values():
+    cfg = ExpertConfig(stuck_max_span_slack_m=0.09)
+    r = cfg.relaxed()
+    assert (r.pair_split_cost_m, r.reach_margin_down_m, r.reach_margin_out_m, r.min_shank_clearance_m, r.max_span_slack_m) == (
+        0.0, 0.005, 0.0, 0.015, 0.09)
+    assert r.stride_m == cfg.stride_m and cfg.max_span_slack_m == 0.03
     with pytest.raises(ValueError, match="stuck_escalate_calls"):
         ExpertConfig(stuck_escalate_calls=-1)
+    with pytest.raises(ValueError, match="stuck_reach_margin_down_m"):
+        ExpertConfig(stuck_reach_margin_down_m=-0.01)

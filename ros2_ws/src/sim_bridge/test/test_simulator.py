@@ -51,6 +51,10 @@ def test_config_validation_names_the_field():
         SimConfig(scan_rate_hz=30.0)  # 400 Hz / 30 Hz is not a whole number of steps
     with pytest.raises(ValueError, match="position_gain"):
         SimConfig(position_gain=1.5)
+    with pytest.raises(ValueError, match="foot_contact_damping_n_s_m"):
+        SimConfig(foot_contact_stiffness_n_m=2e4, foot_contact_damping_n_s_m=0.0)
+    with pytest.raises(ValueError, match="foot_contact_stiffness_n_m"):
+        SimConfig(foot_contact_stiffness_n_m=-1.0)
 
 
 def test_schedule_chunks_hand_computed():
@@ -102,6 +106,24 @@ def test_contact_forces_carry_the_body_weight(sim):
     assert f.shape == (4,)
     assert f.sum() == pytest.approx(WEIGHT_N, rel=0.01)
     assert np.all(f > 0.15 * WEIGHT_N)  # each foot carries about a quarter
+
+
+@pytest.mark.parametrize("stiffness", [0.0, 20000.0, 10000.0])
+def test_soft_feet_sink_by_their_load_over_the_stiffness(world, stiffness):
+    """Standing on flat ground, each foot sphere sinks by its normal force / stiffness: with the
+    default 20 kN/m and a quarter of the weight (ANYmal-B-like, m g / 4 ~ 74 N) ~3.7 mm, with
+    10 kN/m twice that; Bullet's rigid contact (0) ~0 (its penetration slop, < 1 mm)."""
+    sim = Simulator(world, SimConfig(laser_enabled=False, foot_contact_stiffness_n_m=stiffness, foot_contact_damping_n_s_m=1000.0))
+    try:
+        sim.step(800)
+        f = sim.foot_contact_forces()
+        feet = sim.foot_positions_world()
+        sink = sim.geometry.height_at(feet[:, 0], feet[:, 1]) + ANYMAL_B.foot_radius_m - feet[:, 2]
+        assert f.sum() == pytest.approx(WEIGHT_N, rel=0.01)
+        expected = f / stiffness if stiffness > 0 else np.zeros(4)
+        np.testing.assert_allclose(sink, expected, atol=0.0008)
+    finally:
+        sim.close()
 
 
 def test_lifted_foot_has_zero_force(sim):

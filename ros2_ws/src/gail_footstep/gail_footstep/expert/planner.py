@@ -25,7 +25,12 @@ directly. The foothold rule, per set of steps:
 4. Stuck (a set that moves the feet's centroid less than min_progress_m): replanned with the hind
    pair leading, a stride ahead of where it stands (a hind foot stays min_same_side_gap_m behind
    its side's front foot).
-5. Done (None) once the base is goal_into_final_flat_m into the final flat.
+5. Still stuck for stuck_escalate_calls plans in a row (a dead end of the crawl: the front pair at
+   the top edge of a lower tread it may reach only one foot at a time, the hind pair held
+   min_same_side_gap_m behind it, every plan moving a foot by 1-3 cm): the next plans use the
+   relaxed rules of the config's stuck_* fields (smaller reach margins and shank clearance, more
+   span slack; before a drop no pair split cost) until a set progresses again.
+6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
 Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0, measured
 2026-12-17 at commit 4906cfd with the controller's end_set_on_refusal and relative stance search):
@@ -48,7 +53,7 @@ Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -56,6 +61,10 @@ from gail_footstep.gait.clearance import shank_clearance_m
 from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds, pre_swing_base_pose
 from sim_bridge.robot.kinematics import ik_leg, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
+
+
+STUCK_RELAXED = ("pair_split_cost_m", "reach_margin_down_m", "reach_margin_out_m", "min_shank_clearance_m", "max_span_slack_m")
+"""The fields that ExpertConfig.stuck_<field> replaces while the planner is stuck."""
 
 
 @dataclass(frozen=True)
@@ -145,15 +154,23 @@ class ExpertConfig:
     """... and this much farther from the base in x (the pose is re-fitted to measured feet) [m]."""
     stuck_escalate_calls: int = 3
     """After this many consecutive stuck plans (min_progress_m, after the hind-lead retry) the
-    next plans use stuck_relaxed (the crawl's dead ends, see ExpertPlanner.plan); 0 never [-]."""
-    stuck_relaxed: tuple = (
-        ("pair_split_cost_m", 0.0),
-        ("reach_margin_down_m", 0.005),
-        ("reach_margin_out_m", 0.0),
-        ("min_shank_clearance_m", 0.015),
-        ("max_span_slack_m", 0.08),
-    )
-    """(field, value) pairs of this config replaced while the planner is stuck [-]."""
+    next plans use the stuck_* values below in place of their fields (the crawl's dead ends, see
+    ExpertPlanner.plan) until a set progresses; 0 never [-]."""
+    stuck_pair_split_cost_m: float = 0.0
+    """pair_split_cost_m while stuck before a drop (descent_lookahead_m): a front foot may go a
+    tread down before its partner; on a climb pair_split_cost_m stays [m]."""
+    stuck_reach_margin_down_m: float = 0.005
+    """reach_margin_down_m while stuck [m]."""
+    stuck_reach_margin_out_m: float = 0.0
+    """reach_margin_out_m while stuck [m]."""
+    stuck_min_shank_clearance_m: float = 0.015
+    """min_shank_clearance_m while stuck [m]."""
+    stuck_max_span_slack_m: float = 0.08
+    """max_span_slack_m while stuck [m]."""
+
+    def relaxed(self) -> "ExpertConfig":
+        """This config with the stuck_* values in place of their fields."""
+        return replace(self, **{name: getattr(self, "stuck_" + name) for name in STUCK_RELAXED})
 
     def __post_init__(self) -> None:
         for name in ("stride_m", "steep_stride_m", "max_foot_step_m"):
@@ -173,10 +190,9 @@ class ExpertConfig:
                 raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
         if not self.stuck_escalate_calls >= 0:
             raise ValueError(f"stuck_escalate_calls: must be >= 0, got {self.stuck_escalate_calls}")
-        names = {f.name for f in fields(self)}
-        for item in self.stuck_relaxed:
-            if len(item) != 2 or item[0] not in names or item[0].startswith("stuck_"):
-                raise ValueError(f"stuck_relaxed: {item!r} is not a (field, value) pair of ExpertConfig")
+        for name in ("stuck_reach_margin_down_m", "stuck_reach_margin_out_m", "reach_margin_down_m", "reach_margin_out_m"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not self.max_candidates >= 1:
             raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
         for name in ("lateral_gain", "yaw_gain"):
@@ -243,7 +259,8 @@ class ExpertPlanner:
         front_reach = float(np.max(self.p_base_nominal[:, 0])) + config.edge_margin_m + 0.05
         self.goal_x = min(ff.x_start + config.goal_into_final_flat_m, geometry.x_end - front_reach)
         self._kept: np.ndarray | None = None  # the feet of the last call that kept every foot
-        self._relaxed = replace(config, **dict(config.stuck_relaxed))
+        self._relaxed = config.relaxed()
+        self._relaxed_climb = replace(self._relaxed, pair_split_cost_m=config.pair_split_cost_m)
         self.stuck_calls = 0  # consecutive stuck plans
         self.relaxed_plans = 0  # plans made with the relaxed config (a statistic)
 
@@ -283,9 +300,8 @@ class ExpertPlanner:
             # whose lower tread it could reach only one foot at a time, and the hind pair held
             # min_same_side_gap_m behind them): plan with the relaxed rules until a set progresses.
             self.relaxed_plans += 1
-            self.config = self._relaxed
         try:
-            targets = self._plan(feet, yaw_rad)
+            targets = self._plan(feet, yaw_rad, relaxed)
         finally:
             self.config = cfg
         stuck = float(np.mean(targets[:, 0] - feet[:, 0])) < cfg.min_progress_m
@@ -293,7 +309,7 @@ class ExpertPlanner:
         self._kept = feet.copy() if np.allclose(targets, feet) and not relaxed else None
         return targets
 
-    def _plan(self, feet: np.ndarray, yaw_rad: float) -> np.ndarray:
+    def _plan(self, feet: np.ndarray, yaw_rad: float, relaxed: bool = False) -> np.ndarray:
         cfg = self.config
         # 1. next base reference (steer toward y = 0, yaw = 0).
         # Lateral reference: the feet's centroid (the base sways toward each support triangle).
@@ -311,8 +327,14 @@ class ExpertPlanner:
         # where a front foot on the first tread is either out of reach or rests its shank on the
         # edge behind it).
         x_far = x_ref + half + cfg.stride_m + cfg.descent_lookahead_m
-        if self._drop(x_ref, x_far) > 0.0:
+        descent = self._drop(x_ref, x_far) > 0.0
+        if descent:
             slope = max(slope, self._slope(x_ref, x_far))
+        if relaxed:
+            # The split cost is waived only before a drop: a front foot a tread down ahead of its
+            # partner is how the dead end at the top of a lower tread opens (train.yaml down07);
+            # on a climb the foot a tread up alone was not followed by its partner (test.yaml up03).
+            self.config = self._relaxed if descent else self._relaxed_climb
         stride = cfg.steep_stride_m if slope > 0.3 else cfg.stride_m
         x_next = min(x_ref + stride, self.goal_x + 0.5 * stride)
         y_next = y_ref + dy

@@ -64,6 +64,12 @@ class SimConfig:
     """Lateral friction coefficient of the feet [-]. Bullet multiplies the two bodies'
     coefficients; the terrain's is worlds.builder.TERRAIN_LATERAL_FRICTION (1.0), so with it this
     is the effective foot-terrain coefficient."""
+    foot_contact_stiffness_n_m: float = 20000.0
+    """Normal stiffness of the feet's contacts [N/m] (a soft rubber foot, Bullet's spring-damper
+    contact; ~4 mm under a quarter of the robot's weight); 0 = Bullet's default rigid contact
+    (ERP/CFM)."""
+    foot_contact_damping_n_s_m: float = 1000.0
+    """Normal damping of the feet's contacts [N s/m]; used with foot_contact_stiffness_n_m > 0."""
     settle_time_s: float = 0.5
     """Sim time [s] that reset() lets the robot settle in the nominal stance before time 0."""
     laser_enabled: bool = True
@@ -88,6 +94,13 @@ class SimConfig:
             raise ValueError(f"velocity_gain: must be in [0, 10], got {self.velocity_gain}")
         if not (0.0 < self.foot_friction <= 10.0):
             raise ValueError(f"foot_friction: must be in (0, 10], got {self.foot_friction}")
+        if not (self.foot_contact_stiffness_n_m >= 0.0 and self.foot_contact_damping_n_s_m >= 0.0):
+            raise ValueError(
+                "foot_contact_stiffness_n_m, foot_contact_damping_n_s_m: must be >= 0, got "
+                f"{self.foot_contact_stiffness_n_m}, {self.foot_contact_damping_n_s_m}"
+            )
+        if self.foot_contact_stiffness_n_m > 0.0 and not self.foot_contact_damping_n_s_m > 0.0:
+            raise ValueError("foot_contact_damping_n_s_m: must be > 0 with a foot_contact_stiffness_n_m")
         if not (0.0 <= self.settle_time_s <= 10.0):
             raise ValueError(f"settle_time_s: must be in [0, 10] s, got {self.settle_time_s}")
         if not (0.0 <= self.laser_noise_sigma_m <= 1.0):
@@ -176,6 +189,11 @@ class Simulator:
             pb.changeDynamics(
                 rid, link, lateralFriction=cfg.foot_friction, frictionAnchor=1, physicsClientId=cid
             )
+            if cfg.foot_contact_stiffness_n_m > 0.0:
+                pb.changeDynamics(
+                    rid, link, contactStiffness=cfg.foot_contact_stiffness_n_m,
+                    contactDamping=cfg.foot_contact_damping_n_s_m, physicsClientId=cid,
+                )
         for j, q in zip(self._joint_idx, self._q_nominal):
             pb.resetJointState(rid, j, float(q), 0.0, physicsClientId=cid)
         self._targets = self._q_nominal.copy()
