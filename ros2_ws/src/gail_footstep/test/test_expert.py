@@ -207,13 +207,14 @@ def test_fallback_takes_a_failing_foothold_only_above_the_clearance_floor():
 
 def test_plan_reuses_an_all_keep_answer_for_the_same_feet():
     """After a plan that kept every foot, feet within 5 mm get that answer without a new search;
-    feet 1 cm away are planned again."""
+    feet 1 cm away are planned again. Each all-keep answer is a stuck plan: the fourth in a row
+    (stuck_escalate_calls = 3) is searched again, with the relaxed rules."""
     g = TerrainGeometry.from_spec(_world())
     planner = ExpertPlanner(g)
     calls = []
 
-    def fake_plan(feet, yaw):
-        calls.append(feet.copy())
+    def fake_plan(feet, yaw, relaxed=False):
+        calls.append(relaxed)
         return feet.copy()
 
     planner._plan = fake_plan
@@ -224,7 +225,9 @@ def test_plan_reuses_an_all_keep_answer_for_the_same_feet():
     assert len(calls) == 1
     np.testing.assert_allclose(out, feet)
     planner.plan(feet + 0.01, base, 0.0)
-    assert len(calls) == 2
+    assert calls == [False, False] and planner.stuck_calls == 3
+    planner.plan(feet + 0.01, base, 0.0)
+    assert calls == [False, False, True] and planner.relaxed_plans == 1
 
 
 def test_stuck_escalation_breaks_the_descent_dead_end():
