@@ -151,7 +151,8 @@ class ExpertConfig:
     """The replay needs every foot reachable this much below its point (the controller's stance
     search presses a foot down, and it searches below a target for the touchdown) [m]."""
     reach_margin_out_m: float = 0.015
-    """... and this much farther from the base in x (the pose is re-fitted to measured feet) [m]."""
+    """The replay needs every foot reachable this much farther from the base in x (the controller
+    re-fits the base pose to the measured feet) [m]."""
     stuck_escalate_calls: int = 3
     """After this many consecutive stuck plans (min_progress_m, after the hind-lead retry) the
     next plans use the stuck_* values below in place of their fields (the crawl's dead ends, see
