@@ -33,20 +33,19 @@ directly. The foothold rule, per set of steps:
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
 Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0, measured
-2026-12-17 at commit 4906cfd with the controller's end_set_on_refusal and relative stance search):
-test.yaml 34 of 36 episodes traversed (updown02_r187t286s8 and up03_r200t304s7 each fell once);
-train.yaml 100 of 108 (5 falls, 3 stalls; updown11_r198t269s7 1 of 3). Every failure is on a rise
->= 0.166 m. The outcome of these steep worlds is sensitive to the last bits of the base-pose
-arithmetic (a rewrite identical to ~1e-13 passed and failed other worlds, with the same totals),
-so one episode per world is a draw. The stalls analysed are dead ends of the leg-by-leg crawl:
-one side a tread ahead of the other, or a hind foot held before a riser (or shortened by the
-controller), the base pulled by the support triangle of the lagging leg until a shank of another
-stance leg is in a riser or a foot is out of reach at every candidate's pre-swing pose. The
-replay does not check the controller's own shift-reach test along the shift from the current
-desired pose, so the controller still refuses steps the replay passed (it then ends the set and
-the planner replans from the feet as they stand). The falls analysed are physical events the
-replay cannot see: rocking on two diagonal feet, a bounce after a hard touchdown, a front foot
-sliding off its tread at the top of a descent.
+2026-12-17 at commit d4682bf, soft feet and the stuck relaxation): test.yaml 33 of 36 episodes
+traversed (3 stalls: updown02_r187t286s8 once, up03_r200t304s7 twice; no fall); train.yaml 102
+of 108 (3 falls, 3 stalls; up09_r192t289s5 1 of 3, updown11_r198t269s7 0 of 3). Every failure is
+on a rise >= 0.166 m. The outcome of these steep worlds is sensitive to the last bits of the
+base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other worlds, with the same
+totals), so one episode per world is a draw. The stalls analysed are dead ends of the leg-by-leg
+crawl: on the steepest climbs the front pair cannot go on and the hind pair creeps up to
+min_same_side_gap_m behind it (a stance of 0.2-0.3 m where 0.65 m is asked for), and every
+candidate then puts a hind shank into the riser ahead at some pre-swing pose, which the stuck
+relaxation does not change; or one side a tread ahead of the other after the controller refused
+a step. The replay does not check the controller's own shift-reach test along the shift from the
+current desired pose, so the controller still refuses steps the replay passed (it then ends the
+set and the planner replans from the feet as they stand).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
