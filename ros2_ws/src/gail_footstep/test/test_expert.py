@@ -268,3 +268,20 @@ def test_stuck_config_is_the_config_with_the_stuck_values():
         ExpertConfig(stuck_escalate_calls=-1)
     with pytest.raises(ValueError, match="stuck_reach_margin_down_m"):
         ExpertConfig(stuck_reach_margin_down_m=-0.01)
+
+
+@pytest.mark.parametrize("gap, allowed_max_x", [(0.35, 2.0 - 0.35), (0.20, 2.0 - 0.20)])
+def test_climb_gap_keeps_a_lower_hind_foot_farther_behind_its_front_foot(gap, allowed_max_x):
+    """_world(): treads [1.5, 1.8] at z 0.15 and [1.8, 2.1] at 0.30. LF stands at x 2.0 on the
+    0.30 tread; LH (on the flat, x 1.45) is desired at 1.75. Hind candidates on the 0.15 tread
+    are > 5 cm below LF, so they must be min_same_side_gap_climb_m behind it: at 0.35 none past
+    x 1.65 (the tread's safe part is [1.575, 1.725]), at 0.20 the usual gap allows up to 1.725."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[2.0, 0.25, 0.331], [2.0, -0.25, 0.331], [1.45, 0.25, 0.031], [1.45, -0.25, 0.031]])
+    planner = ExpertPlanner(g, ExpertConfig(min_same_side_gap_climb_m=gap))
+    desired = np.array([[2.2, 0.25], [2.2, -0.25], [1.75, 0.25], [1.75, -0.25]])
+    options, _ = planner._leg_options(feet, 2, desired, 0.3, 0.6, scored=True)
+    xs = np.array([c[0] for c, _, _ in options])
+    on_tread = xs[xs > 1.5]
+    assert on_tread.size > 0 and np.all(on_tread <= allowed_max_x + 1e-9)
+    assert np.max(on_tread) > min(allowed_max_x, 1.725) - 0.015  # the bound is reached, not below it

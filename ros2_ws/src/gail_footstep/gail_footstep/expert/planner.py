@@ -126,6 +126,11 @@ class ExpertConfig:
     LF's tread); 0.15 let a hind foot swing down from the landing to 0.15 m behind its front foot,
     out of its reach: it landed 19 cm short and the robot fell (train.yaml down07). The simulator
     has no self-collision between the legs [m]."""
+    min_same_side_gap_climb_m: float = 0.35
+    """The same gap for a hind foothold more than 5 cm below its side's front foot (a climb). At
+    0.20 the hind pair crept up behind a front pair that could not go on until the stance was
+    0.2-0.3 m long (0.65 m asked for) and every candidate put a hind shank into the riser ahead:
+    test.yaml up03 and train.yaml up09 stalled 2 of 3, updown11 1 of 3 [m]."""
     pair_split_cost_m: float = 10.0
     """Cost added to a set per 0.1 m of height difference beyond 5 cm between the two front feet
     where the set ends (ExpertPlanner._splits: 1.5 for one 0.2 m riser), in metres of foothold
@@ -445,6 +450,10 @@ class ExpertPlanner:
         partner = stance[leg ^ 1]
         z_grid = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
         ok &= np.abs(z_grid + self.model.foot_radius_m - partner[2]) <= cfg.max_pair_rise_m
+        if leg >= 2 and cfg.min_same_side_gap_climb_m > cfg.min_same_side_gap_m:
+            front = stance[leg - 2]
+            below = z_grid + self.model.foot_radius_m < front[2] - 0.05
+            ok &= ~below | (grid <= float(front[0]) - cfg.min_same_side_gap_climb_m)
         d = grid[ok] - desired[leg, 0]
         # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
         # nearest to it fails the replay (a hind shank against the riser ahead, a front shank on
