@@ -33,19 +33,18 @@ directly. The foothold rule, per set of steps:
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
 Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0, measured
-2026-12-17 at commit d4682bf, soft feet and the stuck relaxation): test.yaml 33 of 36 episodes
-traversed (3 stalls: updown02_r187t286s8 once, up03_r200t304s7 twice; no fall); train.yaml 102
-of 108 (3 falls, 3 stalls; up09_r192t289s5 1 of 3, updown11_r198t269s7 0 of 3). Every failure is
-on a rise >= 0.166 m. The outcome of these steep worlds is sensitive to the last bits of the
-base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other worlds, with the same
-totals), so one episode per world is a draw. The stalls analysed are dead ends of the leg-by-leg
-crawl: on the steepest climbs the front pair cannot go on and the hind pair creeps up to
-min_same_side_gap_m behind it (a stance of 0.2-0.3 m where 0.65 m is asked for), and every
-candidate then puts a hind shank into the riser ahead at some pre-swing pose, which the stuck
-relaxation does not change; or one side a tread ahead of the other after the controller refused
-a step. The replay does not check the controller's own shift-reach test along the shift from the
-current desired pose, so the controller still refuses steps the replay passed (it then ends the
-set and the planner replans from the feet as they stand).
+2026-12-17 at commit d2aa406: soft feet, the stuck relaxation, the climb gap): test.yaml 35 of 36
+episodes traversed (up03_r200t304s7 stalled once); train.yaml 102 of 108 (6 stalls:
+updown02_r172t252s8 0 of 3, updown23_r186t272s8 1 of 3, updown11_r198t269s7 2 of 3); no fall in the
+144. Every failure is on a rise >= 0.172 m. The outcome of these steep worlds is sensitive to the
+last bits of the base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other
+worlds, with the same totals), so one episode per world is a draw. The stalls analysed are dead
+ends of the leg-by-leg crawl: on short treads (0.252 m) the climb gap leaves a hind foot below the
+front pair only the edge point of the next tread's safe part (train updown02); on the steepest
+climb the stance still compresses (test up03); or one side a tread ahead of the other after the
+controller refused a step. The replay does not check the controller's own shift-reach test along
+the shift from the current desired pose, so the controller still refuses steps the replay passed
+(it then ends the set and the planner replans from the feet as they stand).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
