@@ -235,6 +235,13 @@ def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
     thread.start()
     try:
         assert wait_for(lambda: len(stamps) > 50, 30.0), "no joint states"
+        # Lockstep engages with the first command sim_node receives; until its subscription has
+        # matched this publisher (discovery, slow under load) it steps freely. Wait for the match
+        # and for 50 more answered states, so the pause below is one of lockstep (a CI run that
+        # paused before the match counted 1774 free ticks).
+        assert wait_for(lambda: pub.get_subscription_count() > 0, 30.0), "sim_node never subscribed to /joint_commands"
+        n_matched = len(stamps)
+        assert wait_for(lambda: len(stamps) > n_matched + 50, 30.0), "no joint states after the match"
         answer.clear()  # the controller stops answering: sim_node holds each tick up to its time-out
         time.sleep(0.5)
         n_paused = len(stamps)
