@@ -182,18 +182,16 @@ class Simulator:
         self._index_robot()
         rid = self.robot_id
         pb.changeDynamics(rid, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=cid)
+        soft = {}
+        if cfg.foot_contact_stiffness_n_m > 0.0:  # else Bullet's rigid contact
+            soft = {"contactStiffness": cfg.foot_contact_stiffness_n_m, "contactDamping": cfg.foot_contact_damping_n_s_m}
         for link in self._foot_links:
             # Friction anchors hold a standing foot's contact point in place; without them the
             # velocity-level friction constraint lets a standing robot creep (0.08 rad of yaw in
             # 10 s at a 0.3 rad start yaw).
             pb.changeDynamics(
-                rid, link, lateralFriction=cfg.foot_friction, frictionAnchor=1, physicsClientId=cid
+                rid, link, lateralFriction=cfg.foot_friction, frictionAnchor=1, physicsClientId=cid, **soft
             )
-            if cfg.foot_contact_stiffness_n_m > 0.0:
-                pb.changeDynamics(
-                    rid, link, contactStiffness=cfg.foot_contact_stiffness_n_m,
-                    contactDamping=cfg.foot_contact_damping_n_s_m, physicsClientId=cid,
-                )
         for j, q in zip(self._joint_idx, self._q_nominal):
             pb.resetJointState(rid, j, float(q), 0.0, physicsClientId=cid)
         self._targets = self._q_nominal.copy()
