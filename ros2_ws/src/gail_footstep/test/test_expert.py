@@ -270,7 +270,7 @@ def test_stuck_config_is_the_config_with_the_stuck_values():
         ExpertConfig(stuck_reach_margin_down_m=-0.01)
 
 
-@pytest.mark.parametrize("gap, allowed_max_x", [(0.35, 2.0 - 0.35), (0.20, 2.0 - 0.20)])
+@pytest.mark.parametrize("gap, allowed_max_x", [(0.35, 2.0 - 0.35), (0.30, 2.0 - 0.30), (0.20, 2.0 - 0.20)])
 def test_climb_gap_keeps_a_lower_hind_foot_farther_behind_its_front_foot(gap, allowed_max_x):
     """_world(): treads [1.5, 1.8] at z 0.15 and [1.8, 2.1] at 0.30. LF stands at x 2.0 on the
     0.30 tread; LH (on the flat, x 1.45) is desired at 1.75. Hind candidates on the 0.15 tread
@@ -285,3 +285,30 @@ def test_climb_gap_keeps_a_lower_hind_foot_farther_behind_its_front_foot(gap, al
     on_tread = xs[xs > 1.5]
     assert on_tread.size > 0 and np.all(on_tread <= allowed_max_x + 1e-9)
     assert np.max(on_tread) > min(allowed_max_x, 1.725) - 0.015  # the bound is reached, not below it
+
+
+@pytest.mark.parametrize("limit, lh, upper_tread", [
+    (0.40, (1.45, 0.031), False),  # 0.481 - 0.031 = 0.45 > 0.40
+    (0.50, (1.45, 0.031), True),  # 0.45 <= 0.50
+    (0.40, (1.65, 0.181), True),  # both hind feet on the 0.15 tread: 0.481 - 0.181 = 0.30 <= 0.40
+    (float("inf"), (1.45, 0.031), True),  # off
+])
+def test_a_front_foot_climbs_at_most_max_front_over_hind_above_the_lower_hind_foot(limit, lh, upper_tread):
+    """_world(): treads [1.5, 1.8] at z 0.15, [1.8, 2.1] at 0.30, [2.1, 2.4] at 0.45. LF stands at
+    x 2.0 on the 0.30 tread (centre z 0.331), RH on the 0.15 tread (0.181), LH at `lh`. LF is
+    desired at 2.25, on the 0.45 tread's safe part [2.175, 2.325] (centre z 0.481). Candidates
+    there climb (> 5 cm above LF), so they need 0.481 - min(z_LH, z_RH) <= max_front_over_hind_m;
+    the 0.30 tread's candidates (no climb) stay either way. Half span 0.45 puts the span bound
+    (LH + 0.9 + 0.03) past the upper tread."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[2.0, 0.25, 0.331], [2.0, -0.25, 0.331], [lh[0], 0.25, lh[1]], [1.65, -0.25, 0.181]])
+    planner = ExpertPlanner(g, ExpertConfig(max_front_over_hind_m=limit))
+    desired = np.array([[2.25, 0.25], [2.25, -0.25], [1.7, 0.25], [1.7, -0.25]])
+    options, _ = planner._leg_options(feet, 0, desired, 0.45, 0.6, scored=True)
+    xs = np.array([c[0] for c, _, _ in options])
+    assert np.any((xs >= 1.875 - 1e-9) & (xs <= 2.025 + 1e-9))  # the 0.30 tread: never masked
+    assert bool(np.any(xs > 2.1)) == upper_tread
+    if upper_tread:
+        assert np.all((xs[xs > 2.1] >= 2.175 - 1e-9) & (xs[xs > 2.1] <= 2.325 + 1e-9))
+    with pytest.raises(ValueError, match="max_front_over_hind_m"):
+        ExpertConfig(max_front_over_hind_m=0.0)

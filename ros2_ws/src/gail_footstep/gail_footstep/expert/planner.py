@@ -17,7 +17,9 @@ directly. The foothold rule, per set of steps:
    Each candidate must pass a replay of the crawl (reach and shank clearance at the base pose the
    controller moves to before the leg lifts and at the pose fitted to the feet after the step);
    when the safe point nearest the desired x fails it, the foot steps over the edge instead of
-   creeping toward it. A descent within descent_lookahead_m shortens the stance early.
+   creeping toward it. A descent within descent_lookahead_m shortens the stance early. On a
+   climb a hind foothold below its side's front foot stays min_same_side_gap_climb_m behind it,
+   and a front foothold is at most max_front_over_hind_m above the lower hind foot.
    The set is chosen by a small depth-first search (each leg's first set_branching passing
    candidates or keeping the foot, least summed cost), not leg by leg: a first step may leave no
    passing foothold for the later legs. A foothold that fails the replay is sent only when no set
@@ -33,18 +35,18 @@ directly. The foothold rule, per set of steps:
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
 Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0, measured
-2026-12-17 at commit d2aa406: soft feet, the stuck relaxation, the climb gap): test.yaml 35 of 36
-episodes traversed (up03_r200t304s7 stalled once); train.yaml 102 of 108 (6 stalls:
-updown02_r172t252s8 0 of 3, updown23_r186t272s8 1 of 3, updown11_r198t269s7 2 of 3); no fall in the
-144. Every failure is on a rise >= 0.172 m. The outcome of these steep worlds is sensitive to the
-last bits of the base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other
+2026-12-17 with the climb gap at 0.30 m and max_front_over_hind_m): test.yaml 36 of 36 episodes
+traversed; train.yaml 105 of 108 (3 stalls: updown11_r198t269s7 e1/e2, up09_r192t289s5 e1); no fall
+in the 144. Every failure is on a rise >= 0.19 m. The outcome of these steep worlds is sensitive to
+the last bits of the base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other
 worlds, with the same totals), so one episode per world is a draw. The stalls analysed are dead
-ends of the leg-by-leg crawl: on short treads (0.252 m) the climb gap leaves a hind foot below the
-front pair only the edge point of the next tread's safe part (train updown02); on the steepest
-climb the stance still compresses (test up03); or one side a tread ahead of the other after the
-controller refused a step. The replay does not check the controller's own shift-reach test along
-the shift from the current desired pose, so the controller still refuses steps the replay passed
-(it then ends the set and the planner replans from the feet as they stand).
+ends of the leg-by-leg crawl that no single set of steps undoes: on updown11 a hind foot left on
+the floor while the other three climbed (its step's base shift puts the other hind shank into the
+riser ahead, and that foot may not climb a tread past its partner); on up09 the front pair held by
+max_front_over_hind_m while the hind pair crept up to 0.22 m behind it. A planner that searched
+over several sets, not one, would see them coming. The replay does not check the controller's own
+shift-reach test along the shift from the current desired pose, so the controller still refuses
+steps the replay passed (it then ends the set and the planner replans from the feet as they stand).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
@@ -125,11 +127,13 @@ class ExpertConfig:
     LF's tread); 0.15 let a hind foot swing down from the landing to 0.15 m behind its front foot,
     out of its reach: it landed 19 cm short and the robot fell (train.yaml down07). The simulator
     has no self-collision between the legs [m]."""
-    min_same_side_gap_climb_m: float = 0.35
+    min_same_side_gap_climb_m: float = 0.30
     """The same gap for a hind foothold more than 5 cm below its side's front foot (a climb). At
     0.20 the hind pair crept up behind a front pair that could not go on until the stance was
     0.2-0.3 m long (0.65 m asked for) and every candidate put a hind shank into the riser ahead:
-    test.yaml up03 and train.yaml up09 stalled 2 of 3, updown11 1 of 3 [m]."""
+    test.yaml up03 and train.yaml up09 stalled 2 of 3, updown11 1 of 3. At 0.35 the short treads
+    of train.yaml updown02 (0.252 m) left a hind foot only the edge point of the next tread's safe
+    part, and it stalled 3 of 3 (0 of 3 at 0.30) [m]."""
     pair_split_cost_m: float = 10.0
     """Cost added to a set per 0.1 m of height difference beyond 5 cm between the two front feet
     where the set ends (ExpertPlanner._splits: 1.5 for one 0.2 m riser), in metres of foothold
@@ -142,6 +146,12 @@ class ExpertConfig:
     onto the next tread over one that moves only one. The hind pair is not charged: a hind foot
     that climbs a tread one set before its partner is the normal way up (charging it too stalled
     train.yaml up18 and updown20 at the foot of the flight). 0 disables [m]."""
+    max_front_over_hind_m: float = 0.45
+    """A front foothold that climbs (more than 5 cm above its foot) is at most this above the
+    lower hind foot (inf: off). The front pair three risers above a hind foot that had not climbed
+    (0.52 m on train.yaml updown02, 0.59 m on updown11) left that foot a step it could not take:
+    the base shift for it pulled a front foot out of reach or a hind shank into the riser ahead,
+    and the stance froze. Two risers of the steepest stairs (0.40 m) stay below it [m]."""
     max_pair_rise_m: float = 0.23
     """Most height difference between the two feet of a pair (one riser of <= 0.20 m plus
     jitter) [m]."""
@@ -187,6 +197,8 @@ class ExpertConfig:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not self.behind_cost_factor >= 1.0:
             raise ValueError(f"behind_cost_factor: must be >= 1, got {self.behind_cost_factor}")
+        if not self.max_front_over_hind_m > 0.0:
+            raise ValueError(f"max_front_over_hind_m: must be > 0 (inf: off), got {self.max_front_over_hind_m}")
         if not self.max_span_slack_m >= 0.0:
             raise ValueError(f"max_span_slack_m: must be >= 0, got {self.max_span_slack_m}")
         for name in ("set_branching", "max_set_replays"):
@@ -449,6 +461,12 @@ class ExpertPlanner:
         partner = stance[leg ^ 1]
         z_grid = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
         ok &= np.abs(z_grid + self.model.foot_radius_m - partner[2]) <= cfg.max_pair_rise_m
+        if leg < 2 and np.isfinite(cfg.max_front_over_hind_m):
+            # A front foot climbs no higher than max_front_over_hind_m above the lower hind foot
+            # (the stance that set leaves must still let that hind foot follow).
+            z_c = z_grid + self.model.foot_radius_m
+            climbs = z_c > float(stance[leg, 2]) + 0.05
+            ok &= ~climbs | (z_c - float(np.min(stance[2:, 2])) <= cfg.max_front_over_hind_m)
         if leg >= 2 and cfg.min_same_side_gap_climb_m > cfg.min_same_side_gap_m:
             front = stance[leg - 2]
             below = z_grid + self.model.foot_radius_m < front[2] - 0.05
