@@ -15,7 +15,8 @@ step() { echo "[reproduce] $(( $(date +%s) - t0 )) s: $*"; }
 # shipped policies came from went on to 31; see policies/README.md); joint mode uses v2.
 PY=${PY:-.venv/bin/python}
 first_worlds() { "$PY" -c "import sys,yaml; print(' '.join(w['name'] for w in yaml.safe_load(open('worlds/train.yaml'))['worlds'][:int(sys.argv[1])]))" "$1"; }
-rec() { [ -f "$OUT/bags/$1/manifest.json" ] || gail-footstep record --suite worlds/train.yaml --out "$OUT/bags/$1" --via inproc "${@:2}"; }
+# --max-sim-time 240: the limit these bags were recorded with (record's default was 240 s then).
+rec() { [ -f "$OUT/bags/$1/manifest.json" ] || gail-footstep record --suite worlds/train.yaml --out "$OUT/bags/$1" --via inproc --max-sim-time 240 "${@:2}"; }
 step "record: the expert on worlds/train.yaml (3 runs, in-process physics)"
 rec v2 --seed 100
 rec v3 --seed 200 --random-start --episodes 2 --worlds $(first_worlds 2)

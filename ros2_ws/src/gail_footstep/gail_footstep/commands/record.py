@@ -53,7 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--via", default="ros", choices=["ros", "inproc"], help="through the ROS graph (default) or in this process (faster)")
     parser.add_argument("--map-rate", type=float, default=1.0, help="elevation maps per second of sim time")
     parser.add_argument("--scan", action="store_true", help="also record /scan (see the module docstring for the size)")
-    parser.add_argument("--max-sim-time", type=float, default=240.0, help="sim-time limit per episode [s]")
+    parser.add_argument("--max-sim-time", type=float, default=400.0,
+                        help="sim-time limit per episode [s]; the expert's up-and-down worlds take 250-300 s "
+                             "(the shipped policies' bags were recorded at 240, which cut them)")
     parser.add_argument("--random-start", action="store_true",
                         help="--via inproc: draw each episode's start from the suites' start ranges (episode seed)")
 
