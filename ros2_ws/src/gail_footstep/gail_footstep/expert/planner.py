@@ -459,17 +459,18 @@ class ExpertPlanner:
         # lagging leg's swing pulls the base out of that leg's reach (the lagging foot then
         # never follows; test.yaml updown02, train.yaml updown11/updown23).
         partner = stance[leg ^ 1]
-        z_grid = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
-        ok &= np.abs(z_grid + self.model.foot_radius_m - partner[2]) <= cfg.max_pair_rise_m
+        # z_c: the foot centre's height at each candidate (tread + foot radius).
+        z_c = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
+        z_c = z_c + self.model.foot_radius_m
+        ok &= np.abs(z_c - partner[2]) <= cfg.max_pair_rise_m
         if leg < 2 and np.isfinite(cfg.max_front_over_hind_m):
             # A front foot climbs no higher than max_front_over_hind_m above the lower hind foot
             # (the stance that set leaves must still let that hind foot follow).
-            z_c = z_grid + self.model.foot_radius_m
             climbs = z_c > float(stance[leg, 2]) + 0.05
             ok &= ~climbs | (z_c - float(np.min(stance[2:, 2])) <= cfg.max_front_over_hind_m)
         if leg >= 2 and cfg.min_same_side_gap_climb_m > cfg.min_same_side_gap_m:
             front = stance[leg - 2]
-            below = z_grid + self.model.foot_radius_m < front[2] - 0.05
+            below = z_c < front[2] - 0.05
             ok &= ~below | (grid <= float(front[0]) - cfg.min_same_side_gap_climb_m)
         d = grid[ok] - desired[leg, 0]
         # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
