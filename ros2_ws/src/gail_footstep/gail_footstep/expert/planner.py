@@ -66,6 +66,10 @@ from sim_bridge.robot.model import ANYMAL_B, RobotModel
 STUCK_RELAXED = ("pair_split_cost_m", "reach_margin_down_m", "reach_margin_out_m", "min_shank_clearance_m", "max_span_slack_m")
 """The fields that ExpertConfig.stuck_<field> replaces while the planner is stuck."""
 
+TREAD_CHANGE_M = 0.05
+"""Two foot heights further apart than this are on different treads (the suites' risers are >= 0.10 m; jitter
+and the soft feet's sink stay well below it) [m]."""
+
 
 @dataclass(frozen=True)
 class ExpertConfig:
@@ -416,7 +420,7 @@ class ExpertPlanner:
     def _splits(stance: np.ndarray) -> float:
         """How far apart the two front feet stand in height, in units of 0.1 m beyond 5 cm (0 on
         the same tread; 1.5 for one 0.2 m riser between them)."""
-        return max(abs(float(stance[0, 2] - stance[1, 2])) - 0.05, 0.0) / 0.1
+        return max(abs(float(stance[0, 2] - stance[1, 2])) - TREAD_CHANGE_M, 0.0) / 0.1
 
     def _fallback(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
         """No set passes the replay (every foot would stay): leg by leg in crawl order the
@@ -466,11 +470,11 @@ class ExpertPlanner:
         if leg < 2 and np.isfinite(cfg.max_front_over_hind_m):
             # A front foot climbs no higher than max_front_over_hind_m above the lower hind foot
             # (the stance that set leaves must still let that hind foot follow).
-            climbs = z_c > float(stance[leg, 2]) + 0.05
+            climbs = z_c > float(stance[leg, 2]) + TREAD_CHANGE_M
             ok &= ~climbs | (z_c - float(np.min(stance[2:, 2])) <= cfg.max_front_over_hind_m)
         if leg >= 2 and cfg.min_same_side_gap_climb_m > cfg.min_same_side_gap_m:
             front = stance[leg - 2]
-            below = z_c < front[2] - 0.05
+            below = z_c < front[2] - TREAD_CHANGE_M
             ok &= ~below | (grid <= float(front[0]) - cfg.min_same_side_gap_climb_m)
         d = grid[ok] - desired[leg, 0]
         # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
