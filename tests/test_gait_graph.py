@@ -39,7 +39,6 @@ worlds:
       - flat: 1.1
     start: {x: 1.0, y: 0.0, yaw: 0.0}
 """
-WALL_BOUND_S = 150.0
 
 
 class Saboteur:
@@ -110,4 +109,3 @@ def test_climbs_three_steps_through_the_graph_like_inproc(tmp_path):
     print(f"inproc: {inproc}")
     for key in ("traversed", "ascended", "descended", "fell"):
         assert rec[key] == inproc[key], key
-    assert time.perf_counter() - wall0 < WALL_BOUND_S

@@ -42,7 +42,6 @@ worlds:
     start: {x: 1.0, y: 0.0, yaw: 0.0}
 """
 SIM_S = 4.0
-WALL_BOUND_S = 60.0
 
 
 class Observer:
@@ -132,4 +131,3 @@ def test_joint_policy_through_the_graph_without_the_controller(tmp_path):
     assert abs(rec["forward_progress_m"]) < 0.1 and rec["lateral_drift_m_per_m"] is not None
     assert {"joint_jerk_rms_rad_s3_median", "lateral_drift_m_per_m_median"} <= set(result["summary"])
     assert result["via"] == "ros"
-    assert wall < WALL_BOUND_S

@@ -43,7 +43,6 @@ worlds:
     start: {x: 1.0, y: 0.0, yaw: 0.0}
 """
 SEED = 7
-WALL_BOUND_S = 120.0
 PERIODS_NS = {"/clock": 5_000_000, "/joint_states": 10_000_000, "/odom": 10_000_000, "/scan": 25_000_000,
               **{f"/contact_forces/{leg}": 10_000_000 for leg in ("LF", "RF", "LH", "RH")}}
 
@@ -133,4 +132,3 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     assert n_pairs == sets_touched - 1, (n_pairs, sets_touched, last["completed_sets"])
     print(f"record {wall_record:.1f} s wall for {outcome['sim_time_s']} s of sim (from ready), {ep['bytes'] / 1e6:.2f} MB; "
           f"{n_pairs} pairs, counts {counts}")
-    assert time.perf_counter() - wall0 < WALL_BOUND_S

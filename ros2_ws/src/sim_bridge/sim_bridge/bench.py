@@ -1,4 +1,4 @@
-"""Speed figures of the simulation for `gail-footstep bench` (sim_rtf, sim_node_rtf).
+"""Speed figures of the simulation for `gail-footstep bench` (sim_rtf, sim_node_rtf, laser_scan_ms).
 
 Both run the robot on the first world of the installed test suite, headless, laser on, every output
 at its default rate (clock 200 Hz, joint states / contacts / odometry 100 Hz, scans 40 Hz), while the
@@ -148,3 +148,47 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
         log.close()
     (cs0, cpu0), (cs1, cpu1) = cpu_marks[0], cpu_marks[-1]
     return {"sim_node_rtf": (s1 - s0) / (w1 - w0), "sim_node_rtf_cpu": (cs1 - cs0) / max(cpu1 - cpu0, 1e-9)}
+
+
+def bench_laser(repeats: int = 40) -> dict[str, float]:
+    """laser_scan_ms: our analytic 1081-ray scan on the train world with the most boxes, from its
+    start pose, median of `repeats`; laser_raytestbatch_ms: Bullet's rayTestBatch on the same rays
+    (ray lists prepared beforehand, so the call alone) in the same world; their ratio. The scanner
+    is analytic (ray-box slabs, shared/DESIGN.md) because it was measured faster than Bullet's."""
+    import pybullet as p
+
+    from sim_bridge.robot.model import ANYMAL_B
+    from sim_bridge.sensors.laser import LaserConfig, LaserScanner
+    from sim_bridge.worlds.builder import build_pybullet_world
+    from sim_bridge.worlds.geometry import TerrainGeometry
+    from sim_bridge.worlds.spec import load_suite, resolve_suite_path
+
+    suite = load_suite(resolve_suite_path("train.yaml"))
+    g = max((TerrainGeometry.from_spec(w) for w in suite), key=lambda g: g.num_boxes)
+    s = g.start_pose
+    T_base = np.eye(4)
+    c, sn = math.cos(s.yaw), math.sin(s.yaw)
+    T_base[:3, :3] = [[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]
+    T_base[:3, 3] = [s.x, s.y, g.height_at(s.x, s.y) + 0.5]
+    T = T_base @ ANYMAL_B.T_base_laser()
+    scanner = LaserScanner(LaserConfig(), g, seed=0)
+    cid = p.connect(p.DIRECT)
+    try:
+        build_pybullet_world(g, cid)
+        frm = np.tile(T[:3, 3], (scanner.dirs_laser.shape[0], 1))
+        to = (frm + 30.0 * scanner.dirs_laser @ T[:3, :3].T).tolist()
+        frm = frm.tolist()
+
+        def median_ms(fn, n: int) -> float:
+            ts = []
+            for _ in range(n):
+                t0 = time.perf_counter()
+                fn()
+                ts.append(time.perf_counter() - t0)
+            return 1e3 * statistics.median(ts)
+
+        ours = median_ms(lambda: scanner.scan(T), repeats)
+        theirs = median_ms(lambda: p.rayTestBatch(frm, to, physicsClientId=cid), max(repeats // 4, 3))
+    finally:
+        p.disconnect(cid)
+    return {"laser_scan_ms": ours, "laser_raytestbatch_ms": theirs, "laser_speedup_vs_raytestbatch": theirs / ours}

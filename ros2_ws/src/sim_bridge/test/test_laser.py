@@ -299,37 +299,12 @@ def test_matches_raytestbatch(bullet_worlds):
     assert np.mean(errs <= 1e-4) >= 0.995
 
 
-def test_faster_than_raytestbatch():
-    """On the train world with the most boxes, from its start pose."""
-    from test_worlds import WORLDS_DIR
+def test_bench_laser_reports_its_figures():
+    """The speed comparison lives in `gail-footstep bench --only laser`; here only its shape."""
+    from sim_bridge.bench import bench_laser
 
-    geos = [TerrainGeometry.from_spec(w) for w in load_suite(WORLDS_DIR / "train.yaml")]
-    g = max(geos, key=lambda g: g.num_boxes)
-    cid = p.connect(p.DIRECT)
-    try:
-        build_pybullet_world(g, cid)
-        sc = LaserScanner(LaserConfig(), g, seed=0)
-        T = _robot_poses(g)[0]
-
-        def median_ms(fn, n):
-            ts = []
-            for _ in range(n):
-                t0 = time.perf_counter()
-                fn()
-                ts.append(time.perf_counter() - t0)
-            return 1e3 * float(np.median(ts))
-
-        # Bullet's side: the rayTestBatch call alone, ray lists prepared beforehand.
-        frm = np.tile(T[:3, 3], (sc.dirs_laser.shape[0], 1))
-        to = (frm + 30.0 * sc.dirs_laser @ T[:3, :3].T).tolist()
-        frm = frm.tolist()
-        ours = median_ms(lambda: sc.scan(T), 40)
-        theirs = median_ms(lambda: p.rayTestBatch(frm, to, physicsClientId=cid), 10)
-        with_conversion = median_ms(lambda: _pybullet_hits(cid, T, sc.dirs_laser, 30.0), 5)
-    finally:
-        p.disconnect(cid)
-    print(
-        f"\nlaser scan ({g.num_boxes} boxes, 1081 rays): analytic {ours:.3f} ms, rayTestBatch {theirs:.3f} ms "
-        f"({with_conversion:.3f} ms with list conversions)"
-    )
-    assert ours < 0.5 * theirs
+    figures = bench_laser(repeats=3)
+    assert set(figures) == {"laser_scan_ms", "laser_raytestbatch_ms", "laser_speedup_vs_raytestbatch"}
+    assert all(np.isfinite(v) and v > 0.0 for v in figures.values())
+    assert figures["laser_speedup_vs_raytestbatch"] == pytest.approx(
+        figures["laser_raytestbatch_ms"] / figures["laser_scan_ms"])

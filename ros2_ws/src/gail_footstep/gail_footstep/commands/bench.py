@@ -18,6 +18,7 @@ import time
 GROUPS: list[tuple[str, str]] = [
     ("sim", "sim_bridge.bench:bench_sim_core"),
     ("sim_node", "sim_bridge.bench:bench_sim_node"),
+    ("laser", "sim_bridge.bench:bench_laser"),
     ("map", "elevation_map.bench:bench_map_core"),
     ("map_node", "elevation_map.bench:bench_map_node"),
     ("bags", "gail_footstep.bags.bench:bench_bags"),
