@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
     "record": ("record", "record expert demonstrations to rosbag2 bags, one per episode, plus a manifest"),
     "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),
+    "dagger": ("dagger", "aggregate expert labels on the states a BC policy visits in the fast env (DAgger rounds)"),
     "dataset": ("dataset", "extract training pairs (footstep or joint mode) from bags into an .npz"),
     "evaluate": ("evaluate", "run a footstep policy on every world of a suite and write metrics JSON (+ plots)"),
     "results": ("results", "regenerate the results table: every policy on a suite + open-loop error (make results)"),

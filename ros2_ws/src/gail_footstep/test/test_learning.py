@@ -438,3 +438,56 @@ def test_resume_at_the_stop_unit_returns_without_training(tmp_path):
     again = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
     assert again.train(resume=True, stop_after=3) == {"stopped_at": 3}
     assert again.done_units == 3 and torch.equal(_params(first), _params(again))  # restored, not advanced
+
+
+# ----------------------------------------------------------------------------- DAgger
+def _refused_action(env, obs):
+    a = env.expert_action()
+    a[1] = -0.05  # LF 5 cm below the surface: infeasible in the strict env
+    return a
+
+
+def test_dagger_a_learner_refused_at_every_set_is_taken_over_so_its_pairs_are_the_experts(fast_env):
+    from gail_footstep.learning.utils import collect_dagger_pairs
+
+    expert = collect_expert_pairs(fast_env, 1, seed=7, worlds=["smoke_updown"])
+    pairs, stats = collect_dagger_pairs(fast_env, lambda obs: _refused_action(fast_env, obs), 1, seed=7,
+                                        worlds=["smoke_updown"])
+    # max_sets = 8 truncates both episodes before the goal: 8 sets, every one taken over.
+    assert stats["sets"] == 8 and stats["takeovers"] == 8 and stats["learner_success"] == 0
+    assert np.array_equal(pairs["action"], expert["action"]) and np.array_equal(pairs["view_feet"], expert["view_feet"])
+    assert np.array_equal(pairs["view_map"], expert["view_map"])
+
+
+def test_dagger_the_expert_takes_over_a_stalling_learner(fast_env):
+    from gail_footstep.learning.utils import collect_dagger_pairs
+
+    expert = collect_expert_pairs(fast_env, 1, seed=7, worlds=["smoke_updown"])
+    # Standing still (zero displacement) is feasible and makes no progress: after stall_sets = 3
+    # such sets the expert runs one, so the 8 sets (max_sets) are learner x3, expert, learner x3,
+    # expert, every state labelled by the expert.
+    pairs, stats = collect_dagger_pairs(fast_env, lambda obs: np.zeros(8, np.float32), 1, seed=7,
+                                        worlds=["smoke_updown"], stall_sets=3)
+    assert stats["sets"] == 8 and stats["stall_takeovers"] == 2 and stats["takeovers"] == 0
+    assert len(pairs["action"]) == 8 and stats["learner_success"] == 0
+    # The start state is the expert's own, with its label; the learner's sets keep the feet (the
+    # base shifts with the crawl's weight shifts: the feet vector is base-relative); the expert's
+    # sets walk the robot on.
+    assert np.array_equal(pairs["action"][0], expert["action"][0]) and np.array_equal(pairs["view_feet"][0], expert["view_feet"][0])
+    rel = pairs["view_feet"].reshape(8, 4, 2)
+    assert np.allclose(np.diff(rel[:4, :, 0], axis=1), np.diff(rel[0, :, 0])[None], atol=1e-6)  # feet kept x0..x3
+    x_start = fast_env.geometry.start_pose.x
+    assert fast_env.p_base[0] - x_start > 0.2  # the two expert sets walked on (~0.15 m each)
+    # The expert as the learner: never taken over, the same pairs as the expert's own episode.
+    pairs, stats = collect_dagger_pairs(fast_env, lambda obs: fast_env.expert_action(), 1, seed=7,
+                                        worlds=["smoke_updown"])
+    assert stats["takeovers"] == 0 and stats["stall_takeovers"] == 0
+    assert np.array_equal(pairs["action"], expert["action"])
+
+
+def test_runner_trains_on_all_pairs_and_scores_on_a_given_heldout_set(tmp_path):
+    demos, held = _toy_demos(episodes=8), _toy_demos(episodes=3)
+    runner = Runner(_toy_cfg(algo="bc"), demos, None, str(tmp_path), tensorboard=False, progress=False, heldout=held)
+    assert len(runner.train_demos) == len(demos) and len(runner.heldout) == len(held)
+    m = runner.train()
+    assert m["train_pairs"] == len(demos) and m["heldout_pairs"] == len(held)

@@ -206,13 +206,15 @@ class FastFootstepEnv(FootstepEnv):
     def step_targets(self, p_world_targets: np.ndarray):
         """step() from four foothold targets (4, 3) in `odom`, used as given (no action
         conversion, no map lift): for planners that produce targets (the expert, FootstepPolicy.act).
-        The checked set is kept in self.last_result (envs.feasibility.SetResult)."""
+        The checked set is kept in self.last_result (envs.feasibility.SetResult). A refused set
+        (terminated) leaves the env as it was, so a caller may step again from the same state (DART
+        and DAgger collection: learning.utils.expert_data)."""
         targets = np.asarray(p_world_targets, dtype=float).reshape(4, 3)
         res = check_set(self.geometry, self.feet, targets, self.config.feasibility, self.crawl, self.controller)
         self.last_result = res
-        self.n_sets += 1
-        if not res.ok:
+        if not res.ok:  # refused: nothing moved, and the set is not counted toward max_sets
             return self._obs(), 0.0, True, False, self._info(res.reason)
+        self.n_sets += 1
         x0 = float(self.p_base[0])
         p, R = self.p_base, self.R_base
         for p1, R1 in res.base_poses:

@@ -97,11 +97,17 @@ class Runner:
     """Runner(config, demos, env, out_dir).train(resume) -> metrics dict."""
 
     def __init__(self, config: TrainConfig, demos, env, out_dir: str, tensorboard: bool = True, progress: bool = True,
-                 extra_config: dict | None = None):
+                 extra_config: dict | None = None, heldout=None):
+        """heldout: a DemoSet to measure the open-loop error on, all of `demos` then being trained
+        on (`gail-footstep dagger` keeps the bags' held-out episodes fixed while pairs are added);
+        None: holdout_fraction of demos' episodes, split by config.seed."""
         self.cfg, self.env, self.out = config, env, out_dir
         self.extra_config = extra_config or {}
         self.gen = seed_everything(config.seed)
-        self.train_demos, self.heldout = demos.split(config.holdout_fraction, config.seed)
+        if heldout is None:
+            self.train_demos, self.heldout = demos.split(config.holdout_fraction, config.seed)
+        else:
+            self.train_demos, self.heldout = demos, heldout
         if len(self.train_demos) == 0:
             raise ValueError("no training pairs after the held-out split")
         obs0 = self.train_demos.obs
