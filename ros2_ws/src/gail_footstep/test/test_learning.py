@@ -134,6 +134,13 @@ def test_map_edges_and_edge_avoid_hand_values():
     feet = np.array([[1.05, 0.0, 0.031]] * 4)
     assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.2, 0.0, 0.2, 0.04, p_odom_feet=feet), [1.30])
     assert map_edges_x(E, (1.0, 0.0), 1.2, 0.0, 0.2, 0.04).size == 0  # no feet: nothing known below
+    # The same step with the foot 0.35 m behind a target at 1.33, outside window + margin (0.24):
+    # the edge is seen only with context_m (0.25 m more rows): 1.33 -> 1.38 (forward 5 cm beats
+    # back 11); without it the target stays 3 cm past the edge (test.yaml up06 in the fast env).
+    far = np.array([[0.98, 0.0, 0.031]] * 4)
+    tgt = np.array([[1.33, 0.0, 0.2]] * 4)
+    assert np.allclose(avoid_map_edges(tgt, E, (1.0, 0.0), p_odom_feet=far)[:, 0], 1.38)
+    assert np.allclose(avoid_map_edges(tgt, E, (1.0, 0.0), config=EdgeAvoidConfig(context_m=0.0), p_odom_feet=far)[:, 0], 1.33)
     assert np.array_equal(avoid_map_edges(t, E, (1.0, 0.0), config=EdgeAvoidConfig(enabled=False)), t)
 
 
@@ -425,6 +432,14 @@ def test_clamp_to_crawl_reach_shortens_a_step_that_strands_a_stance_foot():
     s = (out[2, 0] - feet[2, 0]) / (t[2, 0] - feet[2, 0])
     assert 0.0 <= s < 0.9 and rf_reachable(out[2] - [0, 0, 0.01])  # shortened, with the back-off
     assert np.allclose(out[2], feet[2] + s * (t[2] - feet[2]))  # along the segment
+    # edge_ok refusing LH beyond 5 cm of its foot (a stand-in for a mapped edge there): the
+    # fraction goes down by edge_step (0.05) until it says yes, along the same segment.
+    dx = t[2, 0] - feet[2, 0]
+    assert s > 0.05 / dx  # the plain clamp leaves LH farther: the predicate has work to do
+    out_e = clamp_to_crawl_reach(t, feet, edge_ok=lambda leg, p: leg != 2 or p[0] <= feet[2, 0] + 0.05)
+    s_e = (out_e[2, 0] - feet[2, 0]) / dx
+    assert np.allclose(out_e[2], feet[2] + s_e * (t[2] - feet[2]))
+    assert s_e <= 0.05 / dx + 1e-9 and s_e > 0.05 / dx - 0.05 - 1e-9 and np.isclose((s - s_e) / 0.05, round((s - s_e) / 0.05))
     # A nominal 10 cm step on flat ground is executable: unchanged.
     flat = np.array([[0.45, 0.246, 0.031], [0.45, -0.246, 0.031], [-0.45, 0.246, 0.031], [-0.45, -0.246, 0.031]])
     step = flat + np.array([0.10, 0.0, 0.0])

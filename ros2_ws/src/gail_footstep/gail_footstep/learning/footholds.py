@@ -203,13 +203,20 @@ class EdgeAvoidConfig:
     step_threshold_m: float = 0.04
     """Height jump between neighbouring map cells (along x) that marks an edge [m]."""
     window_m: float = 0.16
-    """Edges are searched and x moved within +- this of the learned x [m]."""
+    """x is moved within +- this of the learned x [m]."""
+    context_m: float = 0.25
+    """Edges are looked for within window_m + margin_m + this of the x: a height jump is seen
+    only between two known rows, and the lower one is often just the stance foot's contact
+    behind the window (with 0 a target 3 cm past the first riser's edge on test.yaml up06 was
+    left there: the foot at 0.27 m behind it was outside the search) [m]."""
 
     def __post_init__(self) -> None:
         for name in ("margin_m", "step_threshold_m", "window_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: must be finite and > 0, got {v}")
+        if not (np.isfinite(self.context_m) and self.context_m >= 0.0):
+            raise ValueError(f"context_m: must be finite and >= 0, got {self.context_m}")
         if self.margin_m >= self.window_m:
             raise ValueError(f"margin_m: must be < window_m ({self.window_m}), got {self.margin_m}")
 
@@ -268,7 +275,7 @@ def avoid_map_edges(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_c
         x, y = float(t[leg, 0]), float(t[leg, 1])
         if not (np.isfinite(x) and np.isfinite(y)):
             continue
-        edges = map_edges_x(map_elevation, map_centre_xy, x, y, config.window_m + config.margin_m,
+        edges = map_edges_x(map_elevation, map_centre_xy, x, y, config.window_m + config.margin_m + config.context_m,
                             config.step_threshold_m, resolution_m, p_odom_feet)
         if edges.size == 0 or np.min(np.abs(edges - x)) >= config.margin_m:
             continue
@@ -282,7 +289,7 @@ def avoid_map_edges(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_c
 
 def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, crawl: CrawlConfig = CrawlConfig(),
                          model: RobotModel = ANYMAL_B, iters: int = 8, landing_drop_m: float = 0.01,
-                         backoff: float = 0.15) -> np.ndarray:
+                         backoff: float = 0.15, edge_ok=None, edge_step: float = 0.05) -> np.ndarray:
     """Targets (4, 3) that the crawl can execute leg after leg: in crawl order, each leg's step is
     shortened (bisection on the fraction s of start -> target, `iters` halvings, then `backoff`
     less; s = 0 keeps the foot) until the pre-swing base pose (gait.crawl.pre_swing_base_pose: fitted to the footholds,
@@ -290,7 +297,12 @@ def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, cr
     landing, is within reach from it (after the last leg, also from the next set's first pre-swing
     pose with that leg still standing). clamp_to_workspace checks the targets against the pose the
     set ends in; a set can pass that and still strand a stance foot at an intermediate pose (the
-    fast env's "LH: RF out of reach"). Robot model and footholds only, nothing privileged."""
+    fast env's "LH: RF out of reach"). edge_ok(leg, target) -> bool, when given, is asked of a
+    shortened step: the fraction then goes down by edge_step more until it says yes (0 at worst),
+    so that shortening does not put a foot back next to a mapped edge (refine_on_map passes the
+    EdgeAvoidConfig margin test; a step shortened to 1-3 cm past an edge was the commonest
+    failure of the DAgger policies in the fast env). Robot model and footholds only, nothing
+    privileged."""
     feet = np.asarray(p_odom_feet, dtype=float).copy()
     out = np.asarray(p_odom_targets, dtype=float).copy()
     p_nom = nominal_foot_positions(model)
@@ -338,6 +350,8 @@ def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, cr
             # a step back from the boundary: the true landing height differs from the target's by
             # the map's noise, and at the boundary a centimetre decides
             lo = max(0.0, lo - backoff)
+            while edge_ok is not None and lo > 0.0 and not edge_ok(leg, start + lo * (t - start)):
+                lo = max(0.0, lo - edge_step)
             out[leg] = start + lo * (t - start)
         feet[leg] = out[leg] if np.isfinite(out[leg]).all() else start
     return out
@@ -350,14 +364,21 @@ def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_eleva
     physics env) and the fast env alike: avoid_map_edges (x off the mapped edges) ->
     clamp_to_workspace (reach, step length, NaN) -> lift_to_map_surface (z from the map at the
     final x) -> clamp_to_crawl_reach (every intermediate crawl pose keeps all feet in reach; z
-    lifted again where a step was shortened). Everything here reads the robot's own map and
-    model, nothing privileged."""
+    lifted again where a step was shortened, and kept margin_m off the mapped edges). Everything
+    here reads the robot's own map and model, nothing privileged."""
     t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge, p_odom_feet)
     t = clamp_to_workspace(t, p_odom_feet)
     t = lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
     if not crawl_reach:
         return t
-    shortened = clamp_to_crawl_reach(t, p_odom_feet)
+    def edge_ok(leg: int, target: np.ndarray) -> bool:
+        if not edge.enabled:
+            return True
+        e = map_edges_x(map_elevation, map_centre_xy, float(target[0]), float(target[1]),
+                        edge.margin_m + edge.context_m, edge.step_threshold_m, resolution_m, p_odom_feet)
+        return e.size == 0 or float(np.min(np.abs(e - target[0]))) >= edge.margin_m - 1e-9
+
+    shortened = clamp_to_crawl_reach(t, p_odom_feet, edge_ok=edge_ok)
     moved = np.any(np.abs(shortened - t) > 1e-9, axis=1)
     if moved.any():  # z again from the map at the shortened x
         lifted = lift_to_map_surface(shortened, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
