@@ -53,9 +53,9 @@ def _args(**kw):
     return parser.parse_args(argv)
 
 
-def test_episodes_need_inproc_and_a_positive_count():
-    with pytest.raises(SystemExit, match="needs --via inproc"):
-        evaluate.run(_args(episodes=3, via="fast"))
+def test_episodes_need_inproc_or_fast_and_a_positive_count():
+    with pytest.raises(SystemExit, match="needs --via inproc or fast"):
+        evaluate.run(_args(episodes=3, via="ros"))
     with pytest.raises(SystemExit, match=">= 1"):
         evaluate.run(_args(episodes=0))
 
@@ -84,3 +84,20 @@ def test_parallel_episodes_give_the_same_records_in_the_same_order(tmp_path):
     assert strip[0] == strip[1]
     assert all(r["touchdowns"] > 0 for r in strip[0])  # the episodes walked
     assert out[1]["summary"] == out[2]["summary"]
+
+
+def test_fast_env_episodes_start_from_their_jittered_poses(tmp_path):
+    """evaluate --via fast --episodes 2: episode 1 runs from its jittered start, so its record
+    differs from episode 0's (an env built from the suite file alone would replay episode 0)."""
+    path = tmp_path / "fast.json"
+    args = _args(episodes=2, via="fast", max_sim_time=20)
+    args.json, args.worlds = str(path), ["up03_r200t304s7", "down04_r138t341s6"]
+    assert evaluate.run(args) == 0
+    recs = json.loads(path.read_text())["worlds"]
+    by_world = {}
+    for r in recs:
+        by_world.setdefault(r["name"], []).append(r)
+    for name, (e0, e1) in by_world.items():
+        assert e0["start"] != e1["start"], name
+        keys = ("forward_progress_m", "lateral_drift_m", "min_edge_distance_m")
+        assert any(e0[k] != e1[k] for k in keys), (name, [(e0[k], e1[k]) for k in keys])

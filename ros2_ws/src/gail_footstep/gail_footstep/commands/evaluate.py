@@ -16,7 +16,7 @@ expert or a policy file; --via inproc with a policy file runs it with an in-proc
 summary have the same keys and definitions. JSON: {"suite", "policy",
 "via", "worlds": [per-world records], "summary": {...}} (gail_footstep.evaluation.metrics).
 
---episodes N (--via inproc) runs each world N times, episode 0 from the suite's start pose and
+--episodes N (--via inproc or fast) runs each world N times, episode 0 from the suite's start pose and
 episodes 1..N-1 from start poses jittered by up to 5 cm and 0.05 rad (evaluation/episodes.py,
 seeded by --seed): one episode per world is a single draw of a chaotic system. Each record then
 carries "episode" and "start" ([x, y, yaw]); the summary's rates are over all N x worlds
@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="--via ros: sim_node's pacing (0 = as fast as possible; default: RosEpisodeConfig's, see ros_runner)",
     )
     parser.add_argument("--episodes", type=int, default=1,
-                        help="--via inproc: episodes per world (episode 0: the suite's start; others jittered)")
+                        help="--via inproc or fast: episodes per world (episode 0: the suite's start; others jittered)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
     parser.add_argument("--jobs", type=int, default=1,
                         help="--via inproc or fast: episodes run at once, one process each (records keep their order)")
@@ -100,7 +100,7 @@ def _fast_runner(args: argparse.Namespace):
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
     from gail_footstep.learning.policy import FootstepPolicy
 
-    env = FastFootstepEnv(FastEnvConfig(suite_path=args.suite, max_sets=100000))
+    config = FastEnvConfig(suite_path=args.suite, max_sets=100000)
     if args.policy == "expert":
         planner = fast_eval.expert_planner
     else:
@@ -110,7 +110,11 @@ def _fast_runner(args: argparse.Namespace):
         from gail_footstep.learning.policy import resolve_policy_path
 
         planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy)))
-    return lambda world: fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
+    def run(world):  # an env of this episode's WorldSpec (its start may be jittered, --episodes)
+        env = FastFootstepEnv(config, worlds=[world])
+        return fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
+
+    return run
 
 
 def _inproc_policy_runner(args: argparse.Namespace):
@@ -185,9 +189,9 @@ def run(args: argparse.Namespace) -> int:
         suite.world(n)  # KeyError listing the names
     if args.episodes < 1:
         raise SystemExit(f"evaluate: --episodes must be >= 1, got {args.episodes}")
-    if args.episodes > 1 and args.via != "inproc":
-        raise SystemExit(f"evaluate: --episodes {args.episodes} needs --via inproc (the ROS graph and the fast env "
-                         "load each world's start pose from the suite file)")
+    if args.episodes > 1 and args.via == "ros":
+        raise SystemExit(f"evaluate: --episodes {args.episodes} needs --via inproc or fast (the ROS graph loads "
+                         "each world's start pose from the suite file)")
     if args.jobs < 1:
         raise SystemExit(f"evaluate: --jobs must be >= 1, got {args.jobs}")
     if args.jobs > 1 and args.via == "ros":
