@@ -3,6 +3,7 @@ determinism, checkpoints / resume, and GAIL against its no-demonstration control
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -506,3 +507,27 @@ def test_runner_trains_on_all_pairs_and_scores_on_a_given_heldout_set(tmp_path):
     assert len(runner.train_demos) == len(demos) and len(runner.heldout) == len(held)
     m = runner.train()
     assert m["train_pairs"] == len(demos) and m["heldout_pairs"] == len(held)
+
+
+def test_dagger_command_aggregates_learner_states_and_writes_a_policy(tmp_path):
+    """`gail-footstep dagger` end to end on the smoke suite: one round of one episode after BC on
+    a 2-episode expert fixture; the aggregate holds that round's pairs and the final BC policy
+    loads (weights_only)."""
+    from gail_footstep.cli import main as cli_main
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+    from gail_footstep.learning.runners.checkpoint import load_policy
+    from gail_footstep.learning.storage import load_demos
+    from gail_footstep.learning.utils import save_view_npz
+
+    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=6))
+    bags = save_view_npz(str(tmp_path / "demos.npz"), collect_expert_pairs(env, 2, seed=3))
+    out = tmp_path / "run"
+    assert cli_main(["dagger", "--bags", bags, "--out", str(out), "--rounds", "1", "--episodes", "1",
+                     "--bc-epochs", "1", "--worlds", "worlds/smoke.yaml"]) == 0
+    log = json.loads((out / "dagger.json").read_text())
+    r0, r1 = log["rounds"]
+    agg = load_demos(str(out / "dagger.npz"))
+    assert r0["new_pairs"] == r0["aggregated_pairs"] == len(agg) > 0
+    assert r1["train_pairs"] == r0["train_pairs"] + len(agg)  # round 1 trained on the bags' pairs + the aggregate
+    assert r0["heldout_pairs"] == r1["heldout_pairs"] == log["heldout_bag_pairs"]
+    assert load_policy(str(out / "policy.pt"))["algo"] == "bc"

@@ -158,6 +158,7 @@ def bench_laser(repeats: int = 40) -> dict[str, float]:
     import pybullet as p
 
     from sim_bridge.robot.model import ANYMAL_B
+    from sim_bridge.robot.transforms import make_T, rpy_to_matrix
     from sim_bridge.sensors.laser import LaserConfig, LaserScanner
     from sim_bridge.worlds.builder import build_pybullet_world
     from sim_bridge.worlds.geometry import TerrainGeometry
@@ -166,11 +167,7 @@ def bench_laser(repeats: int = 40) -> dict[str, float]:
     suite = load_suite(resolve_suite_path("train.yaml"))
     g = max((TerrainGeometry.from_spec(w) for w in suite), key=lambda g: g.num_boxes)
     s = g.start_pose
-    T_base = np.eye(4)
-    c, sn = math.cos(s.yaw), math.sin(s.yaw)
-    T_base[:3, :3] = [[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]
-    T_base[:3, 3] = [s.x, s.y, g.height_at(s.x, s.y) + 0.5]
-    T = T_base @ ANYMAL_B.T_base_laser()
+    T = make_T(np.array([s.x, s.y, g.height_at(s.x, s.y) + 0.5]), rpy_to_matrix(0.0, 0.0, s.yaw)) @ ANYMAL_B.T_base_laser()
     scanner = LaserScanner(LaserConfig(), g, seed=0)
     cid = p.connect(p.DIRECT)
     try:

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from gail_footstep.learning.policy import FootstepPolicy
     from gail_footstep.learning.runners import Runner, TrainConfig
     from gail_footstep.learning.runners.checkpoint import load_policy
-    from gail_footstep.learning.storage import DemoSet, load_demos
+    from gail_footstep.learning.storage import load_demos
     from gail_footstep.learning.utils import collect_dagger_pairs, save_view_npz
     from sim_bridge.worlds.spec import load_suite
 
@@ -77,11 +77,7 @@ def run(args: argparse.Namespace) -> int:
            "heldout_bag_pairs": len(heldout)}
     t0 = time.perf_counter()
     for k in range(args.rounds + 1):
-        demos = base_train
-        if agg is not None:
-            extra = DemoSet({"map": torch.as_tensor(agg["view_map"]), "feet": torch.as_tensor(agg["view_feet"])},
-                            torch.as_tensor(agg["action"]), agg["episode"])
-            demos = merge_demos([base_train, extra], merge_args)
+        demos = base_train if agg is None else merge_demos([base_train, load_demos(agg_path, view)], merge_args)
         cfg = TrainConfig(algo="bc", seed=args.seed, actor=args.actor)
         cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
         run_dir = os.path.join(args.out, f"round{k}")

@@ -262,6 +262,11 @@ def map_edges_x(map_elevation: np.ndarray, map_centre_xy, x_m: float, y_m: float
     return x_min + (r0 + rows) * resolution_m
 
 
+def _clear_of(edges: np.ndarray, x: float, margin_m: float) -> bool:
+    """x is at least margin_m from every edge x in `edges` (none: True)."""
+    return edges.size == 0 or float(np.min(np.abs(edges - x))) >= margin_m
+
+
 def avoid_map_edges(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
                     config: EdgeAvoidConfig = EdgeAvoidConfig(), p_odom_feet: np.ndarray | None = None) -> np.ndarray:
     """Targets (4, 3) whose x lies closer than margin_m to an edge of the map (map_edges_x) moved
@@ -277,7 +282,7 @@ def avoid_map_edges(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_c
             continue
         edges = map_edges_x(map_elevation, map_centre_xy, x, y, config.window_m + config.margin_m + config.context_m,
                             config.step_threshold_m, resolution_m, p_odom_feet)
-        if edges.size == 0 or np.min(np.abs(edges - x)) >= config.margin_m:
+        if _clear_of(edges, x, config.margin_m):
             continue
         shifts = np.arange(-config.window_m, config.window_m + 1e-9, 0.01)
         cand = x + shifts[np.argsort(np.round(np.abs(shifts), 9), kind="stable")]  # ties: backward first
@@ -376,7 +381,7 @@ def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_eleva
             return True
         e = map_edges_x(map_elevation, map_centre_xy, float(target[0]), float(target[1]),
                         edge.margin_m + edge.context_m, edge.step_threshold_m, resolution_m, p_odom_feet)
-        return e.size == 0 or float(np.min(np.abs(e - target[0]))) >= edge.margin_m - 1e-9
+        return _clear_of(e, float(target[0]), edge.margin_m - 1e-9)
 
     shortened = clamp_to_crawl_reach(t, p_odom_feet, edge_ok=edge_ok)
     moved = np.any(np.abs(shortened - t) > 1e-9, axis=1)
