@@ -56,16 +56,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=1,
                         help="--via inproc or fast: episodes run at once, one process each (records keep their order)")
     parser.add_argument(
+        "--no-stance-guard", action="store_true",
+        help="a policy's targets without the stance guard (learning.stance_guard; an ablation)",
+    )
+    parser.add_argument(
         "--no-lockstep", action="store_true",
         help="--via ros: let sim_node free-run instead of waiting for each control tick's command",
     )
 
 
-def _planner_spec(policy: str):
+def _planner_spec(policy: str, stance_guard: bool = True):
     """The /footstep_plan publisher of the ROS graph for --policy (the GAIL policy node plugs in here)."""
     from gail_footstep.evaluation.ros_runner import expert_planner, policy_planner
 
-    return expert_planner() if policy == "expert" else policy_planner(policy)
+    return expert_planner() if policy == "expert" else policy_planner(policy, stance_guard=stance_guard)
+
+
+def _stance_guard(args: argparse.Namespace):
+    """The StanceGuardConfig of --no-stance-guard."""
+    from gail_footstep.learning.stance_guard import StanceGuardConfig
+
+    return StanceGuardConfig(enabled=not getattr(args, "no_stance_guard", False))
 
 
 def _episode_runner(args: argparse.Namespace, suite_path: str):
@@ -90,7 +101,7 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
         config = replace(config, real_time_factor=args.real_time_factor)
     if args.no_lockstep:
         config = replace(config, lockstep=False)
-    planner = _planner_spec(args.policy)
+    planner = _planner_spec(args.policy, not args.no_stance_guard)
     return lambda world: run_episode_ros(suite_path, world.name, config, planner=planner, log=tqdm_write)
 
 
@@ -109,7 +120,8 @@ def _fast_runner(args: argparse.Namespace):
         torch.set_num_threads(1)
         from gail_footstep.learning.policy import resolve_policy_path
 
-        planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy)))
+        planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy),
+                                                                    stance_guard=_stance_guard(args)))
     def run(world):  # an env of this episode's WorldSpec (its start may be jittered, --episodes)
         env = FastFootstepEnv(config, worlds=[world])
         return fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
@@ -134,7 +146,7 @@ def _inproc_policy_runner(args: argparse.Namespace):
 
         joint_config = JointEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
         return lambda world: run_episode_joint(world, JointPolicy(payload), joint_config)
-    policy = FootstepPolicy(payload)
+    policy = FootstepPolicy(payload, stance_guard=_stance_guard(args))
     config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
     return lambda world: run_episode_physics(world, policy, config)
 

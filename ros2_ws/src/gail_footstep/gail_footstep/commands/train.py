@@ -33,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="footstep mode's actor network (learning/models): the CNN over the whole view, or one "
                              "network shared by the legs over the terrain ahead of each foot")
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
+    parser.add_argument("--stance-guard", action="store_true",
+                        help="GAIL rollouts through the stance guard (learning.stance_guard; off: the refinement "
+                             "without it, as the shipped policies were trained, about 2x faster)")
     parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
     parser.add_argument("--no-tensorboard", action="store_true")
     parser.add_argument("--stop-after", type=int, default=None, metavar="UNITS",
@@ -66,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
     from gail_footstep.learning.observation import ViewConfig
     from gail_footstep.learning.runners import CheckpointError, Runner, TrainConfig
+    from gail_footstep.learning.stance_guard import StanceGuardConfig
     from gail_footstep.learning.storage import load_demos
 
     torch.set_num_threads(1)
@@ -73,9 +77,10 @@ def run(args: argparse.Namespace) -> int:
     view = ViewConfig()
     demos = merge_demos([load_demos(p, view) for p in _dataset_npz(args.bags, args.out)], args)
     cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, actor=args.actor))
-    env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view)) if args.algo == "gail" else None
+    guard = StanceGuardConfig(enabled=bool(args.stance_guard))
+    env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view, stance_guard=guard)) if args.algo == "gail" else None
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
-             "action": args.action}
+             "action": args.action, "stance_guard_in_rollouts": guard.enabled}
     try:
         runner = Runner(cfg, demos, env, args.out, tensorboard=not args.no_tensorboard, extra_config=extra)
         metrics = runner.train(resume=args.resume, stop_after=args.stop_after)

@@ -340,16 +340,7 @@ class ExpertPlanner:
         # Reference x: the feet's centroid (where the base settles), not the swaying base itself.
         x_ref = float(np.mean(feet[:, 0]))
         nom = self.p_base_nominal[:, :2].copy()
-        half = 0.5 * (np.max(nom[:, 0]) - np.min(nom[:, 0]))
-        slope = self._slope(x_ref - half, x_ref + half + cfg.stride_m)
-        # A descent ahead shortens the stance early: the hind feet come up to the top edge before
-        # the front feet go down, so the base is over the flight (not held back over the landing,
-        # where a front foot on the first tread is either out of reach or rests its shank on the
-        # edge behind it).
-        x_far = x_ref + half + cfg.stride_m + cfg.descent_lookahead_m
-        descent = self._drop(x_ref, x_far) > 0.0
-        if descent:
-            slope = max(slope, self._slope(x_ref, x_far))
+        half, slope, descent = self._terrain_ahead(x_ref)
         if relaxed:
             # The split cost is waived only before a drop: a front foot a tread down ahead of its
             # partner is how the dead end at the top of a lower tread opens (train.yaml down07);
@@ -360,8 +351,7 @@ class ExpertPlanner:
         y_next = y_ref + dy
         # 2. stance offsets, shortened on stairs (front and hind pair closer together, so that the
         # legs of the pitched base stay mid-range: half-span 0.45 m on flat, ~0.30 m at slope 0.8).
-        shorten = cfg.stance_shorten_per_slope_m * min(slope, 0.8)
-        half_x = half - shorten
+        half_x = self._half_stance(half, slope)
         nom[:, 0] = np.sign(nom[:, 0]) * half_x
         c, s = np.cos(yaw_next), np.sin(yaw_next)
         desired = np.array([x_next, y_next]) + nom @ np.array([[c, s], [-s, c]])
@@ -379,6 +369,38 @@ class ExpertPlanner:
             if float(np.mean(alt[:, 0])) > float(np.mean(targets[:, 0])):
                 targets = alt
         return targets
+
+    def _terrain_ahead(self, x_ref: float) -> tuple[float, float, bool]:
+        """(half: the nominal stance's half length [m], slope [-], descent) of the terrain the
+        stance at x_ref (the feet's centroid) walks onto next."""
+        cfg = self.config
+        nom_x = self.p_base_nominal[:, 0]
+        half = 0.5 * (np.max(nom_x) - np.min(nom_x))
+        slope = self._slope(x_ref - half, x_ref + half + cfg.stride_m)
+        # A descent ahead shortens the stance early: the hind feet come up to the top edge before
+        # the front feet go down, so the base is over the flight (not held back over the landing,
+        # where a front foot on the first tread is either out of reach or rests its shank on the
+        # edge behind it).
+        x_far = x_ref + half + cfg.stride_m + cfg.descent_lookahead_m
+        descent = self._drop(x_ref, x_far) > 0.0
+        if descent:
+            slope = max(slope, self._slope(x_ref, x_far))
+        return half, slope, descent
+
+    def _half_stance(self, half: float, slope: float) -> float:
+        """The stance's half length on a slope: half - stance_shorten_per_slope_m min(slope, 0.8)."""
+        return half - self.config.stance_shorten_per_slope_m * min(slope, 0.8)
+
+    def footholds_near(self, p_world_feet: np.ndarray, desired_xy: np.ndarray) -> np.ndarray:
+        """The expert's search over a set of steps (_choose) around given desired points (4, 2)
+        instead of its own: per leg the safe x nearest the desired x that passes the crawl replay
+        and the stance rules (pair rise, climb gap, front over hind, span), or the foot kept. The
+        stance guard of learned footholds (learning.stance_guard) calls it on a staircase fitted to
+        the robot's map. Returns (4, 3) foot-centre targets."""
+        feet = np.asarray(p_world_feet, dtype=float)
+        half, slope, _ = self._terrain_ahead(float(np.mean(feet[:, 0])))
+        half_w = 0.5 * float(self.geometry.width) - self.config.side_margin_m
+        return self._choose(feet, np.asarray(desired_xy, dtype=float)[:, :2], self._half_stance(half, slope), half_w)
 
     def _choose(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
         """The four footholds for desired points (4, 2), legs in crawl order (see plan).

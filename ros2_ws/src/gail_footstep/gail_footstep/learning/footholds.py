@@ -20,6 +20,8 @@ from gail_footstep.expert.planner import ExpertConfig
 from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds, pre_swing_base_pose
 from sim_bridge.robot.kinematics import is_reachable, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
+from gail_footstep.learning.map_profile import map_row_profile, profile_edges
+from gail_footstep.learning.stance_guard import StanceGuardConfig, guard_footholds
 
 
 def lateral_targets(p_odom_feet: np.ndarray, yaw_rad: float, expert: ExpertConfig = ExpertConfig(),
@@ -224,42 +226,13 @@ class EdgeAvoidConfig:
 def map_edges_x(map_elevation: np.ndarray, map_centre_xy, x_m: float, y_m: float, half_width_m: float,
                 step_threshold_m: float, resolution_m: float = 0.02, p_odom_feet: np.ndarray | None = None,
                 foot_radius_m: float = ANYMAL_B.foot_radius_m) -> np.ndarray:
-    """x [m] of the step edges within +- half_width_m of x_m seen in the map row through y_m (mean
-    of the column and its two neighbours, known cells only): height jumps of more than
-    step_threshold_m between consecutive known rows (comments below); the feet (4, 3), when given,
-    fill the cells under them with their contact height; (K,) possibly empty."""
-    E = np.asarray(map_elevation, dtype=float)
-    n = E.shape[0]
-    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
-    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
-    c = int(np.floor((y_m - y_min) / resolution_m))
-    r0 = int(np.floor((x_m - half_width_m - x_min) / resolution_m))
-    r1 = int(np.floor((x_m + half_width_m - x_min) / resolution_m)) + 1
-    r0, r1, c0, c1 = max(r0, 0), min(r1, n), max(c - 1, 0), min(c + 2, n)
-    if r1 - r0 < 2 or c1 <= c0:
+    """x [m] of the step edges within +- half_width_m of x_m seen in the map row through y_m
+    (map_row_profile, then profile_edges); (K,) possibly empty."""
+    x_rows, h = map_row_profile(map_elevation, map_centre_xy, x_m - half_width_m, x_m + half_width_m, y_m,
+                                resolution_m, p_odom_feet, foot_radius_m)
+    if h.size < 2:
         return np.zeros(0)
-    block = E[r0:r1, c0:c1]
-    known = np.isfinite(block)
-    cnt = known.sum(axis=1)
-    h = np.where(cnt > 0, np.where(known, block, 0.0).sum(axis=1) / np.maximum(cnt, 1), np.nan)
-    if p_odom_feet is not None:  # proprioception: the cells under the stance feet are known
-        for f in np.asarray(p_odom_feet, dtype=float):
-            rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
-            if 0 <= rf < h.size and abs(f[1] - y_m) < 0.2 and not np.isfinite(h[rf]):
-                h[rf] = f[2] - foot_radius_m
-    # Consecutive KNOWN rows k_j, k_{j+1} (unknown rows between them skipped) whose heights differ
-    # by more than the threshold: an edge lies between them. Going up (k_{j+1} higher) it is taken
-    # at the boundary before k_{j+1}: the laser sees the riser face, and the unknown rows before it
-    # are the unscanned start area or the floor behind the robot. Going down it is taken right
-    # after k_j: the unknown rows are the laser's shadow beyond the edge. (Avoiding the whole gap
-    # instead pushed the front feet at the start onto the first tread, which is not mapped yet.)
-    k = np.nonzero(np.isfinite(h))[0]
-    if k.size < 2:
-        return np.zeros(0)
-    dh = np.diff(h[k])
-    big = np.abs(dh) > step_threshold_m
-    rows = np.where(dh[big] > 0, k[1:][big], k[:-1][big] + 1)
-    return x_min + (r0 + rows) * resolution_m
+    return profile_edges(x_rows, h, step_threshold_m)
 
 
 def _clear_of(edges: np.ndarray, x: float, margin_m: float) -> bool:
@@ -364,13 +337,16 @@ def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, cr
 
 def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_elevation: np.ndarray, map_centre_xy,
                   resolution_m: float = 0.02, edge: EdgeAvoidConfig = EdgeAvoidConfig(),
-                  height: TargetHeightConfig = TargetHeightConfig(), crawl_reach: bool = True) -> np.ndarray:
+                  height: TargetHeightConfig = TargetHeightConfig(), crawl_reach: bool = True,
+                  guard: StanceGuardConfig = StanceGuardConfig()) -> np.ndarray:
     """The one post-processing of learned targets (4, 3), used by FootstepPolicy (the node, the
     physics env) and the fast env alike: avoid_map_edges (x off the mapped edges) ->
     clamp_to_workspace (reach, step length, NaN) -> lift_to_map_surface (z from the map at the
     final x) -> clamp_to_crawl_reach (every intermediate crawl pose keeps all feet in reach; z
-    lifted again where a step was shortened, and kept margin_m off the mapped edges). Everything
-    here reads the robot's own map and model, nothing privileged."""
+    lifted again where a step was shortened, and kept margin_m off the mapped edges) ->
+    stance_guard.guard_footholds (the expert's crawl replay and stance rules on a staircase fitted
+    to the map; `guard`). Everything here reads the robot's own map and model, nothing
+    privileged."""
     t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge, p_odom_feet)
     t = clamp_to_workspace(t, p_odom_feet)
     t = lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
@@ -388,4 +364,5 @@ def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_eleva
     if moved.any():  # z again from the map at the shortened x
         lifted = lift_to_map_surface(shortened, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
         shortened[moved] = lifted[moved]
-    return shortened
+    return guard_footholds(shortened, p_odom_feet, map_elevation, map_centre_xy, resolution_m, guard,
+                           height.known_margin_m)

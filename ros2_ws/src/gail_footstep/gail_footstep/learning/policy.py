@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
+from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.models import ActorCritic
 from gail_footstep.learning.observation import ViewConfig, feet_vector, policy_view
 from gail_footstep.learning.runners.checkpoint import load_policy
@@ -23,7 +24,7 @@ from gail_footstep.learning.runners.checkpoint import load_policy
 
 class FootstepPolicy:
     def __init__(self, payload: dict, target_height: TargetHeightConfig = TargetHeightConfig(),
-                 edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig()):
+                 edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig(), stance_guard: StanceGuardConfig = StanceGuardConfig()):
         self.view = ViewConfig(**payload["view"]) if payload.get("view") else ViewConfig()
         map_shape = tuple(payload["map_shape"]) if payload.get("map_shape") else None
         self.ac = ActorCritic(int(payload["feet_dim"]), int(payload["action_dim"]), map_shape, int(payload["hidden"]),
@@ -31,13 +32,14 @@ class FootstepPolicy:
         self.ac.load_state_dict(payload["actor_critic"])
         self.ac.eval()
         self.algo = payload.get("algo", "")
-        self.target_height, self.edge_avoid = target_height, edge_avoid
+        self.target_height, self.edge_avoid, self.stance_guard = target_height, edge_avoid, stance_guard
 
     @classmethod
     def from_file(cls, path: str, target_height: TargetHeightConfig = TargetHeightConfig(),
-                  edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig()) -> "FootstepPolicy":
+                  edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig(),
+                  stance_guard: StanceGuardConfig = StanceGuardConfig()) -> "FootstepPolicy":
         """Load RUN/policy.pt (CheckpointError on a corrupt or foreign file)."""
-        return cls(load_policy(path), target_height, edge_avoid)
+        return cls(load_policy(path), target_height, edge_avoid, stance_guard)
 
     @torch.no_grad()
     def action(self, view: dict) -> np.ndarray:
@@ -54,7 +56,7 @@ class FootstepPolicy:
         if not np.isfinite(a).all():
             return feet.copy()
         targets = refine_on_map(targets_from_action(a, feet, yaw_rad), feet, map_elevation, map_centre_xy,
-                                self.view.resolution_m, self.edge_avoid, self.target_height)
+                                self.view.resolution_m, self.edge_avoid, self.target_height, guard=self.stance_guard)
         return np.where(np.isfinite(targets), targets, feet)
 
 
@@ -67,6 +69,9 @@ class PolicyNodeConfig:
     """A policy file (RUN/policy.pt) or a shipped name resolved in share/gail_footstep/policies [-]."""
     map_timeout_s: float = 1.5
     """A map older than this (sim time, against the gait status) is stale: the node waits [s]."""
+    stance_guard: bool = True
+    """Check the policy's targets with the expert's crawl replay on a staircase fitted to the map
+    (learning.stance_guard; false: an ablation) [-]."""
 
     def __post_init__(self) -> None:
         if not self.policy:

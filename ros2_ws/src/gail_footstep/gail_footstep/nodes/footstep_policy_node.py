@@ -18,7 +18,7 @@ Joint mode  (the policy file says action = "joint", issue 7): instead of /footst
 Rules       no map yet, or one older than map_timeout_s against the status time -> wait (logged,
             counted); the policy's output goes through FootstepPolicy.act (finite, clamped to the
             reachable workspace) and is checked finite once more before it is published.
-Parameters  policy, map_timeout_s (PolicyNodeConfig); suite, world, frame_id, retry_s
+Parameters  policy, map_timeout_s, stance_guard (PolicyNodeConfig); suite, world, frame_id, retry_s
             (ExpertPlannerNodeConfig). Run with use_sim_time.
 """
 
@@ -39,6 +39,7 @@ from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet
 from gail_footstep.expert.planner import ExpertPlanner
 from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, policy_mode
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
+from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
 from gail_footstep.nodes.start_gate import announce_when_matched
@@ -68,7 +69,8 @@ class FootstepPolicyNode(Node):
         path = resolve_policy_path(self.config.policy, share)
         payload = load_policy(path)
         self.joint = JointCommander(JointPolicy(payload)) if policy_mode(payload) == "joint" else None
-        self.policy = self.joint.policy if self.joint else FootstepPolicy(payload)
+        self.policy = self.joint.policy if self.joint else FootstepPolicy(
+            payload, stance_guard=StanceGuardConfig(enabled=self.config.stance_guard))
         self.forces = np.zeros(4)
         if self.joint:
             self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)

@@ -33,6 +33,17 @@ NOSING_THICKNESS_M = 0.03
 """m, thickness of a nosing slab (a tread plank); capped at half the step's rise."""
 
 
+def piecewise_top(px: np.ndarray, pz: np.ndarray, x) -> np.ndarray:
+    """Heights of the piecewise-constant profile z = pz[k] on px[k] <= x <= px[k+1] (px (n+1,)
+    sorted breakpoints, pz (n,)) at x (vectorised); at a breakpoint the higher side wins; beyond
+    the ends the end intervals continue."""
+    n = pz.shape[0]
+    # interval k holds px[k] <= x <= px[k+1]; at a breakpoint both neighbours touch it.
+    k_right = np.clip(np.searchsorted(px, x, side="right") - 1, 0, n - 1)
+    k_left = np.clip(np.searchsorted(px, x, side="left") - 1, 0, n - 1)
+    return np.maximum(pz[k_right], pz[k_left])
+
+
 @dataclass(frozen=True)
 class Tread:
     """A level, exposed top surface (what a foot can stand on), spanning the whole width."""
@@ -222,12 +233,8 @@ class TerrainGeometry:
         """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        px, pz = self._prof_x, self._prof_z
-        n = pz.shape[0]
-        # interval k holds px[k] <= x <= px[k+1]; at a breakpoint both neighbours touch it.
-        k_right = np.clip(np.searchsorted(px, x, side="right") - 1, 0, n - 1)
-        k_left = np.clip(np.searchsorted(px, x, side="left") - 1, 0, n - 1)
-        z = np.maximum(pz[k_right], pz[k_left])
+        px = self._prof_x
+        z = piecewise_top(px, self._prof_z, x)
         on = (np.abs(y) <= self.width / 2) & (x >= px[0]) & (x <= px[-1])
         out = np.where(on, z, self.floor_z)
         return float(out) if out.ndim == 0 else out

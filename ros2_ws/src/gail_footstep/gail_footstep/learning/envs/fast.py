@@ -35,6 +35,7 @@ from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.feasibility import FeasibilityConfig, check_set
 from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
+from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.observation import ACTION_DIM, FEET_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
@@ -70,6 +71,8 @@ class FastEnvConfig:
     """The map edge refinement (footholds.EdgeAvoidConfig, shared with FootstepPolicy)."""
     target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
     """The map lift's margins (footholds.TargetHeightConfig, shared with FootstepPolicy)."""
+    stance_guard: StanceGuardConfig = field(default_factory=StanceGuardConfig)
+    """The stance guard (learning.stance_guard.StanceGuardConfig, shared with FootstepPolicy)."""
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
     view: ViewConfig = field(default_factory=ViewConfig)
 
@@ -200,7 +203,7 @@ class FastFootstepEnv(FootstepEnv):
         targets = targets_from_action(a, self.feet, self.yaw_rad, self.expert_config)
         if self.config.lift_to_map:
             targets = refine_on_map(targets, self.feet, self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m,
-                                    self.config.edge_avoid, self.config.target_height)
+                                    self.config.edge_avoid, self.config.target_height, guard=self.config.stance_guard)
         return self.step_targets(targets)
 
     def step_targets(self, p_world_targets: np.ndarray):

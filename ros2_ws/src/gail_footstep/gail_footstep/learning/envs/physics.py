@@ -28,6 +28,7 @@ from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.fast import footstep_spaces
 from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
+from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.observation import ACTION_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.physics.simulator import SimConfig
 from sim_bridge.robot.model import ANYMAL_B
@@ -54,6 +55,8 @@ class PhysicsEnvConfig:
     """Post-process each action's targets with footholds.refine_on_map (as the policy node) [-]."""
     edge_avoid: EdgeAvoidConfig = field(default_factory=EdgeAvoidConfig)
     target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
+    stance_guard: StanceGuardConfig = field(default_factory=StanceGuardConfig)
+    """The stance guard (learning.stance_guard.StanceGuardConfig, shared with FootstepPolicy)."""
     view: ViewConfig = field(default_factory=ViewConfig)
 
     def __post_init__(self) -> None:
@@ -156,7 +159,8 @@ class PhysicsFootstepEnv(FootstepEnv):
         t = targets_from_action(a, feet, self.yaw_rad, self.expert_config)
         if self.config.refine:
             t = refine_on_map(t, feet, self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m,
-                              self.config.edge_avoid, self.config.target_height)
+                              self.config.edge_avoid, self.config.target_height,
+                              guard=self.config.stance_guard)
         return t
 
     def step(self, action):

@@ -1,0 +1,122 @@
+"""Height profiles along x from the robot's elevation map, and the step edges in them (shared by the
+edge refinement in footholds and the stance guard's fitted staircase).
+
+Arrays: the map (n, n) [m], NaN = unknown, rows along x and columns along y in `odom`, its centre
+(x, y) [m]; feet (4, 3) foot-sphere centres [m]."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim_bridge.robot.model import ANYMAL_B
+
+
+def map_row_profile(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: float, y_m: float,
+                    resolution_m: float = 0.02, p_odom_feet: np.ndarray | None = None,
+                    foot_radius_m: float = ANYMAL_B.foot_radius_m) -> tuple[np.ndarray, np.ndarray]:
+    """(x (K,) lower boundary of each map row [m], h (K,) height [m], NaN = unknown) of the map
+    rows from x0_m to x1_m along the row through y_m: the mean of the known cells of that column
+    and its two neighbours; the feet (4, 3), when given, fill the unknown rows under them (within
+    0.2 m in y) with their contact height (proprioception: the cells under the stance feet are
+    known)."""
+    E = np.asarray(map_elevation, dtype=float)
+    n = E.shape[0]
+    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
+    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
+    c = int(np.floor((y_m - y_min) / resolution_m))
+    r0 = int(np.floor((x0_m - x_min) / resolution_m))
+    r1 = int(np.floor((x1_m - x_min) / resolution_m)) + 1
+    r0, r1, c0, c1 = max(r0, 0), min(r1, n), max(c - 1, 0), min(c + 2, n)
+    if r1 <= r0 or c1 <= c0:
+        return np.zeros(0), np.zeros(0)
+    block = E[r0:r1, c0:c1]
+    known = np.isfinite(block)
+    cnt = known.sum(axis=1)
+    h = np.where(cnt > 0, np.where(known, block, 0.0).sum(axis=1) / np.maximum(cnt, 1), np.nan)
+    if p_odom_feet is not None:
+        for f in np.asarray(p_odom_feet, dtype=float):
+            rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
+            if 0 <= rf < h.size and abs(f[1] - y_m) < 0.2 and not np.isfinite(h[rf]):
+                h[rf] = f[2] - foot_radius_m
+    return x_min + (r0 + np.arange(h.size)) * resolution_m, h
+
+
+def profile_edges(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -> np.ndarray:
+    """x [m] of the step edges of a row profile (map_row_profile): height jumps of more than
+    step_threshold_m between consecutive known rows (comments below); (K,) possibly empty."""
+    # Consecutive KNOWN rows k_j, k_{j+1} (unknown rows between them skipped) whose heights differ
+    # by more than the threshold: an edge lies between them. Going up (k_{j+1} higher) it is taken
+    # at the boundary before k_{j+1}: the laser sees the riser face, and the unknown rows before it
+    # are the unscanned start area or the floor behind the robot. Going down it is taken right
+    # after k_j: the unknown rows are the laser's shadow beyond the edge. (Avoiding the whole gap
+    # instead pushed the front feet at the start onto the first tread, which is not mapped yet.)
+    k = np.nonzero(np.isfinite(h))[0]
+    if k.size < 2:
+        return np.zeros(0)
+    dh = np.diff(h[k])
+    big = np.abs(dh) > step_threshold_m
+    rows = np.where(dh[big] > 0, k[1:][big], k[:-1][big] + 1)
+    return x_rows[0] + rows * (x_rows[1] - x_rows[0]) if x_rows.size > 1 else np.zeros(0)
+
+
+def band_profile(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: float, y_m: float, half_band_m: float,
+                 p_odom_feet: np.ndarray, resolution_m: float = 0.02,
+                 foot_radius_m: float = ANYMAL_B.foot_radius_m) -> tuple[np.ndarray, np.ndarray]:
+    """(x (K,) lower boundary of each map row [m], h (K,) [m], NaN = unknown) from x0_m to x1_m:
+    the median of the known cells within +- half_band_m of y_m; a row under a foot of p_odom_feet
+    (4, 3) that has none takes that foot's contact height (z - foot radius; the map does not see
+    the ground under the robot at the start, the feet touch it)."""
+    E = np.asarray(map_elevation, dtype=float)
+    n = E.shape[0]
+    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
+    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
+    r0 = max(int(np.floor((x0_m - x_min) / resolution_m)), 0)
+    r1 = min(int(np.floor((x1_m - x_min) / resolution_m)) + 1, n)
+    c0 = max(int(np.floor((y_m - half_band_m - y_min) / resolution_m)), 0)
+    c1 = min(int(np.floor((y_m + half_band_m - y_min) / resolution_m)) + 1, n)
+    if r1 <= r0 or c1 <= c0:
+        return np.zeros(0), np.zeros(0)
+    block = E[r0:r1, c0:c1]
+    h = np.full(r1 - r0, np.nan)
+    rows = np.nonzero(np.isfinite(block).any(axis=1))[0]
+    for r in rows:
+        h[r] = float(np.median(block[r][np.isfinite(block[r])]))
+    for f in np.asarray(p_odom_feet, dtype=float):
+        rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
+        if 0 <= rf < h.size and not np.isfinite(h[rf]):
+            h[rf] = f[2] - foot_radius_m
+    return x_min + (r0 + np.arange(h.size)) * resolution_m, h
+
+
+def profile_levels(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A row profile (map_row_profile, band_profile) cut into level intervals: (breaks (K + 1,)
+    [m], z (K,) [m], known (K,) the number of known rows of each) with z[k] on breaks[k] <= x <
+    breaks[k + 1], from the first known row to the end of the last row (the rows before the first
+    known one are not in any level); K = 0 (empty arrays) when no row is known.
+
+    The known rows are taken in order; a row joins the current interval while its height is
+    within step_threshold_m of the median of the interval's heights, else it starts a new one.
+    Unlike profile_edges (a jump between two neighbouring known rows) this also cuts a riser
+    whose face the map smeared into a ramp of small steps (each < the threshold; worlds/test.yaml
+    up03 at the start: no edge found between the floor and the first tread). The cut between two
+    intervals lies where profile_edges puts an edge: before the first row of a higher interval,
+    right after the last row of a lower one's predecessor (the unknown rows between them are the
+    unscanned floor before a riser, or the laser's shadow beyond a downward edge). z[k] is the
+    median of the interval's heights."""
+    k = np.nonzero(np.isfinite(h))[0]
+    if k.size == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
+    res = float(x_rows[1] - x_rows[0]) if x_rows.size > 1 else 0.02
+    starts, levels = [int(k[0])], [[float(h[k[0]])]]
+    prev = int(k[0])
+    for j in k[1:]:
+        hj = float(h[j])
+        med = float(np.median(levels[-1]))
+        if abs(hj - med) <= step_threshold_m:
+            levels[-1].append(hj)
+        else:
+            starts.append(int(j) if hj > med else prev + 1)
+            levels.append([hj])
+        prev = int(j)
+    breaks = np.concatenate([x_rows[0] + np.asarray(starts, dtype=float) * res, [x_rows[0] + x_rows.size * res]])
+    return breaks, np.array([float(np.median(v)) for v in levels]), np.array([len(v) for v in levels])

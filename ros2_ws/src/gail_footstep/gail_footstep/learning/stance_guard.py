@@ -1,0 +1,188 @@
+"""The stance guard: learned footholds checked by the expert's own feasibility rules, on a staircase
+fitted to the robot's map (nothing privileged).
+
+The scripted expert succeeds in physics because every foothold it sends passes a replay of the
+crawl (gail_footstep.expert.planner: the base pose the controller shifts to before the leg lifts,
+every foot reachable there with the shank clear of the terrain, and again at the pose after the
+step) and a few stance rules (the two feet of a pair at most one riser apart, a hind foot below its
+front foot kept 0.30 m behind it, a front foot at most 0.45 m above the lower hind foot). Learned
+footholds break these: on worlds/test.yaml up03 the GAIL policy took a hind foot a tread up where
+the expert held it, and the robot pitched past 0.8 rad two steps later.
+
+The guard gives the learned targets to ExpertPlanner.footholds_near on a MapTerrain instead of
+the world's geometry:
+
+    profile:  h(x), the median of the known cells within half_band_m of the feet's mean y
+              (map_profile.band_profile; rows under a stance foot that the map lacks take its
+              contact height);
+    treads:   the known rows cut into level intervals, a row joining the current one while its
+              height is within step_threshold_m of the interval's median
+              (map_profile.profile_levels: a riser smeared into a ramp is still cut), each at
+              the median of its heights; the cuts are the edges;
+    z(x, y):  piecewise constant in x (the higher side at an edge), independent of y.
+
+Per leg in crawl order the result is the learned x when it passes (on the 1 cm grid), else the
+nearest passing x on a tread at least edge_margin_m from every mapped edge (behind costs more), or
+the foot kept; a keep costs what the learned step would have moved. The policy still decides
+where each foot goes and which feet move; the guard only moves a target that the expert's own
+replay refuses. Everything reads the robot's map, feet and model.
+
+Units: metres; frame `odom`; leg order LF RF LH RH; targets are foot-sphere centres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
+from gail_footstep.gait.crawl import CrawlConfig
+from gail_footstep.learning.map_profile import band_profile, profile_levels
+from sim_bridge.robot.model import ANYMAL_B, RobotModel
+from sim_bridge.worlds.geometry import piecewise_top
+
+
+@dataclass(frozen=True)
+class StanceGuardConfig:
+    """The stance guard's parameters (footholds.refine_on_map applies it last)."""
+
+    enabled: bool = True
+    """Apply the guard (off: the refined learned targets as they are, for ablations) [-]."""
+    edge_margin_m: float = 0.08
+    """Least distance of a guarded foothold from a mapped edge (the expert's 0.075 m from the true
+    edges, plus the map's edge location error of about a cell) [m]."""
+    step_threshold_m: float = 0.04
+    """Height jump between known map rows that marks an edge (EdgeAvoidConfig's) [m]."""
+    max_foot_step_m: float = 0.40
+    """A guarded foot moves at most this far in x (the expert's 0.44 with a 0.2 m rise is a step
+    longer than the controller's 0.45 m: worlds/test.yaml down01 and updown05 in the fast env) [m]."""
+    yield_when_stuck: bool = True
+    """When the guarded set would move the feet's centroid less than the expert's min_progress_m
+    and the learned set would not, the learned set is sent as it is: the guard has no memory, and
+    a policy that asks again and again for a step the replay refuses would stand for ever
+    (worlds/test.yaml up00 in the fast env: a front foot a tread up refused 20 sets in a row, the
+    hind feet asked to stay) [-]."""
+    half_band_m: float = 0.3
+    """The profile is the median of the known cells within this of the feet's mean y (the
+    staircase spans the course; a single column through the body's centre line held only two
+    riser-face cells at the start of worlds/test.yaml up03) [m]."""
+    min_tread_rows: int = 3
+    """A level with fewer known rows is not a tread (no foothold on it): a riser face seen from
+    below fills one or two rows at heights between the two treads [-]."""
+    behind_m: float = 0.8
+    """The fitted profile starts this far behind the hindmost foot [m]."""
+    ahead_m: float = 1.2
+    """... and ends this far ahead of the foremost foot [m]."""
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.edge_margin_m) and self.edge_margin_m >= 0.05):
+            raise ValueError(f"edge_margin_m: must be >= 0.05 m (the foothold rule), got {self.edge_margin_m}")
+        if not self.min_tread_rows >= 1:
+            raise ValueError(f"min_tread_rows: must be >= 1, got {self.min_tread_rows}")
+        for name in ("step_threshold_m", "max_foot_step_m", "half_band_m", "behind_m", "ahead_m"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0, got {v}")
+
+
+@dataclass(frozen=True)
+class MapTread:
+    """A level interval of the fitted staircase (the fields of sim_bridge's Tread that the expert
+    reads)."""
+
+    x_start: float
+    x_end: float
+    z: float
+
+
+class MapTerrain:
+    """A piecewise-constant staircase along x fitted to the robot's map (module doc): the
+    TerrainGeometry interface the expert's replay reads (height_at, profile, step_edges_x, treads,
+    final_flat, x_end, width). No side limit: width is 1 km (the map does not bound the course)."""
+
+    width = 1000.0
+
+    def __init__(self, breaks_x: np.ndarray, levels_z: np.ndarray, footable: np.ndarray | None = None):
+        """breaks_x (K + 1,) increasing [m], levels_z (K,) [m]: z = levels_z[k] on
+        breaks_x[k] <= x <= breaks_x[k + 1]; footable (K,) which levels are treads a foot may use
+        (default all; the others, a riser face's smear, still shape the terrain)."""
+        self._px = np.asarray(breaks_x, dtype=float)
+        self._pz = np.asarray(levels_z, dtype=float)
+        if self._px.ndim != 1 or self._px.size != self._pz.size + 1 or self._pz.size < 1:
+            raise ValueError(f"MapTerrain: need K + 1 breakpoints for K >= 1 levels, got {self._px.size} and {self._pz.size}")
+        if np.any(np.diff(self._px) <= 0.0) or not np.isfinite(self._pz).all():
+            raise ValueError("MapTerrain: breakpoints must increase and every level be finite")
+        use = np.ones(self._pz.size, dtype=bool) if footable is None else np.asarray(footable, dtype=bool)
+        self.step_edges_x = self._px[1:-1].copy()
+        self.treads = tuple(MapTread(float(a), float(b), float(z))
+                            for a, b, z, ok in zip(self._px[:-1], self._px[1:], self._pz, use) if ok)
+        if not self.treads:
+            raise ValueError("MapTerrain: no level is a tread")
+        self.x_end = float(self._px[-1])
+
+    @classmethod
+    def from_map(cls, map_elevation: np.ndarray, map_centre_xy, p_odom_feet: np.ndarray, resolution_m: float = 0.02,
+                 config: StanceGuardConfig = StanceGuardConfig(), model: RobotModel = ANYMAL_B) -> "MapTerrain | None":
+        """The staircase under and ahead of the feet (4, 3); None when the profile has fewer than
+        two known rows or no tread."""
+        feet = np.asarray(p_odom_feet, dtype=float)
+        x0 = float(np.min(feet[:, 0])) - config.behind_m
+        x1 = float(np.max(feet[:, 0])) + config.ahead_m
+        x_rows, h = band_profile(map_elevation, map_centre_xy, x0, x1, float(np.mean(feet[:, 1])), config.half_band_m,
+                                 feet, resolution_m, model.foot_radius_m)
+        if int(np.isfinite(h).sum()) < 2:
+            return None
+        breaks, z, known = profile_levels(x_rows, h, config.step_threshold_m)
+        footable = known >= config.min_tread_rows
+        if breaks[0] > x_rows[0] + 1e-9:
+            # Before the first known row nothing is known (the floor the hind feet have left is
+            # behind the scan line): the first level's height, no foothold (a hind foot 1.4 cm past
+            # the first riser's edge on worlds/test.yaml updown08 in the fast env without this).
+            breaks, z, footable = np.concatenate([[x_rows[0]], breaks]), np.concatenate([[z[0]], z]), np.concatenate([[False], footable])
+        return cls(breaks, z, footable) if footable.any() else None
+
+    @property
+    def final_flat(self) -> MapTread:
+        return self.treads[-1]
+
+    def height_at(self, x, y):
+        """z [m] at (x, y), vectorised; y is ignored; beyond the ends the end treads continue."""
+        out = piecewise_top(self._px, self._pz, np.asarray(x, dtype=float) + 0.0 * np.asarray(y, dtype=float))
+        return float(out) if np.ndim(out) == 0 else out
+
+    def profile(self, xs):
+        return self.height_at(xs, 0.0)
+
+
+def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_elevation: np.ndarray, map_centre_xy,
+                    resolution_m: float = 0.02, config: StanceGuardConfig = StanceGuardConfig(),
+                    known_margin_m: float = 0.01, expert: ExpertConfig = ExpertConfig(),
+                    crawl: CrawlConfig = CrawlConfig(), model: RobotModel = ANYMAL_B) -> np.ndarray:
+    """Targets (4, 3) through the guard (module doc). A moved target's z is the fitted tread's
+    height + foot radius + known_margin_m (TargetHeightConfig's: the map's noise stays inside the
+    controller's window); a kept foot is the foot itself; a target that passed keeps its z.
+    Unchanged when disabled or when the map row has too few known rows."""
+    t = np.asarray(p_odom_targets, dtype=float).copy()
+    feet = np.asarray(p_odom_feet, dtype=float)
+    if not config.enabled or not np.isfinite(t).all():
+        return t
+    terrain = MapTerrain.from_map(map_elevation, map_centre_xy, feet, resolution_m, config, model)
+    if terrain is None:
+        return t
+    planner = ExpertPlanner(terrain, replace(expert, edge_margin_m=config.edge_margin_m, max_foot_step_m=config.max_foot_step_m), model, crawl)
+    g = planner.footholds_near(feet, t[:, :2])
+    if config.yield_when_stuck:
+        progress = lambda p: float(np.mean(p[:, 0] - feet[:, 0]))  # noqa: E731
+        if progress(g) < expert.min_progress_m <= progress(t):
+            return t
+    out = t.copy()
+    for leg in range(4):
+        if np.allclose(g[leg], feet[leg]):
+            out[leg] = feet[leg]  # kept
+        elif abs(g[leg, 0] - t[leg, 0]) <= 0.005 + 1e-9 and abs(g[leg, 1] - t[leg, 1]) <= 1e-9:
+            continue  # passed: the learned target (the grid is 1 cm)
+        else:
+            out[leg] = g[leg]
+            out[leg, 2] += known_margin_m
+    return out

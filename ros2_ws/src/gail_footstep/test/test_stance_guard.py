@@ -1,0 +1,171 @@
+"""The stance guard (learning.stance_guard): the staircase it fits to a map, against hand values, and
+what it does to learned footholds on a map of a known world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gail_footstep.expert.planner import ExpertPlanner
+from gail_footstep.learning.map_profile import band_profile, profile_edges, profile_levels
+from gail_footstep.learning.stance_guard import MapTerrain, StanceGuardConfig, guard_footholds
+from sim_bridge.robot.kinematics import nominal_foot_positions
+from sim_bridge.worlds.geometry import TerrainGeometry
+from sim_bridge.worlds.spec import FlatSpec, StairsSpec, StartPose, WorldSpec
+
+R = 0.031  # foot radius (ANYMAL_B)
+
+
+def _geometry() -> TerrainGeometry:
+    segs = (FlatSpec(1.5), StairsSpec(steps=3, rise=0.17, tread=0.3), FlatSpec(1.0),
+            StairsSpec(steps=3, rise=-0.17, tread=0.3), FlatSpec(1.5))
+    return TerrainGeometry.from_spec(WorldSpec(name="guard", width=1.6, segments=segs, start=StartPose(0.6, 0.0, 0.0)))
+
+
+def _perfect_map(g: TerrainGeometry, centre=(1.5, 0.0)) -> np.ndarray:
+    """(200, 200) map (0.02 m cells) centred on `centre`: the exact top surface at each cell centre."""
+    x = centre[0] - 2.0 + (np.arange(200) + 0.5) * 0.02
+    y = centre[1] - 2.0 + (np.arange(200) + 0.5) * 0.02
+    return np.asarray(g.height_at(x[:, None], y[None, :]), dtype=float)
+
+
+def _start_feet(x=0.6) -> np.ndarray:
+    feet = np.zeros((4, 3))
+    feet[:, :2] = np.array([x, 0.0]) + nominal_foot_positions()[:, :2]
+    feet[:, 2] = R
+    return feet
+
+
+# ------------------------------------------------------------------------------- the fitted profile
+def test_profile_levels_cuts_a_smeared_riser_that_profile_edges_misses():
+    # rows of 2 cm from x = 0: floor (0) on rows 0-4, rows 5-6 unknown, a riser smeared into a
+    # ramp of 3 cm steps on rows 7-11, the tread (0.18) on rows 12-16; threshold 4 cm.
+    h = np.array([0.0] * 5 + [np.nan] * 2 + [0.03, 0.06, 0.09, 0.12, 0.15] + [0.18] * 5)
+    x = 0.02 * np.arange(h.size)
+    assert profile_edges(x, h, 0.04).size == 0  # every jump between known neighbours is 3 cm
+    breaks, z, known = profile_levels(x, h, 0.04)
+    # 0.03 joins the floor (median 0); 0.06 starts a level (row 8) that 0.09 joins (median 0.075);
+    # 0.12 is 4.5 cm above that: a level from row 10 with 0.15 (median 0.135); 0.18 from row 12.
+    np.testing.assert_allclose(breaks, [0.0, 0.16, 0.20, 0.24, 0.34])
+    np.testing.assert_allclose(z, [0.0, 0.075, 0.135, 0.18])
+    assert known.tolist() == [6, 2, 2, 5]
+    # Going down with the laser's shadow (rows 5-6 unknown): the cut right after the upper run.
+    h = np.array([0.2] * 5 + [np.nan] * 2 + [0.0] * 5)
+    breaks, z, known = profile_levels(0.02 * np.arange(h.size), h, 0.04)
+    np.testing.assert_allclose(breaks, [0.0, 0.10, 0.24])
+    np.testing.assert_allclose(z, [0.2, 0.0])
+    # Nothing known: no level; unknown rows before the first known one: not in any level.
+    assert profile_levels(x, np.full(5, np.nan), 0.04)[0].size == 0
+    breaks, _, _ = profile_levels(0.02 * np.arange(4), np.array([np.nan, np.nan, 0.1, 0.1]), 0.04)
+    np.testing.assert_allclose(breaks, [0.04, 0.08])
+
+
+def test_band_profile_takes_the_median_across_the_band_and_the_feet_contacts():
+    E = np.full((200, 200), np.nan)  # centred on (1, 0): row r covers x in [-1 + 0.02 r, ...)
+    E[110, 95:98] = [0.1, 0.2, 0.9]  # x 1.20: three cells near y = 0, median 0.2
+    E[110, 160] = 5.0  # y = 1.2, outside a 0.3 m band
+    feet = np.array([[1.51, 0.25, 0.031 + 0.05]] + [[0.3, 0.0, 0.031]] * 3)
+    x, h = band_profile(E, (1.0, 0.0), 1.0, 1.6, 0.0, 0.3, feet)
+    np.testing.assert_allclose(x[[0, -1]], [1.0, 1.6])
+    assert h[10] == pytest.approx(0.2)  # row at x 1.20
+    assert h[25] == pytest.approx(0.05)  # the foot at x 1.51: its contact height (z - r)
+    assert np.isnan(np.delete(h, [10, 25])).all()
+
+
+def test_map_terrain_height_and_treads_hand_values():
+    t = MapTerrain(np.array([0.0, 1.0, 1.04, 2.0]), np.array([0.0, 0.1, 0.2]), footable=np.array([True, False, True]))
+    # piecewise constant, the higher side at a break, the end levels continuing beyond the ends
+    np.testing.assert_allclose(t.height_at(np.array([-1.0, 0.5, 1.0, 1.02, 1.04, 3.0]), 0.0), [0, 0, 0.1, 0.1, 0.2, 0.2])
+    assert [(tr.x_start, tr.x_end, tr.z) for tr in t.treads] == [(0.0, 1.0, 0.0), (1.04, 2.0, 0.2)]
+    np.testing.assert_allclose(t.step_edges_x, [1.0, 1.04])
+    for bad in ((np.array([0.0, 1.0]), np.array([0.0, 0.1])), (np.array([1.0, 0.0]), np.array([0.0])),
+                (np.array([0.0, 1.0]), np.array([np.nan]))):
+        with pytest.raises(ValueError, match="MapTerrain"):
+            MapTerrain(*bad)
+    with pytest.raises(ValueError, match="no level is a tread"):
+        MapTerrain(np.array([0.0, 1.0]), np.array([0.0]), footable=np.array([False]))
+
+
+def test_map_terrain_fitted_to_a_perfect_map_has_the_worlds_edges_and_heights():
+    g = _geometry()
+    feet = _start_feet(1.0)
+    terrain = MapTerrain.from_map(_perfect_map(g), (1.5, 0.0), feet)
+    # first riser edge at x 1.5; cells are 2 cm, so the fitted edges are the true ones to a cell
+    first = g.step_edges_x[:3]
+    fitted = terrain.step_edges_x[(terrain.step_edges_x > 1.3) & (terrain.step_edges_x < 2.5)]
+    np.testing.assert_allclose(fitted, first, atol=0.02)
+    # the course's levels (the profile starts 0.8 m behind the hind feet, in the pit at x < 0: -1 m)
+    z = [tr.z for tr in terrain.treads]
+    assert z[0] == pytest.approx(g.floor_z)
+    np.testing.assert_allclose(z[1:5], [0.0, 0.17, 0.34, 0.51], atol=1e-9)
+
+
+# ------------------------------------------------------------------------------------- the guard
+def test_footholds_near_returns_the_experts_own_set_for_its_own_footholds():
+    # The expert's plan is the least-cost passing set for desired points equal to itself, so the
+    # guard's search gives it back, set after set up and down the world.
+    g = _geometry()
+    expert, guard = ExpertPlanner(g), ExpertPlanner(g)
+    feet = _start_feet()
+    sets = 0
+    while (t := expert.plan(feet, np.array([feet[:, 0].mean(), feet[:, 1].mean(), 0.5]), 0.0)) is not None and sets < 80:
+        np.testing.assert_allclose(guard.footholds_near(feet, t[:, :2]), t, atol=1e-12)
+        feet, sets = t, sets + 1
+    assert sets > 20 and feet[:, 0].min() > 4.0  # it walked the whole world
+
+
+def test_guard_leaves_a_good_set_alone_and_moves_a_foothold_off_an_edge():
+    g = _geometry()
+    E = _perfect_map(g)
+    feet = _start_feet(0.8)  # front feet at 1.25 on the floor, 0.25 m before the first riser (1.5)
+    ok = feet.copy()
+    ok[:, 0] += 0.1  # a 10 cm stride on the floor: passes, returned as it is (z too)
+    ok[:, 2] += 0.01
+    np.testing.assert_array_equal(guard_footholds(ok, feet, E, (1.5, 0.0)), ok)
+    # LF asked 1 cm past the riser's edge (1.51): moved to a tread point >= 8 cm from every edge,
+    # its z that tread's height + r + the 1 cm margin; the other feet stay within 2 cm of their
+    # asks (the search is over the set: LF's new foothold changes what the later legs pass).
+    bad = ok.copy()
+    bad[0, 0], bad[0, 2] = 1.51, 0.17 + R
+    out = guard_footholds(bad, feet, E, (1.5, 0.0))
+    assert np.min(np.abs(g.step_edges_x - out[0, 0])) >= 0.08 - 1e-9
+    assert out[0, 2] == pytest.approx(float(g.height_at(out[0, 0], out[0, 1])) + R + 0.01)
+    np.testing.assert_allclose(out[1:], bad[1:], atol=0.02)
+    # disabled: the targets as they are
+    np.testing.assert_array_equal(guard_footholds(bad, feet, E, (1.5, 0.0), config=StanceGuardConfig(enabled=False)), bad)
+
+
+def test_guard_keeps_the_two_feet_of_a_pair_within_one_riser():
+    g = _geometry()
+    E = _perfect_map(g)
+    # front feet on the second tread (1.95, z 0.34), hind feet on the floor at 1.2: LH asked onto
+    # the second tread too would stand 0.34 m above RH (> max_pair_rise_m 0.23).
+    feet = np.array([[1.95, 0.246, 0.34 + R], [1.95, -0.246, 0.34 + R], [1.2, 0.246, R], [1.2, -0.246, R]])
+    t = feet.copy()
+    t[2] = [1.99, 0.246, 0.34 + R]
+    out = guard_footholds(t, feet, E, (1.5, 0.0))
+    assert abs(out[2, 2] - out[3, 2]) <= 0.23 + 1e-9 and out[2, 0] < 1.8  # not on the second tread
+    np.testing.assert_array_equal(out[[0, 1, 3]], feet[[0, 1, 3]])
+
+
+def test_guard_yields_to_the_policy_when_it_would_stop_the_robot():
+    g = _geometry()
+    E = _perfect_map(g)
+    feet = _start_feet(1.0)
+    t = feet.copy()
+    t[:, 0] += 0.1
+    t[:, 2] += 0.01
+    # A guard that may move a foot 1 cm at most makes no progress (< min_progress_m 2 cm): it
+    # yields the learned set; without yielding, it sends its own.
+    stiff = StanceGuardConfig(max_foot_step_m=0.01)
+    np.testing.assert_array_equal(guard_footholds(t, feet, E, (1.5, 0.0), config=stiff), t)
+    held = guard_footholds(t, feet, E, (1.5, 0.0), config=StanceGuardConfig(max_foot_step_m=0.01, yield_when_stuck=False))
+    assert np.all(held[:, 0] - feet[:, 0] <= 0.01 + 1e-9)
+    # a map with nothing known (the feet alone are two rows): unchanged
+    np.testing.assert_array_equal(guard_footholds(t, feet, np.full((200, 200), np.nan), (1.5, 0.0)), t)
+
+
+def test_stance_guard_config_refuses_bad_values():
+    for bad in (dict(edge_margin_m=0.04), dict(min_tread_rows=0), dict(max_foot_step_m=0.0), dict(half_band_m=np.nan)):
+        with pytest.raises(ValueError):
+            StanceGuardConfig(**bad)
