@@ -101,3 +101,21 @@ def test_fast_env_episodes_start_from_their_jittered_poses(tmp_path):
         assert e0["start"] != e1["start"], name
         keys = ("forward_progress_m", "lateral_drift_m", "min_edge_distance_m")
         assert any(e0[k] != e1[k] for k in keys), (name, [(e0[k], e1[k]) for k in keys])
+
+
+def test_a_policy_evaluation_counts_the_stance_guards_sets(tmp_path):
+    """evaluate --policy gail --via inproc: each record says how the stance guard treated the
+    policy's sets, the summary sums them; --no-stance-guard has neither."""
+    out = {}
+    for guard in (True, False):
+        path = tmp_path / f"guard{guard}.json"
+        args = _args(policy="gail", max_sim_time=14.0)
+        args.json, args.worlds, args.no_stance_guard = str(path), ["up00_r160t277s3"], not guard
+        assert evaluate.run(args) == 0
+        out[guard] = json.loads(path.read_text())
+    rec = out[True]["worlds"][0]
+    counts = rec["stance_guard"]
+    assert set(counts) <= {"passed", "moved", "planned", "yielded", "unguarded"} and sum(counts.values()) >= 2
+    assert out[True]["summary"]["stance_guard_sets"] == counts
+    assert "stance_guard" not in out[False]["worlds"][0] and "stance_guard_sets" not in out[False]["summary"]
+    assert rec["touchdowns"] > 0 and out[False]["worlds"][0]["touchdowns"] > 0

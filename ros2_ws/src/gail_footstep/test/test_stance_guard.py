@@ -169,3 +169,75 @@ def test_stance_guard_config_refuses_bad_values():
     for bad in (dict(edge_margin_m=0.04), dict(min_tread_rows=0), dict(max_foot_step_m=0.0), dict(half_band_m=np.nan)):
         with pytest.raises(ValueError):
             StanceGuardConfig(**bad)
+
+
+def test_guard_plans_with_the_experts_rule_when_the_learned_set_cannot_go_on():
+    g = _geometry()
+    E = _perfect_map(g)
+    feet = _start_feet(0.8)
+    # the learned set keeps three feet and asks RH 0.25 m back (more than the 4 cm a foot may
+    # step back): every passing variant keeps all four feet, no progress.
+    t = feet.copy()
+    t[3, 0] -= 0.25
+    stats: dict = {}
+    out = guard_footholds(t, feet, E, (1.5, 0.0), stats=stats)
+    terrain = MapTerrain.from_map(E, (1.5, 0.0), feet)
+    from dataclasses import replace
+
+    from gail_footstep.expert.planner import ExpertConfig
+
+    cfg = StanceGuardConfig()
+    planner = ExpertPlanner(terrain, replace(ExpertConfig(), edge_margin_m=cfg.edge_margin_m, max_foot_step_m=cfg.max_foot_step_m))
+    expected = planner.next_set(feet, 0.0)
+    moved = ~np.all(np.isclose(expected, feet), axis=1)
+    expected[moved, 2] += 0.01  # the known margin on every new foothold
+    np.testing.assert_allclose(out, expected)
+    assert float(np.mean(out[:, 0] - feet[:, 0])) >= 0.02 and stats == {"planned": 1}
+    # without planning or yielding: the guarded set, three feet kept and RH back_step_m (4 cm)
+    # back, the nearest passing point to its ask
+    stats = {}
+    held = guard_footholds(t, feet, E, (1.5, 0.0), config=StanceGuardConfig(plan_when_stuck=False, yield_when_stuck=False),
+                           stats=stats)
+    np.testing.assert_array_equal(held[:3], feet[:3])
+    np.testing.assert_allclose(held[3], feet[3] + [-0.04, 0.0, 0.01])
+    assert stats == {"moved": 1}
+    # a set that passes as it is
+    ok = feet.copy()
+    ok[:, 0] += 0.1
+    stats = {}
+    guard_footholds(ok, feet, E, (1.5, 0.0), stats=stats)
+    assert stats == {"passed": 1}
+
+
+def test_a_riser_smear_takes_the_higher_neighbours_height():
+    # map centred on (1, 0): floor (0) up to x 1.30, one row [1.30, 1.32) at 0.09 (the riser face
+    # seen from below), the tread (0.18) beyond; the feet on the floor.
+    x = -1.0 + (np.arange(200) + 0.5) * 0.02
+    prof = np.where(x < 1.30, 0.0, np.where(x < 1.32, 0.09, 0.18))
+    E = np.repeat(prof[:, None], 200, axis=1)
+    feet = np.array([[1.0, 0.25, R], [1.0, -0.25, R], [0.2, 0.25, R], [0.2, -0.25, R]])
+    high = MapTerrain.from_map(E, (1.0, 0.0), feet)
+    low = MapTerrain.from_map(E, (1.0, 0.0), feet, config=StanceGuardConfig(smear_high=False))
+    assert high.height_at(1.31, 0.0) == pytest.approx(0.18) and low.height_at(1.31, 0.0) == pytest.approx(0.09)
+    # neither is a tread: the treads are the floor and the step
+    assert [round(t.z, 3) for t in high.treads] == [0.0, 0.18]
+
+
+def test_refine_on_map_lifts_a_guarded_target_from_the_map_cell():
+    from gail_footstep.learning.footholds import refine_on_map
+
+    g = _geometry()
+    E = _perfect_map(g)
+    E[93:97, :] += 0.02  # x in [1.36, 1.44): 4 rows of the floor mapped 2 cm high (the level: 0)
+    feet = _start_feet(0.8)
+    t = feet.copy()
+    t[:, 0] += 0.1
+    t[0, 0] = 1.46  # LF 4 cm before the first riser's edge (1.5)
+    stats: dict = {}
+    out = refine_on_map(t, feet, E, (1.5, 0.0), stats=stats)
+    row = int(np.floor((out[0, 0] - (1.5 - 2.0)) / 0.02))
+    col = int(np.floor((out[0, 1] - (0.0 - 2.0)) / 0.02))
+    # the guard moved LF back to <= 1.42 m, into the high rows; its z is that map cell's height
+    # + r + 1 cm (the lift: 0.061), not the fitted level's (0 + r + 1 cm = 0.041)
+    assert 1.36 <= out[0, 0] <= 1.42 + 1e-9 and "moved" in stats
+    assert out[0, 2] == pytest.approx(E[row, col] + R + 0.01) and E[row, col] == pytest.approx(0.02)

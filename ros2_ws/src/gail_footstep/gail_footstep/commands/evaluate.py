@@ -241,6 +241,9 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes > 1:
         summary = {**summary, "worlds": len(names), "episodes": len(records),
                    "traversed_per_world": {n: sum(bool(r["traversed"]) for r in records if r["name"] == n) for n in names}}
+    guarded = [r["stance_guard"] for r in records if "stance_guard" in r]
+    if guarded:  # how the stance guard treated the policy's sets, over all episodes
+        summary = {**summary, "stance_guard_sets": {k: sum(g.get(k, 0) for g in guarded) for k in sorted(set().union(*guarded))}}
     out = {"suite": suite.name, "policy": args.policy, "via": args.via, "worlds": records, "summary": summary}
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as f:

@@ -391,6 +391,16 @@ class ExpertPlanner:
         """The stance's half length on a slope: half - stance_shorten_per_slope_m min(slope, 0.8)."""
         return half - self.config.stance_shorten_per_slope_m * min(slope, 0.8)
 
+    def next_set(self, p_world_feet: np.ndarray, yaw_rad: float, relaxed: bool = False) -> np.ndarray:
+        """One set of footholds (4, 3) by the foothold rule (plan's steps 1-4; relaxed: with the
+        stuck_* values), without plan's goal test, kept-feet memory or stuck count: for a caller
+        with its own terrain model (learning.stance_guard)."""
+        cfg = self.config
+        try:
+            return self._plan(np.asarray(p_world_feet, dtype=float), float(yaw_rad), relaxed)
+        finally:
+            self.config = cfg
+
     def footholds_near(self, p_world_feet: np.ndarray, desired_xy: np.ndarray) -> np.ndarray:
         """The expert's search over a set of steps (_choose) around given desired points (4, 2)
         instead of its own: per leg the safe x nearest the desired x that passes the crawl replay

@@ -338,15 +338,16 @@ def clamp_to_crawl_reach(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, cr
 def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_elevation: np.ndarray, map_centre_xy,
                   resolution_m: float = 0.02, edge: EdgeAvoidConfig = EdgeAvoidConfig(),
                   height: TargetHeightConfig = TargetHeightConfig(), crawl_reach: bool = True,
-                  guard: StanceGuardConfig = StanceGuardConfig()) -> np.ndarray:
+                  guard: StanceGuardConfig = StanceGuardConfig(), stats: dict | None = None) -> np.ndarray:
     """The one post-processing of learned targets (4, 3), used by FootstepPolicy (the node, the
     physics env) and the fast env alike: avoid_map_edges (x off the mapped edges) ->
     clamp_to_workspace (reach, step length, NaN) -> lift_to_map_surface (z from the map at the
     final x) -> clamp_to_crawl_reach (every intermediate crawl pose keeps all feet in reach; z
     lifted again where a step was shortened, and kept margin_m off the mapped edges) ->
     stance_guard.guard_footholds (the expert's crawl replay and stance rules on a staircase fitted
-    to the map; `guard`). Everything here reads the robot's own map and model, nothing
-    privileged."""
+    to the map; `guard`, its outcome counted in `stats`; a target it moved gets z from the map
+    lift again, a foot it kept stays the foot). Everything here reads the robot's own map and
+    model, nothing privileged."""
     t = avoid_map_edges(p_odom_targets, map_elevation, map_centre_xy, resolution_m, edge, p_odom_feet)
     t = clamp_to_workspace(t, p_odom_feet)
     t = lift_to_map_surface(t, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
@@ -364,5 +365,11 @@ def refine_on_map(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_eleva
     if moved.any():  # z again from the map at the shortened x
         lifted = lift_to_map_surface(shortened, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=p_odom_feet)
         shortened[moved] = lifted[moved]
-    return guard_footholds(shortened, p_odom_feet, map_elevation, map_centre_xy, resolution_m, guard,
-                           height.known_margin_m)
+    guarded = guard_footholds(shortened, p_odom_feet, map_elevation, map_centre_xy, resolution_m, guard,
+                              height.known_margin_m, stats=stats)
+    feet = np.asarray(p_odom_feet, dtype=float)
+    moved = np.any(np.abs(guarded - shortened) > 1e-9, axis=1) & ~np.all(guarded == feet, axis=1)
+    if moved.any():  # z from the map at the guard's x, as for every other target
+        lifted = lift_to_map_surface(guarded, map_elevation, map_centre_xy, resolution_m, config=height, p_odom_feet=feet)
+        guarded[moved] = lifted[moved]
+    return guarded

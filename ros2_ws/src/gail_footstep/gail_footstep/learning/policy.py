@@ -33,6 +33,9 @@ class FootstepPolicy:
         self.ac.eval()
         self.algo = payload.get("algo", "")
         self.target_height, self.edge_avoid, self.stance_guard = target_height, edge_avoid, stance_guard
+        self.guard_stats: dict[str, int] = {}
+        """How the stance guard treated each act() (stance_guard.guard_footholds' stats); reset by
+        the caller per episode."""
 
     @classmethod
     def from_file(cls, path: str, target_height: TargetHeightConfig = TargetHeightConfig(),
@@ -56,7 +59,8 @@ class FootstepPolicy:
         if not np.isfinite(a).all():
             return feet.copy()
         targets = refine_on_map(targets_from_action(a, feet, yaw_rad), feet, map_elevation, map_centre_xy,
-                                self.view.resolution_m, self.edge_avoid, self.target_height, guard=self.stance_guard)
+                                self.view.resolution_m, self.edge_avoid, self.target_height,
+                                guard=self.stance_guard, stats=self.guard_stats)
         return np.where(np.isfinite(targets), targets, feet)
 
 

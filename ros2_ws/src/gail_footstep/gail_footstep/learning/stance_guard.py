@@ -25,7 +25,11 @@ Per leg in crawl order the result is the learned x when it passes (on the 1 cm g
 nearest passing x on a tread at least edge_margin_m from every mapped edge (behind costs more), or
 the foot kept; a keep costs what the learned step would have moved. The policy still decides
 where each foot goes and which feet move; the guard only moves a target that the expert's own
-replay refuses. Everything reads the robot's map, feet and model.
+replay refuses. When that leaves a set that does not progress (< min_progress_m, 2 cm), the
+expert's foothold rule plans the set on the fitted staircase instead (plan_when_stuck), and only
+when that fails too is the learned set sent as it is (yield_when_stuck). `stats` counts which of
+these each set was, so that an evaluation says how much of the walk the policy chose.
+Everything reads the robot's map, feet and model.
 
 Units: metres; frame `odom`; leg order LF RF LH RH; targets are foot-sphere centres.
 """
@@ -57,12 +61,16 @@ class StanceGuardConfig:
     max_foot_step_m: float = 0.40
     """A guarded foot moves at most this far in x (the expert's 0.44 with a 0.2 m rise is a step
     longer than the controller's 0.45 m: worlds/test.yaml down01 and updown05 in the fast env) [m]."""
+    plan_when_stuck: bool = True
+    """When the guarded set would move the feet's centroid less than the expert's min_progress_m,
+    the expert's own foothold rule plans the set on the fitted staircase (then with its stuck
+    relaxation): the guard has no memory, and a policy that asks again and again for a step the
+    replay refuses stands for ever (worlds/test.yaml up00 in the fast env: a front foot a tread up
+    refused 20 sets in a row, the hind feet asked to stay) [-]."""
     yield_when_stuck: bool = True
-    """When the guarded set would move the feet's centroid less than the expert's min_progress_m
-    and the learned set would not, the learned set is sent as it is: the guard has no memory, and
-    a policy that asks again and again for a step the replay refuses would stand for ever
-    (worlds/test.yaml up00 in the fast env: a front foot a tread up refused 20 sets in a row, the
-    hind feet asked to stay) [-]."""
+    """When neither the guarded set nor the planned one moves the feet's centroid min_progress_m
+    and the learned set does, the learned set is sent as it is (the last resort: a fitted
+    staircase that refuses everything) [-]."""
     half_band_m: float = 0.3
     """The profile is the median of the known cells within this of the feet's mean y (the
     staircase spans the course; a single column through the body's centre line held only two
@@ -70,6 +78,9 @@ class StanceGuardConfig:
     min_tread_rows: int = 3
     """A level with fewer known rows is not a tread (no foothold on it): a riser face seen from
     below fills one or two rows at heights between the two treads [-]."""
+    smear_high: bool = True
+    """A non-tread level between two others (a riser face smeared over a cell or two, often lower
+    than the tread above it) takes the higher neighbour's height [-]."""
     behind_m: float = 0.8
     """The fitted profile starts this far behind the hindmost foot [m]."""
     ahead_m: float = 1.2
@@ -135,6 +146,13 @@ class MapTerrain:
             return None
         breaks, z, known = profile_levels(x_rows, h, config.step_threshold_m)
         footable = known >= config.min_tread_rows
+        if config.smear_high:
+            # A short level between two others is a riser face's smear: the terrain there is one of
+            # its neighbours, so the higher one is taken (the shank clearance errs safe).
+            for k in np.nonzero(~footable)[0]:
+                nb = [z[j] for j in (k - 1, k + 1) if 0 <= j < z.size]
+                if len(nb) == 2:
+                    z[k] = max(z[k], max(nb))
         if breaks[0] > x_rows[0] + 1e-9:
             # Before the first known row nothing is known (the floor the hind feet have left is
             # behind the scan line): the first level's height, no foothold (a hind foot 1.4 cm past
@@ -158,31 +176,65 @@ class MapTerrain:
 def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_elevation: np.ndarray, map_centre_xy,
                     resolution_m: float = 0.02, config: StanceGuardConfig = StanceGuardConfig(),
                     known_margin_m: float = 0.01, expert: ExpertConfig = ExpertConfig(),
-                    crawl: CrawlConfig = CrawlConfig(), model: RobotModel = ANYMAL_B) -> np.ndarray:
+                    crawl: CrawlConfig = CrawlConfig(), model: RobotModel = ANYMAL_B,
+                    stats: dict | None = None) -> np.ndarray:
     """Targets (4, 3) through the guard (module doc). A moved target's z is the fitted tread's
     height + foot radius + known_margin_m (TargetHeightConfig's: the map's noise stays inside the
     controller's window); a kept foot is the foot itself; a target that passed keeps its z.
-    Unchanged when disabled or when the map row has too few known rows."""
+    Unchanged when disabled or when the map row has too few known rows. stats, when given, counts
+    each call's outcome: passed (every learned target as it was), moved (some moved or kept),
+    planned (the expert's rule on the fitted staircase), yielded (the learned set sent as it is),
+    unguarded (no staircase could be fitted)."""
     t = np.asarray(p_odom_targets, dtype=float).copy()
     feet = np.asarray(p_odom_feet, dtype=float)
     if not config.enabled or not np.isfinite(t).all():
         return t
     terrain = MapTerrain.from_map(map_elevation, map_centre_xy, feet, resolution_m, config, model)
     if terrain is None:
+        _count(stats, "unguarded")
         return t
     planner = ExpertPlanner(terrain, replace(expert, edge_margin_m=config.edge_margin_m, max_foot_step_m=config.max_foot_step_m), model, crawl)
     g = planner.footholds_near(feet, t[:, :2])
-    if config.yield_when_stuck:
-        progress = lambda p: float(np.mean(p[:, 0] - feet[:, 0]))  # noqa: E731
-        if progress(g) < expert.min_progress_m <= progress(t):
-            return t
+
+    def progress(p: np.ndarray) -> float:
+        return float(np.mean(p[:, 0] - feet[:, 0]))
+
+    how = "guarded"
+    if progress(g) < expert.min_progress_m:
+        # The learned set cannot go on (every passing variant moves the feet's centroid < 2 cm):
+        # the expert's own foothold rule on the fitted staircase, then its stuck relaxation.
+        yaw = _heading(feet)
+        for relaxed in (False, True) if config.plan_when_stuck else ():
+            alt = planner.next_set(feet, yaw, relaxed)
+            if progress(alt) >= expert.min_progress_m:
+                g, how = alt, "planned"
+                break
+        else:
+            if config.yield_when_stuck and progress(t) >= expert.min_progress_m:
+                _count(stats, "yielded")
+                return t
     out = t.copy()
+    moved = False
     for leg in range(4):
         if np.allclose(g[leg], feet[leg]):
             out[leg] = feet[leg]  # kept
+            moved |= not np.allclose(t[leg], feet[leg], atol=0.005)
         elif abs(g[leg, 0] - t[leg, 0]) <= 0.005 + 1e-9 and abs(g[leg, 1] - t[leg, 1]) <= 1e-9:
             continue  # passed: the learned target (the grid is 1 cm)
         else:
             out[leg] = g[leg]
             out[leg, 2] += known_margin_m
+            moved = True
+    _count(stats, how if how == "planned" else ("moved" if moved else "passed"))
     return out
+
+
+def _heading(feet: np.ndarray) -> float:
+    """Yaw [rad] of the line from the hind pair's midpoint to the front pair's."""
+    d = 0.5 * (feet[0] + feet[1]) - 0.5 * (feet[2] + feet[3])
+    return float(np.arctan2(d[1], d[0]))
+
+
+def _count(stats: dict | None, key: str) -> None:
+    if stats is not None:
+        stats[key] = stats.get(key, 0) + 1

@@ -197,10 +197,16 @@ def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConf
     --via inproc --policy PATH`."""
     env = PhysicsFootstepEnv(replace(config, max_sets=10**6), worlds=[world])
     env.reset(seed=0, options={"world": world.name})
+    stats = getattr(policy, "guard_stats", None)
+    if stats is not None:
+        stats.clear()
     try:
         while env._ticks is not None:
             t = policy.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
             env.step_targets(t)
-        return env.record, env.mon
+        record = dict(env.record)
+        if stats:
+            record["stance_guard"] = dict(stats)  # sets: passed / moved / planned / yielded / unguarded
+        return record, env.mon
     finally:
         env.close()
