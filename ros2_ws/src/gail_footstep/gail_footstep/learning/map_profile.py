@@ -11,34 +11,56 @@ import numpy as np
 from sim_bridge.robot.model import ANYMAL_B
 
 
+def _rows(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: float, y0_m: float, y1_m: float,
+          resolution_m: float, half_cols: int | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """(block: the map's cells of the rows from x0_m to x1_m and of the columns from y0_m to y1_m
+    (half_cols given: the column through y0_m and half_cols on either side), clipped to the map;
+    x (K,) of the rows' lower boundaries [m]; x_min of the map [m])."""
+    E = np.asarray(map_elevation, dtype=float)
+    n = E.shape[0]
+    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
+    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
+    r0 = max(int(np.floor((x0_m - x_min) / resolution_m)), 0)
+    r1 = min(int(np.floor((x1_m - x_min) / resolution_m)) + 1, n)
+    if half_cols is None:
+        c0, c1 = int(np.floor((y0_m - y_min) / resolution_m)), int(np.floor((y1_m - y_min) / resolution_m)) + 1
+    else:
+        c = int(np.floor((y0_m - y_min) / resolution_m))
+        c0, c1 = c - half_cols, c + half_cols + 1
+    c0, c1 = max(c0, 0), min(c1, n)
+    if r1 <= r0 or c1 <= c0:
+        return np.zeros((0, 0)), np.zeros(0), x_min
+    return E[r0:r1, c0:c1], x_min + (r0 + np.arange(r1 - r0)) * resolution_m, x_min
+
+
+def _fill_with_feet(h: np.ndarray, x_rows: np.ndarray, x_min: float, p_odom_feet, y_m: float, max_dy_m: float,
+                    resolution_m: float, foot_radius_m: float) -> None:
+    """Unknown rows of h under a foot (within max_dy_m of y_m) take its contact height (z - r):
+    proprioception, the cells under the stance feet are known."""
+    if p_odom_feet is None or x_rows.size == 0:
+        return
+    r0 = int(round((x_rows[0] - x_min) / resolution_m))
+    for f in np.asarray(p_odom_feet, dtype=float):
+        rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
+        if 0 <= rf < h.size and abs(f[1] - y_m) < max_dy_m and not np.isfinite(h[rf]):
+            h[rf] = f[2] - foot_radius_m
+
+
 def map_row_profile(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: float, y_m: float,
                     resolution_m: float = 0.02, p_odom_feet: np.ndarray | None = None,
                     foot_radius_m: float = ANYMAL_B.foot_radius_m) -> tuple[np.ndarray, np.ndarray]:
     """(x (K,) lower boundary of each map row [m], h (K,) height [m], NaN = unknown) of the map
     rows from x0_m to x1_m along the row through y_m: the mean of the known cells of that column
     and its two neighbours; the feet (4, 3), when given, fill the unknown rows under them (within
-    0.2 m in y) with their contact height (proprioception: the cells under the stance feet are
-    known)."""
-    E = np.asarray(map_elevation, dtype=float)
-    n = E.shape[0]
-    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
-    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
-    c = int(np.floor((y_m - y_min) / resolution_m))
-    r0 = int(np.floor((x0_m - x_min) / resolution_m))
-    r1 = int(np.floor((x1_m - x_min) / resolution_m)) + 1
-    r0, r1, c0, c1 = max(r0, 0), min(r1, n), max(c - 1, 0), min(c + 2, n)
-    if r1 <= r0 or c1 <= c0:
+    0.2 m in y) with their contact height."""
+    block, x_rows, x_min = _rows(map_elevation, map_centre_xy, x0_m, x1_m, y_m, y_m, resolution_m, half_cols=1)
+    if x_rows.size == 0 or block.shape[1] == 0:
         return np.zeros(0), np.zeros(0)
-    block = E[r0:r1, c0:c1]
     known = np.isfinite(block)
     cnt = known.sum(axis=1)
     h = np.where(cnt > 0, np.where(known, block, 0.0).sum(axis=1) / np.maximum(cnt, 1), np.nan)
-    if p_odom_feet is not None:
-        for f in np.asarray(p_odom_feet, dtype=float):
-            rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
-            if 0 <= rf < h.size and abs(f[1] - y_m) < 0.2 and not np.isfinite(h[rf]):
-                h[rf] = f[2] - foot_radius_m
-    return x_min + (r0 + np.arange(h.size)) * resolution_m, h
+    _fill_with_feet(h, x_rows, x_min, p_odom_feet, y_m, 0.2, resolution_m, foot_radius_m)
+    return x_rows, h
 
 
 def profile_edges(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -> np.ndarray:
@@ -56,7 +78,7 @@ def profile_edges(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) ->
     dh = np.diff(h[k])
     big = np.abs(dh) > step_threshold_m
     rows = np.where(dh[big] > 0, k[1:][big], k[:-1][big] + 1)
-    return x_rows[0] + rows * (x_rows[1] - x_rows[0]) if x_rows.size > 1 else np.zeros(0)
+    return x_rows[rows]
 
 
 def band_profile(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: float, y_m: float, half_band_m: float,
@@ -66,26 +88,15 @@ def band_profile(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: fl
     the median of the known cells within +- half_band_m of y_m; a row under a foot of p_odom_feet
     (4, 3) that has none takes that foot's contact height (z - foot radius; the map does not see
     the ground under the robot at the start, the feet touch it)."""
-    E = np.asarray(map_elevation, dtype=float)
-    n = E.shape[0]
-    x_min = float(map_centre_xy[0]) - 0.5 * n * resolution_m
-    y_min = float(map_centre_xy[1]) - 0.5 * n * resolution_m
-    r0 = max(int(np.floor((x0_m - x_min) / resolution_m)), 0)
-    r1 = min(int(np.floor((x1_m - x_min) / resolution_m)) + 1, n)
-    c0 = max(int(np.floor((y_m - half_band_m - y_min) / resolution_m)), 0)
-    c1 = min(int(np.floor((y_m + half_band_m - y_min) / resolution_m)) + 1, n)
-    if r1 <= r0 or c1 <= c0:
+    block, x_rows, x_min = _rows(map_elevation, map_centre_xy, x0_m, x1_m, y_m - half_band_m, y_m + half_band_m,
+                                 resolution_m)
+    if x_rows.size == 0 or block.shape[1] == 0:
         return np.zeros(0), np.zeros(0)
-    block = E[r0:r1, c0:c1]
-    h = np.full(r1 - r0, np.nan)
-    rows = np.nonzero(np.isfinite(block).any(axis=1))[0]
-    for r in rows:
+    h = np.full(x_rows.size, np.nan)
+    for r in np.nonzero(np.isfinite(block).any(axis=1))[0]:
         h[r] = float(np.median(block[r][np.isfinite(block[r])]))
-    for f in np.asarray(p_odom_feet, dtype=float):
-        rf = int(np.floor((f[0] - x_min) / resolution_m)) - r0
-        if 0 <= rf < h.size and not np.isfinite(h[rf]):
-            h[rf] = f[2] - foot_radius_m
-    return x_min + (r0 + np.arange(h.size)) * resolution_m, h
+    _fill_with_feet(h, x_rows, x_min, p_odom_feet, y_m, np.inf, resolution_m, foot_radius_m)
+    return x_rows, h
 
 
 def profile_levels(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -118,5 +129,5 @@ def profile_levels(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -
             starts.append(int(j) if hj > med else prev + 1)
             levels.append([hj])
         prev = int(j)
-    breaks = np.concatenate([x_rows[0] + np.asarray(starts, dtype=float) * res, [x_rows[0] + x_rows.size * res]])
+    breaks = np.concatenate([x_rows[np.asarray(starts)], [x_rows[-1] + res]])
     return breaks, np.array([float(np.median(v)) for v in levels]), np.array([len(v) for v in levels])
