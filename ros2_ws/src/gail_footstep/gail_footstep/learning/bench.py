@@ -9,14 +9,15 @@ import numpy as np
 import torch
 
 
-def _policy(stance_guard=None):
-    """The shipped GAIL policy (its actor, as the demo runs it); a fresh CNN policy without one."""
+def _policy():
+    """The shipped GAIL policy (its actor, as the demo runs it) without its stance guard (timed
+    apart, _time_guard); a fresh CNN policy without one."""
     from gail_footstep.learning.models import ActorCritic
     from gail_footstep.learning.observation import FEET_DIM, ACTION_DIM, ViewConfig
     from gail_footstep.learning.policy import FootstepPolicy, resolve_policy_path
     from gail_footstep.learning.stance_guard import StanceGuardConfig
 
-    guard = stance_guard if stance_guard is not None else StanceGuardConfig()
+    guard = StanceGuardConfig(enabled=False)
     try:
         return FootstepPolicy.from_file(resolve_policy_path("gail"), stance_guard=guard)
     except FileNotFoundError:
@@ -38,10 +39,9 @@ def bench_learning(n: int = 200, fast_sets: int = 30) -> dict[str, float]:
     expert's actions (expert planning time excluded)."""
     torch.set_num_threads(1)
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
-    from gail_footstep.learning.stance_guard import StanceGuardConfig
     from sim_bridge.robot.kinematics import nominal_foot_positions
 
-    pol = _policy(StanceGuardConfig(enabled=False))
+    pol = _policy()
     rng = np.random.default_rng(0)
     E = rng.uniform(0.0, 0.3, (200, 200)).astype(np.float32)
     E[:20] = np.nan
