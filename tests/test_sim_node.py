@@ -216,13 +216,15 @@ def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
     rclpy.init(context=context)
     node = rclpy.create_node("lockstep_probe", context=context)
     pub = node.create_publisher(JointState, "/joint_commands", 100)
-    stamps: list[float] = []
+    stamps: list[float] = []  # every /joint_states stamp received [s]
+    arrivals: list[float] = []  # the wall time each arrived [s, monotonic]
     answer = threading.Event()
     answer.set()
     q = ANYMAL_B.nominal_joint_positions().tolist()
 
     def on_state(msg: JointState) -> None:
         stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        arrivals.append(time.monotonic())
         if answer.is_set():
             cmd = JointState(name=list(JOINT_NAMES), position=q)
             cmd.header.stamp = msg.header.stamp
@@ -243,10 +245,14 @@ def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
         n_matched = len(stamps)
         assert wait_for(lambda: len(stamps) > n_matched + 50, 30.0), "no joint states after the match"
         answer.clear()  # the controller stops answering: sim_node holds each tick up to its time-out
-        time.sleep(0.5)
+        # States the sim published while it stepped freely (before the first command reached it) may
+        # still be queued here; they drain for a while after the pause began (a CI run under load
+        # counted 294 such late arrivals). So wait for the stream to go quiet for 1 s (lockstep's
+        # time-out is 5 s): a free-running sim never goes quiet.
+        assert wait_for(lambda: time.monotonic() - arrivals[-1] > 1.0, 30.0), "sim stepped on without commands: the states never stopped"
         n_paused = len(stamps)
         time.sleep(1.5)
-        assert len(stamps) - n_paused <= 1, f"sim stepped on without commands: {len(stamps) - n_paused} ticks"
+        assert len(stamps) == n_paused, f"sim stepped on without commands: {len(stamps) - n_paused} ticks"
         answer.set()
         assert wait_for(lambda: len(stamps) > n_paused + 50, 30.0), "did not resume"
         dt = np.diff(stamps[-40:])
