@@ -161,8 +161,31 @@ def test_guard_yields_to_the_policy_when_it_would_stop_the_robot():
     np.testing.assert_array_equal(guard_footholds(t, feet, E, (1.5, 0.0), config=stiff), t)
     held = guard_footholds(t, feet, E, (1.5, 0.0), config=StanceGuardConfig(max_foot_step_m=0.01, yield_when_stuck=False))
     assert np.all(held[:, 0] - feet[:, 0] <= 0.01 + 1e-9)
-    # a map with nothing known (the feet alone are two rows): unchanged
+    # a map with nothing known: the feet alone make a level that ends at the front feet, so no
+    # foot can step forward on it and the learned set is yielded unchanged
     np.testing.assert_array_equal(guard_footholds(t, feet, np.full((200, 200), np.nan), (1.5, 0.0)), t)
+
+
+def test_the_level_the_feet_stand_on_is_a_tread_before_the_map_has_scanned_it():
+    # The start of a world: the map knows the staircase from the first riser's face on (x >= 1.5)
+    # and nothing of the floor between the feet; the feet's contacts are the floor's only two
+    # known rows (< min_tread_rows 3), yet the robot stands on it.
+    g = _geometry()
+    E = _perfect_map(g)
+    x = 1.5 - 2.0 + (np.arange(200) + 0.5) * 0.02
+    E[x < 1.5, :] = np.nan
+    feet = _start_feet(0.8)  # front feet at 1.25, hind at 0.35
+    terrain = MapTerrain.from_map(E, (1.5, 0.0), feet)
+    floor = [tr for tr in terrain.treads if tr.z == pytest.approx(0.0, abs=1e-9)]
+    assert len(floor) == 1 and floor[0].x_start <= feet[2, 0] and floor[0].x_end == pytest.approx(1.5)
+    # so the guard checks a learned set there: LF asked 1 cm before the riser's edge moves back to
+    # at least 8 cm before it (without the rule: no floor tread, the set went out unchecked)
+    t = feet.copy()
+    t[:, 0] += 0.1
+    t[0, 0] = 1.49
+    stats: dict = {}
+    out = guard_footholds(t, feet, E, (1.5, 0.0), stats=stats)
+    assert out[0, 0] <= 1.5 - 0.08 + 1e-9 and stats == {"moved": 1}
 
 
 def test_stance_guard_config_refuses_bad_values():

@@ -18,7 +18,8 @@ the world's geometry:
     treads:   the known rows cut into level intervals, a row joining the current one while its
               height is within step_threshold_m of the interval's median
               (map_profile.profile_levels: a riser smeared into a ramp is still cut), each at
-              the median of its heights; the cuts are the edges;
+              the median of its heights; the cuts are the edges; a level is a tread (footholds
+              allowed) with at least min_tread_rows known rows or a stance foot on it;
     z(x, y):  piecewise constant in x (the higher side at an edge), independent of y.
 
 Per leg in crawl order the result is the learned x when it passes (on the 1 cm grid), else the
@@ -76,8 +77,9 @@ class StanceGuardConfig:
     staircase spans the course; a single column through the body's centre line held only two
     riser-face cells at the start of worlds/test.yaml up03) [m]."""
     min_tread_rows: int = 3
-    """A level with fewer known rows is not a tread (no foothold on it): a riser face seen from
-    below fills one or two rows at heights between the two treads [-]."""
+    """A level with fewer known rows is not a tread (no foothold on it), unless a stance foot
+    stands on it: a riser face seen from below fills one or two rows at heights between the two
+    treads [-]."""
     smear_high: bool = True
     """A non-tread level between two others (a riser face smeared over a cell or two, often lower
     than the tread above it) takes the higher neighbour's height [-]."""
@@ -146,6 +148,14 @@ class MapTerrain:
             return None
         breaks, z, known = profile_levels(x_rows, h, config.step_threshold_m)
         footable = known >= config.min_tread_rows
+        # A level a stance foot stands on is a tread, however few of its rows the map knows: at the
+        # start the map has not scanned the floor between the hind and front feet, so the floor's
+        # only known rows are the two under the feet (worlds/test.yaml up03: no tread to step on,
+        # every set of the first steps went out unguarded).
+        contact = feet[:, 2] - model.foot_radius_m
+        for k in range(z.size):
+            on = (feet[:, 0] >= breaks[k]) & (feet[:, 0] < breaks[k + 1]) & (np.abs(contact - z[k]) <= config.step_threshold_m)
+            footable[k] |= bool(on.any())
         if config.smear_high:
             # A short level between two others is a riser face's smear: the terrain there is one of
             # its neighbours, so the higher one is taken (the shank clearance errs safe).
