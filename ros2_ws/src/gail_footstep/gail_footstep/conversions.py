@@ -111,13 +111,13 @@ def gait_status_msg(status: dict, t_s: float, ready: bool, events: list[dict], p
     """The /gait_status JSON, built from StepController.status() plus the node's own fields:
 
     {"t": sim time [s] of the tick, "ready": the controller has state and accepts plans,
-     "phase": "idle"|"shift"|"swing"|"settle", "swing_leg": "LF"|...|"" (none),
+     "phase": "survey"|"idle"|"shift"|"swing"|"settle", "swing_leg": "LF"|...|"" (none),
      "set_index": index of the running (or last started) set, -1 before the first,
-     "busy": a set is running, "set_complete": this tick completed a set,
+     "busy": a set (or the start-up survey) is running, "set_complete": this tick completed a set,
      "completed_sets": count, "last_completed_set": index (-1: none), "touchdowns": count,
      "plans_refused": malformed or ill-timed plans refused so far,
-     "events": the controller's events of this tick (dicts with "event": "swing" | "touchdown" |
-               "set_complete" | "refused" | "plan_refused"; touchdowns carry leg, set, t,
+     "events": the controller's events of this tick (dicts with "event": "survey" | "survey_done" |
+               "swing" | "touchdown" | "set_complete" | "refused" | "plan_refused"; touchdowns carry leg, set, t,
                p_world_foot [m, odom], target, early, timeout)}
     """
     body = {

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gail_footstep.gait.controller import ControllerConfig, StepController
+from gail_footstep.gait.controller import ControllerConfig, StepController, survey_fraction, survey_pose
 from gail_footstep.gait.crawl import (
     CrawlConfig,
     base_pose_for_footholds,
@@ -128,6 +128,11 @@ def test_support_triangle_margin():
     np.testing.assert_allclose(closest_point_in_triangle([-1.0, 0.5], tri), [0.0, 0.5])
 
 
+# The controller's start-up survey (tested below) holds off the first plan: the other controller
+# tests start without it.
+NO_SURVEY = ControllerConfig(survey_pitch_rad=0.0)
+
+
 def _standing_state():
     q = ANYMAL_B.nominal_joint_positions()
     p_base = np.array([0.0, 0.0, 0.466 + 0.031 - 0.031])
@@ -135,7 +140,7 @@ def _standing_state():
 
 
 def test_controller_refuses_malformed_plans_and_holds():
-    ctrl = StepController()
+    ctrl = StepController(NO_SURVEY)
     q, p, quat = _standing_state()
     q_cmd, _ = ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     np.testing.assert_allclose(q_cmd, q, atol=1e-6)
@@ -150,7 +155,7 @@ def test_controller_refuses_malformed_plans_and_holds():
 
 
 def test_controller_shortens_out_of_reach_and_never_exceeds_limits():
-    ctrl = StepController()
+    ctrl = StepController(NO_SURVEY)
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     targets = ctrl.p_world_stance.copy()
@@ -168,7 +173,7 @@ def test_controller_shortens_out_of_reach_and_never_exceeds_limits():
 
 
 def test_controller_keeps_foot_for_target_inside_riser():
-    ctrl = StepController(height_fn=lambda x, y: np.where(np.asarray(x) > 0.3, 0.2, 0.0))
+    ctrl = StepController(NO_SURVEY, height_fn=lambda x, y: np.where(np.asarray(x) > 0.3, 0.2, 0.0))
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     targets = ctrl.p_world_stance.copy()
@@ -187,7 +192,7 @@ def test_controller_keeps_foot_for_target_inside_riser():
 def test_touchdown_needs_liftoff_then_contact():
     """Drive the controller with fake contact forces: contact during the whole swing never
     completes the step until the time-out; zero then non-zero after the early phase completes it."""
-    cfg = ControllerConfig(settle_s=0.0, support_wait_s=0.0)
+    cfg = ControllerConfig(survey_pitch_rad=0.0, settle_s=0.0, support_wait_s=0.0)
     crawl = CrawlConfig(order=(2, 0, 3, 1), com_inset_m=0.0, support_margin_m=0.0)
     ctrl = StepController(cfg, SwingConfig(), crawl)
     q, p, quat = _standing_state()
@@ -282,7 +287,7 @@ def test_shift_check_names_stance_feet_left_out_of_reach():
     0.25 m forward leaves each hind foot 0.451 + 0.25 - 0.3405 = 0.3605 m behind its HFE and
     0.466 m below: |(0.3605, 0.466)| = 0.589 m > 0.555 m (the leg's reach), while a front foot is
     0.451 - 0.25 - 0.3405 = -0.1395 m from its HFE: 0.487 m, reachable. A 0.05 m shift keeps all."""
-    ctrl = StepController()
+    ctrl = StepController(NO_SURVEY)
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     R = np.eye(3)
@@ -295,7 +300,7 @@ def test_step_shorter_than_min_step_length_is_not_swung():
     """A kept foot comes back at its planned position; 1.5 cm of slip (< min_step_length_m = 2 cm)
     must not start a shift and swing: the set completes after settle_s (0.15 s) of standing with
     no touchdown (not at once: a planner that keeps the feet is asked again every 0.15 s)."""
-    ctrl = StepController()
+    ctrl = StepController(NO_SURVEY)
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     targets = ctrl.p_world_stance.copy()
@@ -317,7 +322,7 @@ def test_unloaded_stance_foot_is_pressed_down_until_contact():
     level, so RF's joint command is the IK of that point); it stops at stance_search_depth_m (0.03 m after 0.6 s, still 0.03 m at 1 s); it holds
     while RF reads contact again; the leg a shift is for (LH here) is not pressed; re-anchoring
     at the measured feet resets it."""
-    ctrl = StepController(ControllerConfig(stance_search_speed_m_s=0.05, stance_search_depth_m=0.03))
+    ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_depth_m=0.03))
     q, p, quat = _standing_state()
     loaded = np.full(4, 70.0)
     ctrl.update(0.0, q, p, quat, loaded)
@@ -363,7 +368,7 @@ def test_stance_search_presses_relative_to_the_other_stance_feet():
     0.2 s leave LF and RF at 0.01 m and the hind feet at 0. Without it each foot is at 0.02 m
     (front) and 0.01 m (hind)."""
     for relative, want_front, want_hind in ((True, 0.01, 0.0), (False, 0.02, 0.01)):
-        ctrl = StepController(ControllerConfig(stance_search_speed_m_s=0.05, stance_search_relative=relative))
+        ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_relative=relative))
         q, p, quat = _standing_state()
         ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
         t = 0.0
@@ -372,7 +377,7 @@ def test_stance_search_presses_relative_to_the_other_stance_feet():
             t += 0.01
             ctrl.update(t, q, p, quat, forces)
         np.testing.assert_allclose(ctrl.stance_search_m, [want_front, want_front, want_hind, want_hind], atol=1e-9)
-    ctrl = StepController(ControllerConfig(stance_search_speed_m_s=0.05))
+    ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05))
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     for i in range(20):
         ctrl.update(0.01 * (i + 1), q, p, quat, np.zeros(4))
@@ -387,7 +392,7 @@ def test_reanchoring_a_pressed_foot_keeps_the_joint_commands(keeps_press):
     h_i - press - (h_i - d) = d - press = +0.005 m and the joint commands do not change; the old
     rule (reanchor_keeps_press=False) moves it by -press = -0.005 m and every foot command
     rises d in the base frame (the base drops 1 cm in one tick)."""
-    cfg = ControllerConfig(stance_search_speed_m_s=0.05, stance_search_relative=False, reanchor_keeps_press=keeps_press)
+    cfg = ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_relative=False, reanchor_keeps_press=keeps_press)
     ctrl = StepController(cfg)
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
@@ -418,7 +423,7 @@ def test_reanchoring_absorbs_a_whole_body_yaw_slip(fit_yaw):
     reanchor_yaw fits theta = 0.05 (2-D Kabsch), turns the desired base by it and moves it by
     -press in z, and the joint commands stay as they were; without it the desired yaw stays 0 and
     the stance legs are commanded to twist the body back (commands change)."""
-    cfg = ControllerConfig(reanchor_yaw=fit_yaw)
+    cfg = ControllerConfig(survey_pitch_rad=0.0, reanchor_yaw=fit_yaw)
     ctrl = StepController(cfg)
     q, p, quat = _standing_state()
     q0, _ = ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
@@ -442,7 +447,7 @@ def test_next_leg_waits_for_every_foot_to_read_contact():
     reading none, the settle phase lasts settle_s + settle_contact_wait_s (0.15 + 0.5 s) and the
     wait is counted; with all four loaded it lasts settle_s."""
     for rf_force, want_s, expired in ((0.0, 0.65, 1), (70.0, 0.15, 0)):
-        ctrl = StepController(ControllerConfig(settle_contact_wait_s=0.5))
+        ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, settle_contact_wait_s=0.5))
         q, p, quat = _standing_state()
         ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
         ctrl.phase = type(ctrl.phase)("settle", leg=2, t0=0.0, duration=ctrl.config.settle_s)
@@ -474,7 +479,7 @@ def test_a_refused_step_ends_the_set_so_the_planner_replans(cut):
     dropped and the set completes at once; without it the next leg in the order shifts."""
     # Ground one foot radius below the standing state's foot centres; a 0.2 m block behind.
     height = lambda x, y: np.where(np.asarray(x) < -0.5, 0.2, -ANYMAL_B.foot_radius_m)  # noqa: E731
-    ctrl = StepController(ControllerConfig(end_set_on_refusal=cut), height_fn=height)
+    ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, end_set_on_refusal=cut), height_fn=height)
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     targets = ctrl.p_world_stance.copy()
@@ -494,3 +499,63 @@ def test_a_refused_step_ends_the_set_so_the_planner_replans(cut):
         assert [e["event"] for e in events] == ["refused"]
         assert ctrl.phase.name == "shift" and ctrl.phase.leg == 0  # LF goes on
         assert ctrl.stats.cut_sets == 0
+
+
+def test_survey_fraction_is_a_raised_cosine():
+    """(1 - cos 2 pi u) / 2: 0, 1/2, 1, 1/2, 0 at u = 0, 1/4, 1/2, 3/4, 1; clamped outside."""
+    for u, s in ((0.0, 0.0), (0.25, 0.5), (0.5, 1.0), (0.75, 0.5), (1.0, 0.0), (-1.0, 0.0), (2.0, 0.0)):
+        assert survey_fraction(u) == pytest.approx(s, abs=1e-12)
+
+
+def test_survey_pose_pitches_nose_down_and_lowers_hand_computed():
+    """theta = 0.25, d = 0.05 from the standing state (base at the origin's height 0.466, no yaw):
+    R_to's x column = (cos 0.25, 0, -sin 0.25) = (0.968912, 0, -0.247404), p_to = p - (0, 0, 0.05);
+    every foot reachable there, so nothing is halved."""
+    q, p, _ = _standing_state()
+    feet = p + fk_all(q, ANYMAL_B)
+    p_to, R_to, theta = survey_pose(p, np.eye(3), feet, ControllerConfig())
+    assert theta == pytest.approx(0.25)
+    np.testing.assert_allclose(R_to[:, 0], [0.968912, 0.0, -0.247404], atol=1e-6)
+    np.testing.assert_allclose(p_to, p - [0.0, 0.0, 0.05], atol=1e-12)
+    # Under a yaw of 0.5 rad the pitch is about the trunk's own y axis: its x column keeps the yaw.
+    c, s = np.cos(0.5), np.sin(0.5)
+    R_yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    _, R_to, theta = survey_pose(p, R_yaw, p + fk_all(q, ANYMAL_B) @ R_yaw.T, ControllerConfig())
+    np.testing.assert_allclose(R_to[:, 0], [0.968912 * c, 0.968912 * s, -0.247404], atol=1e-6)
+    assert survey_pose(p, np.eye(3), feet, ControllerConfig(survey_pitch_rad=0.0))[2] == 0.0
+
+
+def test_survey_pose_halves_the_pitch_until_the_hind_feet_are_in_reach():
+    """Nose-down by 0.6 rad (no lowering) lifts the hind hips 0.45 sin 0.6 = 0.25 m: past reach, and
+    0.3 rad (+0.13 m) too; 0.15 rad (+0.07 m) is in reach. Feet 1 m below the base: none."""
+    q, p, _ = _standing_state()
+    feet = p + fk_all(q, ANYMAL_B)
+    cfg = ControllerConfig(survey_pitch_rad=0.6, survey_lower_m=0.0)
+    assert survey_pose(p, np.eye(3), feet, cfg)[2] == pytest.approx(0.15)
+    p_to, R_to, theta = survey_pose(p, np.eye(3), feet - [0.0, 0.0, 1.0], cfg)
+    assert theta == 0.0 and np.array_equal(p_to, p) and np.array_equal(R_to, np.eye(3))
+
+
+def test_controller_surveys_before_it_takes_the_first_plan():
+    """From the first state: busy, plans refused naming the survey, the desired pitch at +0.25 rad
+    at half of survey_duration_s (3 s), back to the start pose exactly at the end, then a plan is
+    taken. Stance feet stay where they were: the commands are the IK of the feet under the
+    pitched base."""
+    ctrl = StepController()
+    q, p, quat = _standing_state()
+    _, events = ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
+    assert ctrl.busy and ctrl.phase.name == "survey" and events[0]["event"] == "survey"
+    ok, reason = ctrl.set_plan(ctrl.p_world_stance.copy())
+    assert not ok and "survey" in reason
+    ctrl.update(1.5, q, p, quat, np.full(4, 70.0))
+    assert ctrl.base_rpy()[1] == pytest.approx(0.25, abs=1e-9)
+    np.testing.assert_allclose(ctrl.p_des, p - [0.0, 0.0, 0.05], atol=1e-12)
+    q_cmd = ctrl.q_cmd
+    feet = p + fk_all(q, ANYMAL_B)
+    np.testing.assert_allclose(ctrl.p_des + fk_all(q_cmd, ANYMAL_B) @ ctrl.R_des.T, feet, atol=1e-6)
+    _, events = ctrl.update(3.0, q, p, quat, np.full(4, 70.0))
+    assert [e["event"] for e in events] == ["survey_done"] and not ctrl.busy
+    np.testing.assert_allclose(ctrl.p_des, p, atol=1e-12)
+    assert ctrl.stats.survey_pitch_rad == pytest.approx(0.25)
+    ok, _ = ctrl.set_plan(ctrl.p_world_stance.copy())
+    assert ok

@@ -120,10 +120,12 @@ def test_plan_trigger_first_plan_then_one_per_completed_set_and_retry():
 
 # ---------------------------------------------------------------------- the node's callbacks
 @pytest.fixture
-def controller_node():
+def controller_node(request):
+    survey_pitch = getattr(request, "param", 0.0)
     from gail_footstep.nodes.swing_controller_node import SwingControllerNode
 
-    rclpy.init()
+    # Without the start-up survey (tested on its own below), which holds off the first plan.
+    rclpy.init(args=["--ros-args", "-p", f"survey_pitch_rad:={survey_pitch}"])
     node = SwingControllerNode()
     sent = {"cmd": [], "status": []}
     node.pub_cmd.publish = sent["cmd"].append
@@ -144,6 +146,27 @@ def _state(node, t_s, q, p_base):
     odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = map(float, p_base)
     odom.pose.pose.orientation.w = 1.0
     node._on_odom(odom)
+
+
+@pytest.mark.parametrize("controller_node", [0.25], indirect=True)
+def test_node_surveys_first_and_refuses_plans_until_it_ends(controller_node):
+    """The default start-up survey (0.25 rad over 3 s): /gait_status says phase "survey", busy, and
+    a plan in that time is refused with the reason; the phase is idle again after 3 s."""
+    node, sent = controller_node
+    q0 = ANYMAL_B.nominal_joint_positions()
+    p_base = np.array([1.0, 0.0, 0.5])
+    _state(node, 0.01, q0, p_base)
+    first = sent["status"][-1]
+    assert (first["phase"], first["busy"]) == ("survey", True)
+    assert [e["event"] for e in first["events"]] == ["survey"]
+    node._on_plan(cv.plan_msg(feet_in_odom(p_base, np.eye(3), fk_all(q0, ANYMAL_B)), 0.02))
+    _state(node, 0.02, q0, p_base)
+    refused = [e["reason"] for e in sent["status"][-1]["events"] if e["event"] == "plan_refused"]
+    assert refused == ["the start-up survey is still running"]
+    _state(node, 3.02, q0, p_base)
+    last = sent["status"][-1]
+    assert (last["phase"], last["busy"]) == ("idle", False)
+    assert [e["event"] for e in last["events"]] == ["survey_done"]
 
 
 def _hdr(stamp):

@@ -229,6 +229,27 @@ def test_fast_env_controller_rules_keep_a_riser_target_like_physics():
     assert np.array_equal(env.feet[0], feet0[0]) and np.all(env.feet[1:, 0] > feet0[1:, 0])
 
 
+@pytest.mark.parametrize("survey_pitch", [0.0, 0.25])
+def test_fast_env_reset_scans_the_controllers_start_up_survey(survey_pitch):
+    """test.yaml down04: LF starts 0.17 m before the first downward edge (x = 1.71). Standing, the
+    scan line lies ~0.4 m ahead of the front feet and the map knows nothing of the floor ahead of
+    LF nor of the first lower tread's near half; the survey's pitch-down (0.25 rad) sweeps them:
+    the floor (0.0 m) 0.10 m ahead of LF and the first tread (-0.138 m) at x = 1.85."""
+    from gail_footstep.gait.controller import ControllerConfig
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+
+    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/test.yaml"),
+                          controller=ControllerConfig(survey_pitch_rad=survey_pitch))
+    env.reset(seed=0, options={"world": "down04_r138t341s6"})
+    x_lf, y = float(env.feet[0, 0]), float(env.p_base[1])
+    assert 1.71 - x_lf == pytest.approx(0.17, abs=0.01)
+    z_floor, z_tread = float(env.map.height_at(x_lf + 0.10, y)), float(env.map.height_at(1.85, y))
+    if survey_pitch == 0.0:
+        assert np.isnan(z_floor) and np.isnan(z_tread)
+    else:
+        assert z_floor == pytest.approx(0.0, abs=0.02) and z_tread == pytest.approx(-0.138, abs=0.02)
+
+
 def test_fast_eval_expert_record_has_the_physics_keys(fast_env):
     from gail_footstep.learning import fast_eval
 

@@ -1,5 +1,11 @@
 """The step controller core: a set of four footholds -> 12 joint position targets per control tick.
 
+0. SURVEY  once, before the first set (survey_pitch_rad > 0): the base pitches nose-down about
+           its own y axis and lowers (survey_pose), then comes back, a raised cosine over
+           survey_duration_s with the feet held, so the push-broom laser sweeps the ground
+           between and ahead of the front feet that it never sees while walking (the line only
+           moves forward). The controller is busy and takes no plan until it ends.
+
 One set of steps (`set_plan`) moves the four legs one at a time in the crawl order
 (gait/crawl.py). For each leg the controller runs three phases:
 
@@ -142,6 +148,19 @@ class ControllerConfig:
     stance that did not happen; on train.yaml updown35 the right hind step was refused (its shift
     put LF out of reach), RF then went on to 0.85 m ahead of RH, and no later set could bring
     RH up (a stall)."""
+    survey_pitch_rad: float = 0.25
+    """Start-up survey: before the first set the trunk pitches nose-down by this much and back
+    (feet held), so the fixed push-broom laser (pitched 0.8 rad down, its line ~0.4 m ahead of
+    the front feet when standing) sweeps the ground between and ahead of the front feet. Without
+    it those cells are never scanned (the line only moves forward as the robot walks): on test
+    down04 the first downward edge lies 0.17 m ahead of LF, inside that band. 0.25 rad with
+    survey_lower_m puts the line ~0.12 m ahead of the nominal front feet (survey_pose). 0 = no
+    survey [rad]."""
+    survey_lower_m: float = 0.05
+    """The base is lowered this much during the survey (the hind legs would otherwise extend
+    past reach at the pitch) [m]."""
+    survey_duration_s: float = 3.0
+    """Down and back up again, a raised cosine in time (zero velocity at both ends) [s]."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -158,6 +177,7 @@ class ControllerConfig:
             "max_step_length_m",
             "min_step_length_m",
             "riser_tolerance_m",
+            "survey_lower_m",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
@@ -168,11 +188,15 @@ class ControllerConfig:
             raise ValueError(f"touchdown_search_speed_m_s: must be > 0, got {self.touchdown_search_speed_m_s}")
         if not 0.0 <= self.early_contact_phase <= 1.0:
             raise ValueError(f"early_contact_phase: must be in [0, 1], got {self.early_contact_phase}")
+        if not (np.isfinite(self.survey_pitch_rad) and 0.0 <= self.survey_pitch_rad <= 0.6):
+            raise ValueError(f"survey_pitch_rad: must be in [0, 0.6], got {self.survey_pitch_rad}")
+        if self.survey_pitch_rad > 0.0 and not (np.isfinite(self.survey_duration_s) and self.survey_duration_s > 0.0):
+            raise ValueError(f"survey_duration_s: must be finite and > 0 with a survey, got {self.survey_duration_s}")
 
 
 @dataclass
 class _Phase:
-    name: str  # "idle" | "shift" | "swing" | "settle"
+    name: str  # "survey" | "idle" | "shift" | "swing" | "settle"
     leg: int = -1
     t0: float = 0.0
     duration: float = 0.0
@@ -200,6 +224,8 @@ class ControllerStats:
     ik_fallbacks: int = 0
     skipped_steps: int = 0
     cut_sets: int = 0
+    survey_pitch_rad: float = 0.0
+    """The start-up survey's pitch as run (0: none; less than configured when halved for reach)."""
     refusals: list = field(default_factory=list)
 
 
@@ -234,6 +260,39 @@ def shift_pose(
     s_z = _smoothstep(u / 0.6) if dz > 0.0 else _smoothstep((u - 0.4) / 0.6)
     p[2] = p_from[2] + s_z * dz
     return p, _slerp_R(R_from, R_to, s)
+
+
+def survey_pose(
+    p_base: np.ndarray,
+    R_base: np.ndarray,
+    p_world_feet: np.ndarray,
+    config: ControllerConfig,
+    model: RobotModel = ANYMAL_B,
+    tries: int = 4,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The start-up survey's lowest pose: R_to = R_base R_y(theta) (nose down about the trunk's own
+    y axis: R_y(+theta) takes x to (cos, 0, -sin)), p_to = p_base - (0, 0, d), with
+    (theta, d) = (survey_pitch_rad, survey_lower_m) halved until every foot (4, 3) is in reach
+    of the IK at that pose (at most `tries` times). Returns (p_to, R_to, theta); theta = 0 (and
+    the pose unchanged) when the survey is off or no pose within `tries` halvings is reachable."""
+    theta, d = float(config.survey_pitch_rad), float(config.survey_lower_m)
+    p_base, R_base = np.asarray(p_base, dtype=float), np.asarray(R_base, dtype=float)
+    for _ in range(tries if theta > 0.0 else 0):
+        c, s = np.cos(theta), np.sin(theta)
+        R_to = R_base @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        p_to = p_base - np.array([0.0, 0.0, d])
+        p_feet_base = (np.asarray(p_world_feet, dtype=float) - p_to) @ R_to  # rows R_to^T (p - p_to)
+        if all(ik_leg(p_feet_base[leg], leg, model).ok for leg in range(NUM_LEGS)):
+            return p_to, R_to, theta
+        theta, d = 0.5 * theta, 0.5 * d
+    return p_base.copy(), R_base.copy(), 0.0
+
+
+def survey_fraction(u: float) -> float:
+    """Fraction of the survey pose at time fraction u of the survey: (1 - cos 2 pi u) / 2, 0 at
+    both ends and 1 at u = 1/2, zero velocity at the ends and at the bottom."""
+    u = min(max(u, 0.0), 1.0)
+    return 0.5 * (1.0 - np.cos(2.0 * np.pi * u))
 
 
 def _angle_between(R0: np.ndarray, R1: np.ndarray) -> float:
@@ -275,7 +334,8 @@ class StepController:
     # ------------------------------------------------------------------ plans
     @property
     def busy(self) -> bool:
-        return self.plan is not None
+        """A set is running, or the start-up survey (no plan is taken before it ends)."""
+        return self.plan is not None or self.phase.name == "survey"
 
     @property
     def swing_leg(self) -> int:
@@ -296,6 +356,8 @@ class StepController:
         """Start a set of steps to these four foot-centre targets (4, 3) in `odom` (LF RF LH RH).
         Refused (False, reason) when malformed or while a set is running; the stance is held."""
         reason = self.validate_plan(p_world_targets)
+        if not reason and self.phase.name == "survey":
+            reason = "the start-up survey is still running"
         if not reason and self.busy:
             reason = f"set {self.plan_index} still running"
         if not reason and self.p_world_stance is None:
@@ -433,6 +495,7 @@ class StepController:
             self.p_world_stance = p_world_feet.copy()
             self.p_des, self.R_des = p_meas.copy(), R_meas.copy()
             self.phase = _Phase("idle", t0=t)
+            self._start_survey(t, p_meas, R_meas, p_world_feet)
         self._p_world_feet, self._contact = p_world_feet, contact
         self._q_meas = np.asarray(q_meas, dtype=float)
         self._advance(t, p_meas, R_meas, p_world_feet, contact)
@@ -449,6 +512,19 @@ class StepController:
             q[3 * leg : 3 * leg + 3] = self._ik_clamped(p_base_foot, leg)
         self.q_cmd = np.clip(q, self.q_lo, self.q_hi)
         return self.q_cmd.copy(), self._events
+
+    def _start_survey(self, t: float, p_meas: np.ndarray, R_meas: np.ndarray, p_world_feet: np.ndarray) -> None:
+        if self.config.survey_pitch_rad <= 0.0:
+            return
+        p_to, R_to, theta = survey_pose(p_meas, R_meas, p_world_feet, self.config, self.model)
+        self.stats.survey_pitch_rad = theta
+        if theta < self.config.survey_pitch_rad:
+            self.stats.refusals.append(("survey", f"pitch {self.config.survey_pitch_rad:.3f} rad out of reach: "
+                                                  + (f"{theta:.3f} rad" if theta > 0.0 else "no survey")))
+        if theta > 0.0:
+            self.phase = _Phase("survey", t0=t, duration=self.config.survey_duration_s, p_from=p_meas.copy(),
+                                R_from=R_meas.copy(), p_to=p_to, R_to=R_to)
+            self._events.append({"event": "survey", "pitch_rad": theta, "t": t})
 
     def _stance_search(self, t: float, contact: np.ndarray) -> None:
         """Press each unloaded stance foot down: d_leg += stance_search_speed * dt while it reads
@@ -478,7 +554,17 @@ class StepController:
 
     def _advance(self, t, p_meas, R_meas, p_world_feet, contact) -> None:
         ph, cfg = self.phase, self.config
-        if ph.name == "shift":
+        if ph.name == "survey":
+            u = (t - ph.t0) / ph.duration
+            if u >= 1.0:
+                self.p_des, self.R_des = ph.p_from.copy(), ph.R_from.copy()
+                self.phase = _Phase("idle", t0=t)
+                self._events.append({"event": "survey_done", "t": t})
+            else:
+                s = survey_fraction(u)
+                self.p_des = ph.p_from + s * (ph.p_to - ph.p_from)
+                self.R_des = _slerp_R(ph.R_from, ph.R_to, s)
+        elif ph.name == "shift":
             u = (t - ph.t0) / ph.duration
             self.p_des, self.R_des = shift_pose(ph.p_from, ph.R_from, ph.p_to, ph.R_to, u)
             if t - ph.t0 >= ph.duration:

@@ -128,6 +128,12 @@ class SwingControllerNode(Node):
         for ev in events:
             if ev["event"] == "set_complete":
                 self.get_logger().info(f"set {ev['set']} complete at t = {ev['t']:.2f} s")
+            elif ev["event"] == "survey":
+                self.get_logger().info(
+                    f"start-up survey: trunk {ev['pitch_rad']:.2f} rad nose-down and back over "
+                    f"{self.ctrl.config.survey_duration_s:.1f} s; plans wait until it ends")
+            elif ev["event"] == "survey_done":
+                self.get_logger().info(f"start-up survey done at t = {ev['t']:.2f} s: ready for plans")
         if events or t - self.t_last_status >= self.node_config.status_period_s:
             self.t_last_status = t
             status = cv.gait_status_msg(self.ctrl.status(), t, self.ctrl.p_world_stance is not None, events, self.plans_refused)

@@ -13,6 +13,8 @@
    motion: base x, height and pitch; see _scan_along);
 4. observation = observation.policy_view(map, base, feet) at the last pre-swing pose (where the
    physics base stands when the next plan is asked for).
+At reset: initial_scans at the start pose, then the controller's start-up survey (its pitch down
+and back, gait/controller.survey_pose) scanned along the way, as in physics.
 Ends: terminated on an infeasible set or a fall-equivalent; truncated at the world's end (the
 expert's goal x, info["success"] = True) or after max_sets.
 What differs from physics (README): no base sway, no slip or early touchdown, feet land exactly on
@@ -30,7 +32,7 @@ import numpy as np
 
 from elevation_map.core import ElevationMap, ElevationMapConfig
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
-from gail_footstep.gait.controller import ControllerConfig
+from gail_footstep.gait.controller import ControllerConfig, survey_pose
 from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.feasibility import FeasibilityConfig, check_set
@@ -188,6 +190,12 @@ class FastFootstepEnv(FootstepEnv):
         for _ in range(self.config.initial_scans):
             self.t_s += 1.0 / self.laser_config.rate_hz
             self._scan(self.p_base, self.R_base)
+        # The controller's start-up survey (gait/controller.py: the trunk pitches down and back
+        # before the first set), the same pose, scanned along the way down and up again.
+        p_low, R_low, theta = survey_pose(self.p_base, self.R_base, self.feet, self.controller)
+        if theta > 0.0:
+            self._scan_along(self.p_base, self.R_base, p_low, R_low)
+            self._scan_along(p_low, R_low, self.p_base, self.R_base)
         return self._obs(), self._info()
 
     def expert_action(self) -> np.ndarray | None:
