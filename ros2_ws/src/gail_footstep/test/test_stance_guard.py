@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gail_footstep.expert.planner import ExpertPlanner
-from gail_footstep.learning.map_profile import band_profile, profile_edges, profile_levels
+from gail_footstep.learning.map_profile import band_profile, merge_dips, profile_edges, profile_levels
 from gail_footstep.learning.stance_guard import MapTerrain, StanceGuardConfig, guard_footholds
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.worlds.geometry import TerrainGeometry
@@ -177,7 +177,8 @@ def test_the_level_the_feet_stand_on_is_a_tread_before_the_map_has_scanned_it():
     feet = _start_feet(0.8)  # front feet at 1.25, hind at 0.35
     terrain = MapTerrain.from_map(E, (1.5, 0.0), feet)
     floor = [tr for tr in terrain.treads if tr.z == pytest.approx(0.0, abs=1e-9)]
-    assert len(floor) == 1 and floor[0].x_start <= feet[2, 0] and floor[0].x_end == pytest.approx(1.5)
+    # (the up-edge at the centre of the first tread row [1.50, 1.52): rise_at_cell_centre)
+    assert len(floor) == 1 and floor[0].x_start <= feet[2, 0] and floor[0].x_end == pytest.approx(1.51)
     # so the guard checks a learned set there: LF asked 1 cm before the riser's edge moves back to
     # at least 8 cm before it (without the rule: no floor tread, the set went out unchecked)
     t = feet.copy()
@@ -185,7 +186,7 @@ def test_the_level_the_feet_stand_on_is_a_tread_before_the_map_has_scanned_it():
     t[0, 0] = 1.49
     stats: dict = {}
     out = guard_footholds(t, feet, E, (1.5, 0.0), stats=stats)
-    assert out[0, 0] <= 1.5 - 0.08 + 1e-9 and stats == {"moved": 1}
+    assert out[0, 0] <= 1.51 - 0.08 + 1e-9 and stats == {"moved": 1}
 
 
 def test_stance_guard_config_refuses_bad_values():
@@ -241,7 +242,8 @@ def test_a_riser_smear_takes_the_higher_neighbours_height():
     feet = np.array([[1.0, 0.25, R], [1.0, -0.25, R], [0.2, 0.25, R], [0.2, -0.25, R]])
     high = MapTerrain.from_map(E, (1.0, 0.0), feet)
     low = MapTerrain.from_map(E, (1.0, 0.0), feet, config=StanceGuardConfig(smear_high=False))
-    assert high.height_at(1.31, 0.0) == pytest.approx(0.18) and low.height_at(1.31, 0.0) == pytest.approx(0.09)
+    # (each up-edge at its row's centre: the smear level is [1.31, 1.33))
+    assert high.height_at(1.32, 0.0) == pytest.approx(0.18) and low.height_at(1.32, 0.0) == pytest.approx(0.09)
     # neither is a tread: the treads are the floor and the step
     assert [round(t.z, 3) for t in high.treads] == [0.0, 0.18]
 
@@ -264,3 +266,37 @@ def test_refine_on_map_lifts_a_guarded_target_from_the_map_cell():
     # + r + 1 cm (the lift: 0.061), not the fitted level's (0 + r + 1 cm = 0.041)
     assert 1.36 <= out[0, 0] <= 1.42 + 1e-9 and "moved" in stats
     assert out[0, 2] == pytest.approx(E[row, col] + R + 0.01) and E[row, col] == pytest.approx(0.02)
+
+
+def test_merge_dips_hand_computed():
+    """Levels of test.yaml up03's fitted profile (breaks, z, known rows): the one-row dips at 2.08,
+    2.38 and 2.70 lie lower than both neighbours, which agree within 4 cm: merged. 2.04-2.34:
+    (2 * 0.402 + 12 * 0.404) / 14 = 0.403714; the riser at 2.94 (0.997) is not a dip."""
+    b = np.array([2.04, 2.08, 2.10, 2.34, 2.38, 2.40, 2.64, 2.70, 2.72, 2.94, 3.0])
+    z = np.array([0.402, 0.323, 0.404, 0.604, 0.543, 0.601, 0.803, 0.692, 0.803, 0.997])
+    k = np.array([2, 1, 12, 2, 1, 12, 3, 1, 11, 17])
+    mb, mz, mk = merge_dips(b, z, k, 2, 0.04)
+    np.testing.assert_allclose(mb, [2.04, 2.34, 2.64, 2.94, 3.0])
+    np.testing.assert_allclose(mz, [0.403714, 0.601429, 0.803, 0.997], atol=1e-6)
+    assert mk.tolist() == [14, 14, 14, 17]
+    # Not a dip: more rows than max_rows, a bump up, or neighbours a riser apart.
+    for zz, kk in (([0.4, 0.3, 0.4], [5, 3, 5]), ([0.4, 0.5, 0.4], [5, 1, 5]), ([0.2, 0.1, 0.4], [5, 1, 5])):
+        out = merge_dips(np.array([0.0, 0.1, 0.12, 0.3]), np.array(zz), np.array(kk), 2, 0.04)
+        assert out[1].tolist() == zz
+    assert merge_dips(b, z, k, 0, 0.04)[1].tolist() == z.tolist()
+
+
+def test_a_noisy_low_row_inside_a_tread_does_not_split_it():
+    # The floor, then the tread (0.18) from 1.30 with one row [1.36, 1.38) mapped 0.09 low.
+    x = -1.0 + (np.arange(200) + 0.5) * 0.02
+    prof = np.where(x < 1.30, 0.0, 0.18)
+    prof[(x > 1.36) & (x < 1.38)] = 0.09
+    E = np.repeat(prof[:, None], 200, axis=1)
+    feet = np.array([[1.0, 0.25, R], [1.0, -0.25, R], [0.2, 0.25, R], [0.2, -0.25, R]])
+    merged = MapTerrain.from_map(E, (1.0, 0.0), feet)
+    split = MapTerrain.from_map(E, (1.0, 0.0), feet, config=StanceGuardConfig(max_dip_rows=0))
+    tread = [t for t in merged.treads if t.z == pytest.approx(0.18)]
+    assert len(tread) == 1 and tread[0].x_start == pytest.approx(1.31) and tread[0].x_end > 1.9
+    assert merged.step_edges_x.tolist() == pytest.approx([1.31])
+    # without the merge the dip cuts the tread: edges at 1.31, 1.36 and 1.39 (up again, at the centre)
+    assert split.step_edges_x.tolist() == pytest.approx([1.31, 1.36, 1.39])

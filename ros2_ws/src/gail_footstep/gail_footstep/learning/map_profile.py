@@ -131,3 +131,24 @@ def profile_levels(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -
         prev = int(j)
     breaks = np.concatenate([x_rows[np.asarray(starts)], [x_rows[-1] + res]])
     return breaks, np.array([float(np.median(v)) for v in levels]), np.array([len(v) for v in levels])
+
+
+def merge_dips(breaks: np.ndarray, z: np.ndarray, known: np.ndarray, max_rows: int,
+               step_threshold_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Levels (profile_levels' breaks (K + 1,), z (K,), known (K,)) with every dip merged away: a
+    level k of at most max_rows known rows with z[k] < min(z[k - 1], z[k + 1]) and
+    |z[k - 1] - z[k + 1]| <= step_threshold_m becomes part of one level from breaks[k - 1] to
+    breaks[k + 2], at the known-weighted mean of z[k - 1] and z[k + 1] (the dip's own heights are
+    left out), with known[k - 1] + known[k + 1] rows. Left to right; a merged level may close
+    the next dip. max_rows = 0: unchanged."""
+    b, zz, kk = list(np.asarray(breaks, dtype=float)), list(np.asarray(z, dtype=float)), list(np.asarray(known, dtype=int))
+    k = 1
+    while max_rows > 0 and k < len(zz) - 1:
+        if kk[k] <= max_rows and zz[k] < min(zz[k - 1], zz[k + 1]) and abs(zz[k - 1] - zz[k + 1]) <= step_threshold_m:
+            n = kk[k - 1] + kk[k + 1]
+            zz[k - 1] = (kk[k - 1] * zz[k - 1] + kk[k + 1] * zz[k + 1]) / max(n, 1)
+            kk[k - 1] = n
+            del zz[k : k + 2], kk[k : k + 2], b[k : k + 2]
+        else:
+            k += 1
+    return np.asarray(b), np.asarray(zz), np.asarray(kk, dtype=int)

@@ -18,8 +18,11 @@ the world's geometry:
     treads:   the known rows cut into level intervals, a row joining the current one while its
               height is within step_threshold_m of the interval's median
               (map_profile.profile_levels: a riser smeared into a ramp is still cut), each at
-              the median of its heights; the cuts are the edges; a level is a tread (footholds
-              allowed) with at least min_tread_rows known rows or a stance foot on it;
+              the median of its heights; a level of <= max_dip_rows rows lower than both of its
+              (equal) neighbours is noise inside one tread and merged into it
+              (map_profile.merge_dips); the cuts are the edges, an up-edge at the centre of the
+              first higher row; a level is a tread (footholds allowed) with at least
+              min_tread_rows known rows or a stance foot on it;
     z(x, y):  piecewise constant in x (the higher side at an edge), independent of y.
 
 Per leg in crawl order the result is the learned x when it passes (on the 1 cm grid), else the
@@ -43,7 +46,7 @@ import numpy as np
 
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.gait.crawl import CrawlConfig
-from gail_footstep.learning.map_profile import band_profile, profile_levels
+from gail_footstep.learning.map_profile import band_profile, merge_dips, profile_levels
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
 from sim_bridge.worlds.geometry import piecewise_top
 
@@ -83,6 +86,20 @@ class StanceGuardConfig:
     smear_high: bool = True
     """A non-tread level between two others (a riser face smeared over a cell or two, often lower
     than the tread above it) takes the higher neighbour's height [-]."""
+    max_dip_rows: int = 2
+    """A level of at most this many known rows that lies lower than both its neighbours, while
+    they are within step_threshold_m of each other, is a noisy row inside one tread, not a level:
+    it is merged into its neighbours. On worlds/test.yaml up03 single rows 0.06-0.11 m low, 2-4 cm
+    past an up-edge (the riser face under the nosing), cut the treads in two; the safe part of
+    the tread beyond shrank to 6 cm and the expert's own rule on the fitted staircase stalled
+    there (0: no merging) [rows]."""
+    rise_at_cell_centre: bool = True
+    """An up-edge is put at the centre of the first map row of the higher level, not at its lower
+    boundary: the edge lies somewhere in that row, and the map's keep-the-highest fusion moves
+    the upper height into the row before the nosing too (the fitted up-edges were 1.8 cm before
+    the true ones, median, on the expert's walks of test.yaml up03 and updown02). A hind foot
+    before a riser then failed the replay's shank clearance by 6 mm on the fitted staircase
+    where it passed by 7-16 mm on the true one (test updown02: a stall) [-]."""
     behind_m: float = 0.8
     """The fitted profile starts this far behind the hindmost foot [m]."""
     ahead_m: float = 1.2
@@ -91,6 +108,8 @@ class StanceGuardConfig:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.edge_margin_m) and self.edge_margin_m >= 0.05):
             raise ValueError(f"edge_margin_m: must be >= 0.05 m (the foothold rule), got {self.edge_margin_m}")
+        if not self.max_dip_rows >= 0:
+            raise ValueError(f"max_dip_rows: must be >= 0, got {self.max_dip_rows}")
         if not self.min_tread_rows >= 1:
             raise ValueError(f"min_tread_rows: must be >= 1, got {self.min_tread_rows}")
         for name in ("step_threshold_m", "max_foot_step_m", "half_band_m", "behind_m", "ahead_m"):
@@ -147,6 +166,10 @@ class MapTerrain:
         if int(np.isfinite(h).sum()) < 2:
             return None
         breaks, z, known = profile_levels(x_rows, h, config.step_threshold_m)
+        breaks, z, known = merge_dips(breaks, z, known, config.max_dip_rows, config.step_threshold_m)
+        if config.rise_at_cell_centre and z.size > 1:
+            rise = np.concatenate([[False], z[1:] > z[:-1], [False]])
+            breaks = np.where(rise, breaks + 0.5 * resolution_m, breaks)
         footable = known >= config.min_tread_rows
         # A level a stance foot stands on is a tread, however few of its rows the map knows: at the
         # start the map has not scanned the floor between the hind and front feet, so the floor's
