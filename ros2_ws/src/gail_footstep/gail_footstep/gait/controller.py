@@ -70,7 +70,7 @@ from gail_footstep.gait.crawl import (
 from gail_footstep.gait.swing import SwingConfig, SwingTrajectory
 from sim_bridge.robot.kinematics import fk_all, ik_leg, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES, NUM_LEGS, RobotModel
-from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix
+from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix, rot_y
 
 HeightFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """height_at(x, y) -> terrain top-surface z, vectorised (e.g. TerrainGeometry.height_at)."""
@@ -278,8 +278,7 @@ def survey_pose(
     theta, d = float(config.survey_pitch_rad), float(config.survey_lower_m)
     p_base, R_base = np.asarray(p_base, dtype=float), np.asarray(R_base, dtype=float)
     for _ in range(tries if theta > 0.0 else 0):
-        c, s = np.cos(theta), np.sin(theta)
-        R_to = R_base @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        R_to = R_base @ rot_y(theta)
         p_to = p_base - np.array([0.0, 0.0, d])
         p_feet_base = (np.asarray(p_world_feet, dtype=float) - p_to) @ R_to  # rows R_to^T (p - p_to)
         if all(ik_leg(p_feet_base[leg], leg, model).ok for leg in range(NUM_LEGS)):
