@@ -186,6 +186,39 @@ def test_pair_split_cost_on_the_descent_that_stalled():
     assert abs(paired[0, 2] - paired[1, 2]) < 0.05
 
 
+def test_shorter_step_lets_both_hind_feet_climb_on_the_world_that_stalled():
+    """test.yaml up03_r200t304s7, the feet measured in physics before the set that began its dead
+    end (fronts two treads up, hinds on the floor 0.38 m before the first riser at 1.744 m). Each
+    hind foot passes the replay at 1.52 m alone, but after LH at 1.52 the base shift for RH's swing
+    puts LH's shank 3.4 cm into the riser, and the two cheapest options per leg are 1 cm apart.
+    Without the shorter option (shorter_step_m = 0) the set moves RH alone and keeps LH; with the
+    default (0.06 m) LH takes a step at least 6 cm shorter and both hind feet move."""
+    g = TerrainGeometry.from_spec(load_suite(os.path.join(ROOT, "worlds", "test.yaml")).world("up03_r200t304s7"))
+    feet = np.array([[2.134, 0.258, 0.427], [2.126, -0.241, 0.43], [1.362, 0.25, 0.028], [1.351, -0.232, 0.027]])
+    alone = ExpertPlanner(g, ExpertConfig(shorter_step_m=0.0)).next_set(feet, 0.0)
+    assert np.allclose(alone[2], feet[2]) and alone[3, 0] > feet[3, 0] + 0.1
+    both = ExpertPlanner(g).next_set(feet, 0.0)
+    assert both[2, 0] > feet[2, 0] + 0.05 and both[3, 0] > feet[3, 0] + 0.1
+    assert both[2, 0] <= 1.522 - 0.06 + 1e-9  # LH's shorter option (its cheapest: 1.522, on its 1 cm grid)
+    assert both[:, 2] == pytest.approx([0.431, 0.431, 0.031, 0.031], abs=0.002)  # no foot changed tread
+
+
+def test_leg_options_add_a_step_shorter_by_shorter_step_m():
+    """Flat ground, nothing in the way: the two cheapest passing options are the desired x and 1 cm
+    ahead (cost 0 and 0.01), the third the first one at least 0.06 m behind the desired x
+    (behind costs 2x: 0.12); with shorter_step_m = 0 only the two."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[1.0, 0.25, 0.031], [1.0, -0.25, 0.031], [0.2, 0.25, 0.031], [0.2, -0.25, 0.031]])
+    desired = feet[:, :2].copy()
+    desired[2, 0] = 0.35
+    for shorter, xs in ((0.06, [0.35, 0.36, 0.29]), (0.0, [0.35, 0.36])):
+        planner = ExpertPlanner(g, ExpertConfig(shorter_step_m=shorter))
+        options, keep = planner._leg_options(feet, 2, desired, 0.35, 0.6)
+        assert [round(float(c[0]), 3) for c, _ in options] == xs
+        assert [c for _, c in options] == pytest.approx([0.0, 0.01, 0.12][: len(xs)])
+        assert keep == pytest.approx(2.0 * 0.15)
+
+
 def test_fallback_takes_a_failing_foothold_only_above_the_clearance_floor():
     """No set passes: per leg the best-scoring failing candidate if its score (smallest shank
     clearance at the pre-swing pose) >= fallback_min_clearance_m = -0.03 m, else the foot stays.
@@ -236,11 +269,13 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
     by 1-3 cm and the robot stalled): the default rules give the same stuck plan (the feet's
     centroid moves < min_progress_m) call after call. After stuck_escalate_calls = 3 such calls
     the relaxed rules (no pair split cost, ...) send RF one tread (0.188 m) down and the stuck
-    count restarts; with stuck_escalate_calls = 0 the fifth call is still the stuck plan."""
+    count restarts; with stuck_escalate_calls = 0 the fifth call is still the stuck plan. The state
+    was measured before shorter_step_m, which finds a set here that moves the centroid 3.7 cm on
+    the same treads, so the test switches it off to keep the dead end."""
     g = TerrainGeometry.from_spec(load_suite(os.path.join(ROOT, "worlds", "train.yaml")).world("down07_r188t316s8"))
     feet = np.array([[2.903, 0.27, -0.721], [2.818, -0.225, -0.72], [2.644, 0.253, -0.524], [2.598, -0.232, -0.533]])
     base = np.array([2.714, 0.057, -0.237])
-    planner = ExpertPlanner(g)
+    planner = ExpertPlanner(g, ExpertConfig(shorter_step_m=0.0))
     assert planner.config.stuck_escalate_calls == 3
     for k in range(3):
         t = planner.plan(feet, base, 0.042)
@@ -250,7 +285,7 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
     assert planner.relaxed_plans == 1 and planner.stuck_calls == 0
     assert t[1, 2] == pytest.approx(feet[1, 2] - 0.188, abs=0.01)  # RF one tread down
     assert t[1, 0] - feet[1, 0] > 0.3
-    never = ExpertPlanner(g, ExpertConfig(stuck_escalate_calls=0))
+    never = ExpertPlanner(g, ExpertConfig(stuck_escalate_calls=0, shorter_step_m=0.0))
     for _ in range(5):
         t = never.plan(feet, base, 0.042)
     assert never.relaxed_plans == 0 and np.all(np.abs(t[:, 2] - feet[:, 2]) < 0.02)

@@ -21,8 +21,8 @@ directly. The foothold rule, per set of steps:
    climb a hind foothold below its side's front foot stays min_same_side_gap_climb_m behind it,
    and a front foothold is at most max_front_over_hind_m above the lower hind foot.
    The set is chosen by a small depth-first search (each leg's first set_branching passing
-   candidates or keeping the foot, least summed cost), not leg by leg: a first step may leave no
-   passing foothold for the later legs. A foothold that fails the replay is sent only when no set
+   candidates, a step shorter_step_m shorter than the first, or keeping the foot; least summed
+   cost), not leg by leg: a first step may leave no passing foothold for the later legs. A foothold that fails the replay is sent only when no set
    moves any foot, and only if no shank is deeper than fallback_min_clearance_m in the terrain.
 4. Stuck (a set that moves the feet's centroid less than min_progress_m): replanned with the hind
    pair leading, a stride ahead of where it stands (a hind foot stays min_same_side_gap_m behind
@@ -34,10 +34,12 @@ directly. The foothold rule, per set of steps:
    span slack; before a drop no pair split cost) until a set progresses again.
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
-Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0, measured
-2026-12-17 with the climb gap at 0.30 m and max_front_over_hind_m): test.yaml 36 of 36 episodes
-traversed; train.yaml 105 of 108 (3 stalls: updown11_r198t269s7 e1/e2, up09_r192t289s5 e1); no fall
-in the 144. Every failure is on a rise >= 0.19 m. The outcome of these steep worlds is sensitive to
+Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0 --jobs 2,
+measured 2026-12-20 with the controller's start-up survey and shorter_step_m): test.yaml 36 of 36
+episodes traversed; train.yaml 107 of 108 (1 fall: updown17_r179t314s5 e1, 74 touchdowns in).
+Without shorter_step_m: 34 of 36 (stalls on test up03 e0/e2, one hind foot on the floor) and 106
+of 108; on 2026-12-17, before the survey, 36 of 36 and 105 of 108 (3 stalls: updown11_r198t269s7
+e1/e2, up09_r192t289s5 e1). Every failure is on a rise >= 0.17 m. The outcome of these steep worlds is sensitive to
 the last bits of the base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other
 worlds, with the same totals), so one episode per world is a draw. The stalls analysed are dead
 ends of the leg-by-leg crawl that no single set of steps undoes: on updown11 a hind foot left on
@@ -119,6 +121,14 @@ class ExpertConfig:
     """When no set passes the replay, a foothold that fails it is still taken if every foot is
     reachable and no shank is deeper than this in the terrain at its pre-swing pose (see
     ExpertPlanner._fallback) [m]."""
+    shorter_step_m: float = 0.06
+    """Besides its set_branching cheapest passing candidates, the search tries for each leg the
+    cheapest passing one at least this much behind the cheapest (0: none). The cheapest candidates
+    are 1 cm apart, so they fail the later legs of a set together: on test.yaml up03 both hind
+    feet could step from the floor to 1.52 m alone but not one after the other (the second
+    swing's base shift put the first one's shank 3.4 cm into the riser ahead; at 1.45 m it
+    cleared by 6 cm). The search then moved one hind foot a tread up alone, set after set, while
+    the other stayed on the floor until no set passed [m]."""
     max_set_replays: int = 1500
     """Most crawl replays per set in that search (~0.2 ms each) [-]."""
     min_progress_m: float = 0.02
@@ -196,7 +206,7 @@ class ExpertConfig:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
         if not self.edge_margin_m >= 0.05:
             raise ValueError(f"edge_margin_m: must be >= 0.05 m (the foothold rule), got {self.edge_margin_m}")
-        for name in ("side_margin_m", "back_step_m", "stance_shorten_per_slope_m", "max_lateral_step_m", "max_yaw_step_rad"):
+        for name in ("side_margin_m", "back_step_m", "shorter_step_m", "stance_shorten_per_slope_m", "max_lateral_step_m", "max_yaw_step_rad"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not self.behind_cost_factor >= 1.0:
@@ -476,7 +486,8 @@ class ExpertPlanner:
         self, stance: np.ndarray, leg: int, desired: np.ndarray, half_x: float, half_w: float, scored: bool = False
     ) -> tuple[list, float]:
         """([(foothold (3,), cost)] of the first set_branching candidates for `leg` that pass the
-        replay, cheapest first; the cost of keeping the foot). A front foot stays within
+        replay, cheapest first, then the cheapest passing one shorter_step_m or more behind the
+        first; the cost of keeping the foot). A front foot stays within
         2 half_x + max_span_slack_m of its own side's hind foot. scored: instead every one of the
         first max_candidates with its replay score, [(foothold, cost, score)]."""
         cfg = self.config
@@ -525,13 +536,20 @@ class ExpertPlanner:
         cost = np.where(d >= 0.0, d, -factor * d)
         order = np.argsort(cost, kind="stable")
         out = []
+        # has_shorter: no shorter step is wanted, or one is among the options already.
+        has_shorter = not cfg.shorter_step_m > 0.0
         for j in order[: cfg.max_candidates]:
-            cand = self._foothold(float(grid[ok][j]), desired[leg, 1], half_w)
+            x = float(grid[ok][j])
+            shorter = bool(out) and x <= float(out[0][0][0]) - cfg.shorter_step_m + 1e-9
+            if not scored and len(out) >= cfg.set_branching and not shorter:
+                continue  # branching enough; only the shorter step is still wanted
+            cand = self._foothold(x, desired[leg, 1], half_w)
             if scored:
                 out.append((cand, float(cost[j]), self._replay(stance, leg, cand)[1]))
             elif self._replay(stance, leg, cand)[0]:
                 out.append((cand, float(cost[j])))
-                if len(out) >= cfg.set_branching:
+                has_shorter = has_shorter or shorter
+                if len(out) >= cfg.set_branching and has_shorter:
                     break
         return out, cost_of(x_cur - float(desired[leg, 0]))
 
