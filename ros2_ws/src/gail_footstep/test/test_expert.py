@@ -219,6 +219,25 @@ def test_leg_options_add_a_step_shorter_by_shorter_step_m():
         assert keep == pytest.approx(2.0 * 0.15)
 
 
+def test_a_front_foot_stays_the_same_side_gap_ahead_of_its_hind_foot():
+    """Flat ground, LF at 1.25 m with LH at 1.05 m (0.20 m behind, min_same_side_gap_m) and LF's
+    desired x 1.15 m: LF may step back by back_step_m (0.04 m, to 1.21 m) but not closer than
+    0.20 m to LH, so its cheapest option is 1.25 m (0.10 m ahead of the desired x: cost 0.10) and
+    none is behind it; with the gap at 0.15 m the cheapest is 1.21 m (cost 0.06). On train.yaml
+    updown17_r179t314s5 e1 LH stepped up to 0.204 m behind LF, LF then stepped back 4 cm and the
+    next sets shrank the stance to 0.16 m at the top of the descent: a fall."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[1.25, 0.25, 0.031], [1.25, -0.25, 0.031], [1.05, 0.25, 0.031], [1.05, -0.25, 0.031]])
+    desired = feet[:, :2].copy()
+    desired[0, 0] = 1.15
+    for gap, first, cost in ((0.20, 1.25, 0.10), (0.15, 1.21, 0.06)):
+        planner = ExpertPlanner(g, ExpertConfig(min_same_side_gap_m=gap, shorter_step_m=0.0))
+        options, _ = planner._leg_options(feet, 0, desired, 0.35, 0.6)
+        xs = [float(c[0]) for c, _ in options]
+        assert xs[0] == pytest.approx(first) and min(xs) >= first - 1e-9
+        assert options[0][1] == pytest.approx(cost)
+
+
 def test_fallback_takes_a_failing_foothold_only_above_the_clearance_floor():
     """No set passes: per leg the best-scoring failing candidate if its score (smallest shank
     clearance at the pre-swing pose) >= fallback_min_clearance_m = -0.03 m, else the foot stays.

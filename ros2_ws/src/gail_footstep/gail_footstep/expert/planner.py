@@ -35,9 +35,11 @@ directly. The foothold rule, per set of steps:
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 
 Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0 --jobs 2,
-measured 2026-12-20 with the controller's start-up survey and shorter_step_m): test.yaml 36 of 36
-episodes traversed; train.yaml 107 of 108 (1 fall: updown17_r179t314s5 e1, 74 touchdowns in).
-Without shorter_step_m: 34 of 36 (stalls on test up03 e0/e2, one hind foot on the floor) and 106
+measured 2026-12-20 with the controller's start-up survey, shorter_step_m and the front foot's
+same-side gap): test.yaml 36 of 36 episodes traversed, train.yaml 108 of 108, no fall, every
+touchdown >= 6.0 cm from an edge. Without the front foot's gap train.yaml was 107 of 108 (a fall
+on updown17_r179t314s5 e1: a front foot stepped back to 0.16 m ahead of its hind foot at the top
+of the descent, and the stance shrank). Without shorter_step_m too: 34 of 36 (stalls on test up03 e0/e2, one hind foot on the floor) and 106
 of 108; on 2026-12-17, before the survey, 36 of 36 and 105 of 108 (3 stalls: updown11_r198t269s7
 e1/e2, up09_r192t289s5 e1). Every failure is on a rise >= 0.17 m. The outcome of these steep worlds is sensitive to
 the last bits of the base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other
@@ -488,13 +490,17 @@ class ExpertPlanner:
         """([(foothold (3,), cost)] of the first set_branching candidates for `leg` that pass the
         replay, cheapest first, then the cheapest passing one shorter_step_m or more behind the
         first; the cost of keeping the foot). A front foot stays within
-        2 half_x + max_span_slack_m of its own side's hind foot. scored: instead every one of the
+        2 half_x + max_span_slack_m of its own side's hind foot and at least min_same_side_gap_m
+        ahead of it. scored: instead every one of the
         first max_candidates with its replay score, [(foothold, cost, score)]."""
         cfg = self.config
         x_cur = float(stance[leg, 0])
         lo, hi = x_cur - cfg.back_step_m, x_cur + cfg.max_foot_step_m
         if leg < 2:  # front: LF pairs with LH (2), RF with RH (3)
             hi = min(hi, float(stance[leg + 2, 0]) + 2.0 * half_x + cfg.max_span_slack_m)
+            # ... and stays min_same_side_gap_m ahead of it: the hind foot swings first in the
+            # crawl, so a front foot stepping back after it would close the gap the hind rule kept.
+            lo = max(lo, float(stance[leg + 2, 0]) + cfg.min_same_side_gap_m)
         else:  # hind: stays min_same_side_gap_m behind its side's front foot (knees, shins)
             hi = min(hi, float(stance[leg - 2, 0]) - cfg.min_same_side_gap_m)
         grid = np.arange(lo, hi + 1e-9, 0.01)
