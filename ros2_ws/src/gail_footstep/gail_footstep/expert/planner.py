@@ -22,8 +22,9 @@ directly. The foothold rule, per set of steps:
    and a front foothold is at most max_front_over_hind_m above the lower hind foot.
    The set is chosen by a small depth-first search (each leg's first set_branching passing
    candidates, a step shorter_step_m shorter than the first, or keeping the foot; least summed
-   cost), not leg by leg: a first step may leave no passing foothold for the later legs. A foothold that fails the replay is sent only when no set
-   moves any foot, and only if no shank is deeper than fallback_min_clearance_m in the terrain.
+   cost), not leg by leg: a first step may leave no passing foothold for the later legs. A foothold
+   that fails the replay is sent only when no set moves any foot, and only if no shank is deeper
+   than fallback_min_clearance_m in the terrain.
 4. Stuck (a set that moves the feet's centroid less than min_progress_m): replanned with the hind
    pair leading, a stride ahead of where it stands (a hind foot stays min_same_side_gap_m behind
    its side's front foot).
@@ -37,20 +38,21 @@ directly. The foothold rule, per set of steps:
 Known limits (physics, evaluate --via inproc --max-sim-time 400 --episodes 3 --seed 0 --jobs 2,
 measured 2026-12-20 with the controller's start-up survey, shorter_step_m and the front foot's
 same-side gap): test.yaml 36 of 36 episodes traversed, train.yaml 108 of 108, no fall, every
-touchdown >= 6.0 cm from an edge. Without the front foot's gap train.yaml was 107 of 108 (a fall
-on updown17_r179t314s5 e1: a front foot stepped back to 0.16 m ahead of its hind foot at the top
-of the descent, and the stance shrank). Without shorter_step_m too: 34 of 36 (stalls on test up03 e0/e2, one hind foot on the floor) and 106
-of 108; on 2026-12-17, before the survey, 36 of 36 and 105 of 108 (3 stalls: updown11_r198t269s7
-e1/e2, up09_r192t289s5 e1). Every failure is on a rise >= 0.17 m. The outcome of these steep worlds is sensitive to
-the last bits of the base-pose arithmetic (a rewrite identical to ~1e-13 passed and failed other
-worlds, with the same totals), so one episode per world is a draw. The stalls analysed are dead
-ends of the leg-by-leg crawl that no single set of steps undoes: on updown11 a hind foot left on
-the floor while the other three climbed (its step's base shift puts the other hind shank into the
-riser ahead, and that foot may not climb a tread past its partner); on up09 the front pair held by
-max_front_over_hind_m while the hind pair crept up to 0.22 m behind it. A planner that searched
-over several sets, not one, would see them coming. The replay does not check the controller's own
-shift-reach test along the shift from the current desired pose, so the controller still refuses
-steps the replay passed (it then ends the set and the planner replans from the feet as they stand).
+touchdown >= 6.0 cm from an edge. Without the front foot's gap train.yaml was 107 of 108 (a fall on
+updown17_r179t314s5 e1: a front foot stepped back to 0.16 m ahead of its hind foot at the top of the
+descent, and the stance shrank). Without shorter_step_m too: 34 of 36 (stalls on test up03 e0/e2,
+one hind foot on the floor) and 106 of 108; on 2026-12-17, before the survey, 36 of 36 and 105 of
+108 (3 stalls: updown11_r198t269s7 e1/e2, up09_r192t289s5 e1). Every failure is on a rise >= 0.17 m.
+The outcome of these steep worlds is sensitive to the last bits of the base-pose arithmetic (a
+rewrite identical to ~1e-13 passed and failed other worlds, with the same totals), so one episode
+per world is a draw. The stalls analysed are dead ends of the leg-by-leg crawl that no single set of
+steps undoes: on updown11 a hind foot left on the floor while the other three climbed (its step's
+base shift puts the other hind shank into the riser ahead, and that foot may not climb a tread past
+its partner); on up09 the front pair held by max_front_over_hind_m while the hind pair crept up to
+0.22 m behind it. A planner that searched over several sets, not one, would see them coming. The
+replay does not check the controller's own shift-reach test along the shift from the current desired
+pose, so the controller still refuses steps the replay passed (it then ends the set and the planner
+replans from the feet as they stand).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
 """
