@@ -527,14 +527,15 @@ class ExpertPlanner:
             front = stance[leg - 2]
             below = z_c < front[2] - TREAD_CHANGE_M
             ok &= ~below | (grid <= float(front[0]) - cfg.min_same_side_gap_climb_m)
-        d = grid[ok] - desired[leg, 0]
+        xs = grid[ok]  # the allowed candidates
+        d = xs - desired[leg, 0]
         # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point
         # nearest to it fails the replay (a hind shank against the riser ahead, a front shank on
         # the nosing behind): step over the edge (onto the next tread) rather than creep toward
         # it; else nearest, behind costlier.
         in_band = not np.any(np.abs(d) <= 0.01)
         if not in_band:
-            nearest = self._foothold(float(grid[ok][np.argmin(np.abs(d))]), desired[leg, 1], half_w)
+            nearest = self._foothold(float(xs[np.argmin(np.abs(d))]), desired[leg, 1], half_w)
             in_band = self._replay(stance, leg, nearest)[0] is False
         factor = 10.0 * cfg.behind_cost_factor if in_band else cfg.behind_cost_factor
 
@@ -547,7 +548,7 @@ class ExpertPlanner:
         # has_shorter: no shorter step is wanted, or one is among the options already.
         has_shorter = not cfg.shorter_step_m > 0.0
         for j in order[: cfg.max_candidates]:
-            x = float(grid[ok][j])
+            x = float(xs[j])
             shorter = bool(out) and x <= float(out[0][0][0]) - cfg.shorter_step_m + 1e-9
             if not scored and len(out) >= cfg.set_branching and not shorter:
                 continue  # branching enough; only the shorter step is still wanted
