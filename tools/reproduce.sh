@@ -10,25 +10,23 @@ mkdir -p "$OUT"
 t0=$(date +%s)
 step() { echo "[reproduce] $(( $(date +%s) - t0 )) s: $*"; }
 
-# The shipped policies' bags: `record` runs of the expert on worlds/train.yaml, in-process physics
-# (v3, v4 from random starts). Footstep mode uses v2 + v3 + v4 (its first 20 worlds: the run the
-# shipped policies came from went on to 31; see policies/README.md); joint mode uses v2.
-PY=${PY:-.venv/bin/python}
-first_worlds() { "$PY" -c "import sys,yaml; print(' '.join(w['name'] for w in yaml.safe_load(open('worlds/train.yaml'))['worlds'][:int(sys.argv[1])]))" "$1"; }
-# --max-sim-time 240: the limit these bags were recorded with (record's default was 240 s then).
-rec() { [ -f "$OUT/bags/$1/manifest.json" ] || gail-footstep record --suite worlds/train.yaml --out "$OUT/bags/$1" --via inproc --max-sim-time 240 "${@:2}"; }
+# The shipped policies' bags: `record` runs of the expert on worlds/train.yaml, in-process physics.
+# Footstep mode: two runs of the 36 worlds from random starts (seeds 600, 700; record's default
+# 400 s sim-time limit). Joint mode: v2 (seed 100, the suite's own starts, the 240 s limit its
+# bags were recorded with then; see policies/README.md).
+rec() { [ -f "$OUT/bags/$1/manifest.json" ] || gail-footstep record --suite worlds/train.yaml --out "$OUT/bags/$1" --via inproc "${@:2}"; }
 step "record: the expert on worlds/train.yaml (3 runs, in-process physics)"
-rec v2 --seed 100
-rec v3 --seed 200 --random-start --episodes 2 --worlds $(first_worlds 2)
-rec v4_20 --seed 300 --random-start --worlds $(first_worlds 20)
-BAGS="$OUT/bags/v2 $OUT/bags/v3 $OUT/bags/v4_20"
+rec v6_600 --seed 600 --random-start
+rec v6_700 --seed 700 --random-start
+rec v2 --seed 100 --max-sim-time 240
+BAGS="$OUT/bags/v6_600 $OUT/bags/v6_700"
 
 # Each train command is the one the shipped policy came from (policies/README.md).
 step "train: footstep BC"
-gail-footstep train --bags $BAGS --algo bc --actor per_leg --bc-epochs 400 --out "$OUT/runs/bc" --seed 0
+gail-footstep train --bags $BAGS --algo bc --actor per_leg --bc-epochs 300 --out "$OUT/runs/bc" --seed 0
 step "train: footstep GAIL (BC warm start, PPO generator in the fast env)"
-gail-footstep train --bags $BAGS --algo gail --actor per_leg --bc-epochs 400 --iterations 20 --bc-coef 1.0 \
-  --out "$OUT/runs/gail" --seed 0 --stop-after 410
+gail-footstep train --bags $BAGS --algo gail --actor per_leg --bc-epochs 300 --iterations 10 --bc-coef 1.0 \
+  --out "$OUT/runs/gail" --seed 0
 step "train: joint BC"
 gail-footstep train --bags "$OUT/bags/v2" --algo bc --action joint --out "$OUT/runs/bc-joint" --seed 0 --bc-epochs 10
 step "train: joint GAIL"
