@@ -25,7 +25,8 @@ BAGS="$OUT/bags/v6_600 $OUT/bags/v6_700"
 step "train: footstep BC"
 gail-footstep train --bags $BAGS --algo bc --actor per_leg --bc-epochs 300 --out "$OUT/runs/bc" --seed 0
 step "train: footstep GAIL (BC warm start, PPO generator in the fast env)"
-gail-footstep train --bags $BAGS --algo gail --actor per_leg --bc-epochs 300 --iterations 10 --bc-coef 1.0 \
+# (the GAIL run reads the dataset the BC run wrote from the same bags: the same pairs, without reading the bags again)
+gail-footstep train --bags "$OUT/runs/bc/dataset.npz" --algo gail --actor per_leg --bc-epochs 300 --iterations 10 --bc-coef 1.0 \
   --out "$OUT/runs/gail" --seed 0
 step "train: joint BC"
 gail-footstep train --bags "$OUT/bags/v2" --algo bc --action joint --out "$OUT/runs/bc-joint" --seed 0 --bc-epochs 10
