@@ -115,7 +115,7 @@ def test_a_policy_evaluation_counts_the_stance_guards_sets(tmp_path):
         out[guard] = json.loads(path.read_text())
     rec = out[True]["worlds"][0]
     counts = rec["stance_guard"]
-    assert set(counts) <= {"passed", "moved", "planned", "yielded", "unguarded"} and sum(counts.values()) >= 2
+    assert set(counts) <= {"passed", "moved", "planned", "relaxed", "yielded", "unguarded"} and sum(counts.values()) >= 2
     assert out[True]["summary"]["stance_guard_sets"] == counts
     assert "stance_guard" not in out[False]["worlds"][0] and "stance_guard_sets" not in out[False]["summary"]
     assert rec["touchdowns"] > 0 and out[False]["worlds"][0]["touchdowns"] > 0

@@ -172,6 +172,22 @@ def test_set_search_keeps_a_pair_on_one_tread():
         np.testing.assert_allclose(planner._choose(feet, np.zeros((4, 2)), 0.3, 0.6)[1], rf)
 
 
+def test_set_search_without_its_fallback_keeps_every_foot():
+    """Stubbed options: no leg has a passing candidate, so the search's best set keeps every foot.
+    By default the fallback answers (here a stub that moves LH 0.1 m); with fallback=False (the
+    stance guard's call) the kept stance comes back."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[1.9, 0.25, 0.031], [1.9, -0.25, 0.031], [1.4, 0.25, 0.031], [1.4, -0.25, 0.031]])
+    planner = ExpertPlanner(g)
+    planner._leg_options = lambda stance, leg, desired, half_x, half_w: ([], 1.0)
+    moved = feet.copy()
+    moved[2, 0] += 0.1
+    planner._fallback = lambda f, *a: moved.copy()
+    np.testing.assert_allclose(planner._choose(feet, np.zeros((4, 2)), 0.3, 0.6), moved)
+    np.testing.assert_allclose(planner._choose(feet, np.zeros((4, 2)), 0.3, 0.6, fallback=False), feet)
+    np.testing.assert_allclose(planner.footholds_near(feet, feet[:, :2], fallback=False), feet)
+
+
 def test_pair_split_cost_on_the_descent_that_stalled():
     """train.yaml down07_r188t316s8, the feet measured in physics before the set that began its
     dead end (fronts on the first tread down, hinds on the landing): without the split cost the

@@ -135,7 +135,7 @@ def test_guard_leaves_a_good_set_alone_and_moves_a_foothold_off_an_edge():
     np.testing.assert_array_equal(guard_footholds(bad, feet, E, (1.5, 0.0), config=StanceGuardConfig(enabled=False)), bad)
 
 
-def test_guard_keeps_the_two_feet_of_a_pair_within_one_riser():
+def test_guard_keeps_a_pair_within_one_riser_and_its_trailing_foot_within_a_step():
     g = _geometry()
     E = _perfect_map(g)
     # front feet on the second tread (1.95, z 0.34), hind feet on the floor at 1.2: LH asked onto
@@ -143,9 +143,20 @@ def test_guard_keeps_the_two_feet_of_a_pair_within_one_riser():
     feet = np.array([[1.95, 0.246, 0.34 + R], [1.95, -0.246, 0.34 + R], [1.2, 0.246, R], [1.2, -0.246, R]])
     t = feet.copy()
     t[2] = [1.99, 0.246, 0.34 + R]
+    off = guard_footholds(t, feet, E, (1.5, 0.0), config=StanceGuardConfig(trailing_reach_m=np.inf))
+    assert abs(off[2, 2] - off[3, 2]) <= 0.23 + 1e-9 and off[2, 0] < 1.8  # not on the second tread
+    np.testing.assert_array_equal(off[[0, 1, 3]], feet[[0, 1, 3]])
+    # LH goes onto the first tread (1.5-1.8, its safe part from 1.5 + 0.08 = 1.58). RH, left on
+    # the floor at 1.2, would be 1.58 - 1.2 = 0.38 m short of it (> trailing_reach_m 0.35): with
+    # the rule the guard pulls RH forward along the floor to x >= 1.58 - 0.35 = 1.23, short of
+    # the floor's safe end 1.5 - 0.08 = 1.42.
+    assert 1.58 - 1e-9 <= off[2, 0] <= 1.72
     out = guard_footholds(t, feet, E, (1.5, 0.0))
-    assert abs(out[2, 2] - out[3, 2]) <= 0.23 + 1e-9 and out[2, 0] < 1.8  # not on the second tread
-    np.testing.assert_array_equal(out[[0, 1, 3]], feet[[0, 1, 3]])
+    np.testing.assert_allclose(out[2], off[2])
+    assert 1.23 - 1e-9 <= out[3, 0] <= 1.42 + 1e-9 and abs(out[3, 2] - R) < 0.02  # still on the floor
+    np.testing.assert_array_equal(out[[0, 1]], feet[[0, 1]])
+    with pytest.raises(ValueError, match="trailing_reach_m"):
+        StanceGuardConfig(trailing_reach_m=0.0)
 
 
 def test_guard_yields_to_the_policy_when_it_would_stop_the_robot():
@@ -164,6 +175,36 @@ def test_guard_yields_to_the_policy_when_it_would_stop_the_robot():
     # a map with nothing known: the feet alone make a level that ends at the front feet, so no
     # foot can step forward on it and the learned set is yielded unchanged
     np.testing.assert_array_equal(guard_footholds(t, feet, np.full((200, 200), np.nan), (1.5, 0.0)), t)
+
+
+def test_guard_does_not_yield_a_learned_set_that_breaks_the_stance_rules():
+    g = _geometry()
+    E = _perfect_map(g)
+    feet = _start_feet(1.0)
+    stiff = StanceGuardConfig(max_foot_step_m=0.01)  # nothing the guard sends progresses (as above)
+    base = feet.copy()
+    base[:, 0] += 0.1
+    # Each learned set moves the feet 0.1 m; its heights break one rule by 1 cm, or keep it by 1 cm
+    # (ExpertConfig: max_pair_rise_m 0.23, max_front_over_hind_m 0.45):
+    cases = [
+        ({2: 0.24}, False),           # LH 0.24 above RH
+        ({2: 0.22}, True),            # 0.22: within
+        ({0: 0.12, 2: 0.12}, False),  # LF and LH 0.12 above their partners: 0.24 toward one side
+        ({0: 0.12, 3: 0.12}, True),   # the two pairs split toward opposite sides: 0
+        ({0: 0.21, 1: 0.21, 2: -0.25, 3: -0.25}, False),  # fronts 0.46 above the hind feet
+    ]
+    for dz, yields in cases:
+        t = base.copy()
+        for leg, d in dz.items():
+            t[leg, 2] += d
+        out = guard_footholds(t, feet, E, (1.5, 0.0), config=stiff)
+        if yields:
+            np.testing.assert_array_equal(out, t)
+        else:
+            assert np.all(out[:, 0] - feet[:, 0] <= 0.01 + 1e-9), dz  # held: the guard's own set
+        # the old rule (any learned set that progresses) yields every one
+        old = StanceGuardConfig(max_foot_step_m=0.01, yield_needs_stance_rules=False)
+        np.testing.assert_array_equal(guard_footholds(t, feet, E, (1.5, 0.0), config=old), t)
 
 
 def test_the_level_the_feet_stand_on_is_a_tread_before_the_map_has_scanned_it():

@@ -415,18 +415,19 @@ class ExpertPlanner:
         finally:
             self.config = cfg
 
-    def footholds_near(self, p_world_feet: np.ndarray, desired_xy: np.ndarray) -> np.ndarray:
+    def footholds_near(self, p_world_feet: np.ndarray, desired_xy: np.ndarray, fallback: bool = True) -> np.ndarray:
         """The expert's search over a set of steps (_choose) around given desired points (4, 2)
         instead of its own: per leg the safe x nearest the desired x that passes the crawl replay
         and the stance rules (pair rise, climb gap, front over hind, span), or the foot kept. The
         stance guard of learned footholds (learning.stance_guard) calls it on a staircase fitted to
-        the robot's map. Returns (4, 3) foot-centre targets."""
+        the robot's map. Returns (4, 3) foot-centre targets. fallback=False: when no set passes,
+        the feet as they are (not _fallback's answer)."""
         feet = np.asarray(p_world_feet, dtype=float)
         half, slope, _ = self._terrain_ahead(float(np.mean(feet[:, 0])))
         half_w = 0.5 * float(self.geometry.width) - self.config.side_margin_m
-        return self._choose(feet, np.asarray(desired_xy, dtype=float)[:, :2], self._half_stance(half, slope), half_w)
+        return self._choose(feet, np.asarray(desired_xy, dtype=float)[:, :2], self._half_stance(half, slope), half_w, fallback)
 
-    def _choose(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float) -> np.ndarray:
+    def _choose(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float, fallback: bool = True) -> np.ndarray:
         """The four footholds for desired points (4, 2), legs in crawl order (see plan).
 
         Per leg (_leg_options): the safe x (on a tread, off the edges) nearest to its desired x --
@@ -458,7 +459,7 @@ class ExpertPlanner:
                 search(i + 1, nxt, cost + c)
 
         search(0, feet.copy(), 0.0)
-        if np.allclose(best[1], feet):
+        if fallback and np.allclose(best[1], feet):
             return self._fallback(feet, desired, half_x, half_w)
         return best[1]
 

@@ -29,10 +29,15 @@ Per leg in crawl order the result is the learned x when it passes (on the 1 cm g
 nearest passing x on a tread at least edge_margin_m from every mapped edge (behind costs more), or
 the foot kept; a keep costs what the learned step would have moved. The policy still decides
 where each foot goes and which feet move; the guard only moves a target that the expert's own
-replay refuses. When that leaves a set that does not progress (< min_progress_m, 2 cm), the
-expert's foothold rule plans the set on the fitted staircase instead (plan_when_stuck), and only
-when that fails too is the learned set sent as it is (yield_when_stuck). `stats` counts which of
-these each set was, so that an evaluation says how much of the walk the policy chose.
+replay refuses (the search runs without the expert's all-refused fallback: no_search_fallback).
+A set that leaves the trailing foot of a pair out of one step's reach of its partner's tread is
+searched again with that foot pulled forward (trailing_reach_m). When that leaves a set that
+does not progress (< min_progress_m, 2 cm), the expert's foothold rule plans the set on the
+fitted staircase instead (plan_when_stuck), then the guard's search runs with the expert's stuck
+relaxation (relax_when_stuck), and only when these fail too is the learned set sent as it is
+(yield_when_stuck), if it keeps the expert's stance rules (yield_needs_stance_rules); else the
+robot holds. `stats` counts which of these each set was, so that an evaluation says how much of
+the walk the policy chose.
 Everything reads the robot's map, feet and model.
 
 Units: metres; frame `odom`; leg order LF RF LH RH; targets are foot-sphere centres.
@@ -44,7 +49,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
+from gail_footstep.expert.planner import TREAD_CHANGE_M, ExpertConfig, ExpertPlanner
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.learning.map_profile import band_profile, merge_dips, profile_levels
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
@@ -75,6 +80,27 @@ class StanceGuardConfig:
     """When neither the guarded set nor the planned one moves the feet's centroid min_progress_m
     and the learned set does, the learned set is sent as it is (the last resort: a fitted
     staircase that refuses everything) [-]."""
+    no_search_fallback: bool = True
+    """The guard's searches run without the expert's fallback (ExpertPlanner._fallback: when no
+    set passes the replay, any foothold that passes for one leg, or the best-scoring failing one,
+    whatever the desired points). That fallback serves the expert at the top of a descent; in the
+    guard it moved feet the policy kept, away from every learned target: on worlds/test.yaml
+    updown02 it sent RF a tread up alone with RH, and no set moved the robot after that. Without
+    it such a set keeps every foot, and the expert's rule plans the set (plan_when_stuck) [-]."""
+    relax_when_stuck: bool = True
+    """When neither the guarded set nor the planned one progresses, the guard's search is run
+    again around the learned targets with the expert's stuck relaxation (ExpertConfig.relaxed:
+    smaller reach margins and shank clearance, more span slack; the pair split cost kept) before
+    the learned set is yielded [-]."""
+    yield_needs_stance_rules: bool = True
+    """The learned set is yielded only when it keeps the expert's stance rules on the targets'
+    own heights: the two feet of a pair at most max_pair_rise_m apart, and the two pairs' splits
+    toward the same side no more than that together (LF and LH a riser above RF and RH rolled the
+    base past 0.8 rad on up03), a front foot at most max_front_over_hind_m above the lower hind
+    foot. Otherwise the guarded set is sent (the
+    robot holds; the next map may free it). Yields that broke them were the falls and stalls of
+    worlds/test.yaml up03 and updown02: a hind foot 0.37 m above its partner, a front foot 0.56 m
+    above the lower hind foot; no set moved the robot after either [-]."""
     half_band_m: float = 0.3
     """The profile is the median of the known cells within this of the feet's mean y (the
     staircase spans the course; a single column through the body's centre line held only two
@@ -100,6 +126,15 @@ class StanceGuardConfig:
     the true ones, median, on the expert's walks of test.yaml up03 and updown02). A hind foot
     before a riser then failed the replay's shank clearance by 6 mm on the fitted staircase
     where it passed by 7-16 mm on the true one (test updown02: a stall) [-]."""
+    trailing_reach_m: float = 0.35
+    """Where the two feet of a pair end a set on different levels, the trailing one (the smaller
+    x) must be at most this short of the first safe point of the leading one's level (its start
+    + edge_margin_m): a step it can still take (< max_foot_step_m 0.40). Otherwise the trailing
+    foot's desired x is pulled forward to that distance, else the leading foot is asked to stay,
+    and the guard's search runs again (inf: off). On worlds/test.yaml up03 (0.2 m risers) the
+    learned sets took RH a tread up while LH stayed 0.43 m short of that tread's safe part; four
+    sets later no set moved it and the robot pitched over. The expert moves LH 0.10 m along the
+    floor in the set that takes RH up [m]."""
     behind_m: float = 0.8
     """The fitted profile starts this far behind the hindmost foot [m]."""
     ahead_m: float = 1.2
@@ -112,6 +147,8 @@ class StanceGuardConfig:
             raise ValueError(f"max_dip_rows: must be >= 0, got {self.max_dip_rows}")
         if not self.min_tread_rows >= 1:
             raise ValueError(f"min_tread_rows: must be >= 1, got {self.min_tread_rows}")
+        if not self.trailing_reach_m > 0.0:
+            raise ValueError(f"trailing_reach_m: must be > 0 (inf: off), got {self.trailing_reach_m}")
         for name in ("step_threshold_m", "max_foot_step_m", "half_band_m", "behind_m", "ahead_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0.0):
@@ -227,7 +264,9 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
         _count(stats, "unguarded")
         return t
     planner = ExpertPlanner(terrain, replace(expert, edge_margin_m=config.edge_margin_m, max_foot_step_m=config.max_foot_step_m), model, crawl)
-    g = planner.footholds_near(feet, t[:, :2])
+    g = planner.footholds_near(feet, t[:, :2], fallback=not config.no_search_fallback)
+    if np.isfinite(config.trailing_reach_m):
+        g = _keep_trailing_in_reach(planner, terrain, feet, t[:, :2], g, config)
 
     def progress(p: np.ndarray) -> float:
         return float(np.mean(p[:, 0] - feet[:, 0]))
@@ -243,7 +282,15 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
                 g, how = alt, "planned"
                 break
         else:
-            if config.yield_when_stuck and progress(t) >= expert.min_progress_m:
+            # The expert's stuck relaxation (smaller reach margins and shank clearance) around the
+            # learned targets, before the learned set itself.
+            relaxed = ExpertPlanner(terrain, replace(planner.config.relaxed(), pair_split_cost_m=planner.config.pair_split_cost_m),
+                                    model, crawl)
+            alt = relaxed.footholds_near(feet, t[:, :2], fallback=not config.no_search_fallback) if config.relax_when_stuck else g
+            if progress(alt) >= expert.min_progress_m:
+                g, how = alt, "relaxed"
+            elif (config.yield_when_stuck and progress(t) >= expert.min_progress_m
+                  and (not config.yield_needs_stance_rules or _stance_rules_ok(t, expert))):
                 _count(stats, "yielded")
                 return t
     out = t.copy()
@@ -258,8 +305,61 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
             out[leg] = g[leg]
             out[leg, 2] += known_margin_m
             moved = True
-    _count(stats, how if how == "planned" else ("moved" if moved else "passed"))
+    _count(stats, how if how in ("planned", "relaxed") else ("moved" if moved else "passed"))
     return out
+
+
+def _trailing_gaps(terrain: MapTerrain, stance: np.ndarray, config: StanceGuardConfig) -> list[tuple[int, int, float]]:
+    """[(trailing leg, leading leg, x it must reach)] for each pair (LF-RF, LH-RH) whose feet
+    stand on different levels (> TREAD_CHANGE_M apart) with the trailing foot more than
+    trailing_reach_m short of the first safe point of the leading foot's tread."""
+    out = []
+    for a, b in ((2, 3), (0, 1)):
+        if abs(stance[a, 2] - stance[b, 2]) <= TREAD_CHANGE_M:
+            continue
+        trail, lead = (a, b) if stance[a, 0] < stance[b, 0] else (b, a)
+        x_lead = float(stance[lead, 0])
+        tread = next((tr for tr in terrain.treads if tr.x_start <= x_lead <= tr.x_end), None)
+        if tread is None:
+            continue
+        need = tread.x_start + config.edge_margin_m
+        if need - float(stance[trail, 0]) > config.trailing_reach_m + 1e-9:
+            out.append((trail, lead, need))
+    return out
+
+
+def _keep_trailing_in_reach(planner: ExpertPlanner, terrain: MapTerrain, feet: np.ndarray, desired: np.ndarray,
+                            g: np.ndarray, config: StanceGuardConfig) -> np.ndarray:
+    """g, or the guard's search rerun with the trailing foot of a pair pulled forward (then with
+    the leading foot kept) when g leaves the trailing foot out of reach of its partner's tread
+    (StanceGuardConfig.trailing_reach_m); g when neither rerun mends it."""
+    gaps = _trailing_gaps(terrain, g, config)
+    if not gaps:
+        return g
+    base = _trailing_gaps(terrain, feet, config)
+    pull = np.array(desired, dtype=float)
+    for trail, _, need in gaps:
+        pull[trail, 0] = max(pull[trail, 0], need - config.trailing_reach_m)
+    alt = planner.footholds_near(feet, pull, fallback=not config.no_search_fallback)
+    if len(_trailing_gaps(terrain, alt, config)) < len(gaps):
+        return alt
+    keep = np.array(desired, dtype=float)
+    for trail, lead, _ in gaps:
+        if not any(t == trail for t, _, _ in base):  # the set opened this gap: the leading foot stays
+            keep[lead] = feet[lead, :2]
+    alt = planner.footholds_near(feet, keep, fallback=not config.no_search_fallback)
+    return alt if len(_trailing_gaps(terrain, alt, config)) < len(gaps) else g
+
+
+def _stance_rules_ok(targets: np.ndarray, expert: ExpertConfig) -> bool:
+    """The expert's stance rules on targets (4, 3) by their own heights (StanceGuardConfig
+    .yield_needs_stance_rules)."""
+    z = targets[:, 2]
+    if abs(z[0] - z[1]) > expert.max_pair_rise_m + 1e-9 or abs(z[2] - z[3]) > expert.max_pair_rise_m + 1e-9:
+        return False
+    if abs((z[0] - z[1]) + (z[2] - z[3])) > expert.max_pair_rise_m + 1e-9:
+        return False  # both pairs a riser apart toward the same side: the base rolls over
+    return bool(np.max(z[:2]) - np.min(z[2:]) <= expert.max_front_over_hind_m + 1e-9)
 
 
 def _heading(feet: np.ndarray) -> float:

@@ -206,7 +206,7 @@ def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConf
             env.step_targets(t)
         record = dict(env.record)
         if stats:
-            record["stance_guard"] = dict(stats)  # sets: passed / moved / planned / yielded / unguarded
+            record["stance_guard"] = dict(stats)  # sets: passed / moved / planned / relaxed / yielded / unguarded
         return record, env.mon
     finally:
         env.close()
