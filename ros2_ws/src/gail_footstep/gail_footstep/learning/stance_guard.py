@@ -284,9 +284,11 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
         else:
             # The expert's stuck relaxation (smaller reach margins and shank clearance) around the
             # learned targets, before the learned set itself.
-            relaxed = ExpertPlanner(terrain, replace(planner.config.relaxed(), pair_split_cost_m=planner.config.pair_split_cost_m),
-                                    model, crawl)
-            alt = relaxed.footholds_near(feet, t[:, :2], fallback=not config.no_search_fallback) if config.relax_when_stuck else g
+            alt = g
+            if config.relax_when_stuck:
+                relaxed = ExpertPlanner(terrain, replace(planner.config.relaxed(), pair_split_cost_m=planner.config.pair_split_cost_m),
+                                        model, crawl)
+                alt = relaxed.footholds_near(feet, t[:, :2], fallback=not config.no_search_fallback)
             if progress(alt) >= expert.min_progress_m:
                 g, how = alt, "relaxed"
             elif (config.yield_when_stuck and progress(t) >= expert.min_progress_m
@@ -336,17 +338,19 @@ def _keep_trailing_in_reach(planner: ExpertPlanner, terrain: MapTerrain, feet: n
     gaps = _trailing_gaps(terrain, g, config)
     if not gaps:
         return g
-    base = _trailing_gaps(terrain, feet, config)
     pull = np.array(desired, dtype=float)
     for trail, _, need in gaps:
         pull[trail, 0] = max(pull[trail, 0], need - config.trailing_reach_m)
     alt = planner.footholds_near(feet, pull, fallback=not config.no_search_fallback)
     if len(_trailing_gaps(terrain, alt, config)) < len(gaps):
         return alt
+    base = _trailing_gaps(terrain, feet, config)
     keep = np.array(desired, dtype=float)
     for trail, lead, _ in gaps:
         if not any(t == trail for t, _, _ in base):  # the set opened this gap: the leading foot stays
             keep[lead] = feet[lead, :2]
+    if np.array_equal(keep, desired):
+        return g  # every gap was there before the set: the same search again would give g
     alt = planner.footholds_near(feet, keep, fallback=not config.no_search_fallback)
     return alt if len(_trailing_gaps(terrain, alt, config)) < len(gaps) else g
 
