@@ -13,13 +13,13 @@ can log it, count it and keep running.
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 from geometry_msgs.msg import Pose, PoseArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from gail_footstep.gait.status import gait_status_json
 from sim_bridge.conversions import merge_joint_command, stamp
 from sim_bridge.robot.model import JOINT_NAMES, LEG_NAMES, NUM_LEGS
 
@@ -96,45 +96,10 @@ def joint_command_msg(q: np.ndarray, t_s: float):
     return msg
 
 
-def _finite(v):
-    """JSON has no NaN/inf: non-finite floats become None (recursively)."""
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {k: _finite(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_finite(x) for x in v]
-    return v
-
-
 def gait_status_msg(status: dict, t_s: float, ready: bool, events: list[dict], plans_refused: int) -> String:
-    """The /gait_status JSON, built from StepController.status() plus the node's own fields:
-
-    {"t": sim time [s] of the tick, "ready": the controller has state and accepts plans,
-     "phase": "survey"|"idle"|"shift"|"swing"|"settle", "swing_leg": "LF"|...|"" (none),
-     "set_index": index of the running (or last started) set, -1 before the first,
-     "busy": a set (or the start-up survey) is running, "set_complete": this tick completed a set,
-     "completed_sets": count, "last_completed_set": index (-1: none), "touchdowns": count,
-     "plans_refused": malformed or ill-timed plans refused so far,
-     "events": the controller's events of this tick (dicts with "event": "survey" | "survey_done" |
-               "swing" | "touchdown" | "set_complete" | "refused" | "plan_refused"; touchdowns carry leg, set, t,
-               p_world_foot [m, odom], target, early, timeout)}
-    """
-    body = {
-        "t": round(float(t_s), 6),
-        "ready": bool(ready),
-        "phase": status["phase"],
-        "swing_leg": status["swing_leg"],
-        "set_index": int(status["set"]),
-        "busy": bool(status["busy"]),
-        "set_complete": any(e.get("event") == "set_complete" for e in events),
-        "completed_sets": int(status["completed_sets"]),
-        "last_completed_set": int(status["last_completed_set"]),
-        "touchdowns": int(status["touchdowns"]),
-        "plans_refused": int(plans_refused),
-        "events": _finite(list(events)),
-    }
-    return String(data=json.dumps(body, separators=(",", ":")))
+    """The /gait_status message: gail_footstep.gait.status.gait_status_body (its keys are documented
+    there) as compact JSON in a std_msgs/String."""
+    return String(data=gait_status_json(status, t_s, ready, events, plans_refused))
 
 
 _STATUS_KEYS = ("t", "ready", "phase", "busy", "completed_sets", "events")

@@ -6,6 +6,8 @@ the extracted pairs can be computed by hand (see test_data.py).
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 from mcap_ros2.writer import Writer as McapRos2Writer
 from rosbags.typesys import Stores, get_typestore
@@ -78,6 +80,13 @@ class SyntheticBag:
     def map(self, t_s: float, centre_xy, z_value: float, var_value: float) -> None:
         self.add(t_s, "/elevation_map", "sensor_msgs/msg/PointCloud2", cloud(t_s, centre_xy, z_value, var_value))
 
+    def gait_status(self, t_s: float, events: list[dict], data: str | None = None) -> None:
+        """A /gait_status String: the controller's JSON body with these events (or raw `data`)."""
+        body = {"t": t_s, "ready": True, "phase": "idle", "swing_leg": "", "set_index": 0, "busy": False,
+                "set_complete": any(e["event"] == "set_complete" for e in events), "completed_sets": 0,
+                "last_completed_set": -1, "touchdowns": 0, "plans_refused": 0, "events": events}
+        self.add(t_s, "/gait_status", "std_msgs/msg/String", {"data": json.dumps(body) if data is None else data})
+
     def write(self, path) -> None:
         with open(path, "wb") as f:
             writer = McapRos2Writer(f)
@@ -111,8 +120,23 @@ T_END = 6.5
 STANCE_N = 80.0
 
 
-def footstep_bag(path, q_joints, yaw_rad: float = 0.0, skip_topics=(), first_map_s: float = 0.0) -> None:
+# The controller's own sets for the same bag (/gait_status, when footstep_bag is given status=True):
+# the survey ends at 0.3 s, sets complete at 2.3, 3.4, 4.6 and 6.3 s (each also sent twice, as a
+# node's periodic status may repeat an event; the first counts).
+SURVEY_DONE_S = 0.3
+SET_COMPLETE_S = [2.3, 3.4, 4.6, 6.3]
+
+
+def footstep_bag(path, q_joints, yaw_rad: float = 0.0, skip_topics=(), first_map_s: float = 0.0,
+                 status: bool = False, status_data: str | None = None) -> None:
     bag = SyntheticBag()
+    if status:
+        bag.gait_status(SURVEY_DONE_S, [{"event": "survey_done", "t": SURVEY_DONE_S}])
+        for k, t in enumerate(SET_COMPLETE_S):
+            for _ in range(2):
+                bag.gait_status(t, [{"event": "set_complete", "set": k, "t": t}])
+    if status_data is not None:
+        bag.gait_status(1.0, [], data=status_data)
     qz = (0.0, 0.0, np.sin(yaw_rad / 2), np.cos(yaw_rad / 2))
     for i in range(int(round(T_END * 100)) + 1):
         t = i / 100.0

@@ -81,6 +81,51 @@ def test_footstep_pairs_hand_computed(footstep_mcap, tmp_path):
     np.testing.assert_array_equal(arrays["map_index"], [0, 1])
 
 
+def test_footstep_pairs_from_the_controllers_sets(tmp_path):
+    """With /gait_status the sets are the controller's: boundaries t_k at the survey's end (0.3 s)
+    and at each set_complete (2.3, 3.4, 4.6, 6.3 s; repeated events count once). The state is at
+    t_k; a leg's next foothold is its latest touchdown in (t_k, t_{k+1}], or its position at t_k
+    when it did not step (kept: zero displacement). The feet ride on the base at V_BASE (constant
+    joints), so a stepping leg's displacement is V_BASE (t_touchdown - t_k). Touchdowns (LF RF LH
+    RH): (0.3, 2.3]: 1.2 2.2 0.7 1.7; (2.3, 3.4]: 3.3, kept, 3.1 (after 2.7), kept;
+    (3.4, 4.6]: kept, 4.5, kept, 3.7; (4.6, 6.3]: 5.4 6.2 5.0 5.8."""
+    from gail_footstep.data.extract import ExtractConfig
+
+    path = tmp_path / "status.mcap"
+    sb.footstep_bag(path, Q, status=True)
+    arrays, summary = ds.build_dataset([path], "footstep", cache_dir=None)
+    assert (summary.steps, summary.sets, summary.pairs, summary.set_rules) == (13, 5, 4, {"gait_status": 1})
+    assert "sets from: gait_status (1 bags)" in summary.line("footstep")
+    np.testing.assert_allclose(arrays["t_s"], [0.3, 2.3, 3.4, 4.6], atol=1e-9)
+    dt = np.array([[0.9, 1.9, 0.4, 1.4], [1.0, 0.0, 0.8, 0.0], [0.0, 1.1, 0.0, 0.3], [0.8, 1.6, 0.4, 1.2]])
+    expected = np.zeros((4, 4, 2))
+    expected[..., 0] = dt * sb.V_BASE[0]
+    expected[..., 1] = dt * sb.V_BASE[2]
+    np.testing.assert_allclose(arrays["action"], expected.reshape(4, 8), atol=1e-5)
+    p_base_feet = fk_all(Q)
+    M1 = sb.P0_BASE + 2.3 * sb.V_BASE + p_base_feet  # every foot measured at 2.3 s
+    np.testing.assert_allclose(arrays["footholds_odom"][1], M1, atol=1e-5)
+    np.testing.assert_allclose(arrays["next_footholds_odom"][1], M1 + np.outer(dt[1], sb.V_BASE), atol=1e-5)
+    # Maps at 0.25 + k s with z = k: the latest at or before 0.3, 2.3, 3.4, 4.6 s is k = 0, 2, 3, 4.
+    np.testing.assert_array_equal(arrays["map_elevation"][:, 10:, :].reshape(4, -1).max(axis=1), [0.0, 2.0, 3.0, 4.0])
+    assert arrays["bag_set_rule"].tolist() == ["gait_status"]
+    # The contact rule on the same bag gives the touchdown pairs of the bag without /gait_status.
+    by_td, s_td = ds.build_dataset([path], "footstep", ExtractConfig(sets_from="touchdowns"), cache_dir=None)
+    assert (s_td.sets, s_td.pairs, s_td.set_rules) == (3, 2, {"touchdowns": 1})
+    np.testing.assert_allclose(by_td["action"], _expected_actions(), atol=1e-5)
+
+
+def test_sets_from_gait_status_needs_the_topic(footstep_mcap):
+    from gail_footstep.data.extract import ExtractConfig
+
+    arrays, summary = ds.build_dataset([footstep_mcap], "footstep", cache_dir=None)  # auto: no status -> touchdowns
+    assert summary.set_rules == {"touchdowns": 1} and summary.pairs == 2
+    with pytest.raises(ValueError, match="episode.mcap: sets_from='gait_status' but the bag has no /gait_status"):
+        ds.build_dataset([footstep_mcap], "footstep", ExtractConfig(sets_from="gait_status"), cache_dir=None)
+    with pytest.raises(ValueError, match="sets_from: must be one of"):
+        ExtractConfig(sets_from="plans")
+
+
 def test_footstep_feet_use_base_orientation(tmp_path):
     path = tmp_path / "yawed.mcap"
     sb.footstep_bag(path, Q, yaw_rad=np.pi / 2)
@@ -224,6 +269,7 @@ def _killed_dir(tmp_path, src):
         ("ros1_dir", "ROS 1 .bag"),
         ("not_a_bag", "not a bag"),
         ("empty_dir", "empty directory"),
+        ("bad_status", "/gait_status: message 0 is not the controller's status JSON"),
     ],
 )
 def test_clear_errors_and_nothing_half_written(case, words, footstep_mcap, tmp_path, capsys):
@@ -244,6 +290,9 @@ def test_clear_errors_and_nothing_half_written(case, words, footstep_mcap, tmp_p
         path = tmp_path / "ros1dir"
         path.mkdir()
         _ros1(path / "x.bag")
+    elif case == "bad_status":
+        path = tmp_path / "bad_status.mcap"
+        sb.footstep_bag(path, Q, status_data="not json")
     elif case == "not_a_bag":
         path = tmp_path / "notes.mcap"
         path.write_text("hello\n")

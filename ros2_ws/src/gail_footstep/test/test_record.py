@@ -45,3 +45,41 @@ def test_random_start_draws_from_the_suite_start_ranges_by_seed():
     assert random_start(world, 7) == random_start(world, 7)  # the episode seed decides
     assert len({(s.x, s.y, s.yaw) for s in starts}) == 50
     assert random_start(world, 7).segments == world.segments and random_start(world, 7).name == world.name
+
+
+def test_recorded_sets_are_the_experts_plans(tmp_path):
+    """An in-process recording writes /gait_status, the dataset takes the controller's sets from it,
+    and the expert's next set, replanned from each stored state on the world's exact geometry,
+    gives the recorded action: each label is the plan the expert made (a touchdown lands within
+    ~1 mm of its target). The touchdown rule's labels on the same bag are further off (~1 cm here:
+    its state feet are measured after they rolled forward, and a set that keeps a foot merges with
+    the next)."""
+    import numpy as np
+
+    from gail_footstep.data.extract import ExtractConfig
+    from gail_footstep.expert.planner import ExpertPlanner
+    from sim_bridge.robot.transforms import yaw_from_quat
+    from sim_bridge.worlds.geometry import TerrainGeometry
+    from sim_bridge.worlds.spec import load_suite
+
+    out = tmp_path / "demos"
+    suite = str(resolve_suite_path("smoke.yaml"))
+    assert cli_main(["record", "--suite", suite, "--out", str(out), "--max-sim-time", "30", "--map-rate", "1", "--via", "inproc"]) == 0
+    arrays, summary = ds.build_dataset([out], cache_dir=None, include_failed=True)
+    assert summary.set_rules == {"gait_status": 1} and summary.pairs >= 3, summary.line("footstep")
+    planner = ExpertPlanner(TerrainGeometry.from_spec(load_suite(suite).worlds[0]))
+
+    def replan_error(arrays) -> np.ndarray:
+        err = []
+        for i in range(len(arrays["action"])):
+            # the feet the planner measured: footholds_odom (controller rule) or base + feet (both rules)
+            feet = arrays["footholds_odom"][i].astype(float)
+            feet[:, [0, 2]] = arrays["base_pose"][i, [0, 2]] + arrays["feet"][i].reshape(4, 2)
+            nxt = planner.next_set(feet, float(yaw_from_quat(arrays["base_pose"][i, 3:7].astype(float))))
+            err.append(np.linalg.norm((nxt - feet)[:, [0, 2]] - arrays["action"][i].reshape(4, 2), axis=1))
+        return np.concatenate(err)
+
+    err = replan_error(arrays)
+    assert np.median(err) < 0.003 and np.mean(err < 0.01) >= 0.9, np.round(err, 4)
+    by_td, _ = ds.build_dataset([out], "footstep", ExtractConfig(sets_from="touchdowns"), cache_dir=None, include_failed=True)
+    assert np.median(replan_error(by_td)) > 0.005

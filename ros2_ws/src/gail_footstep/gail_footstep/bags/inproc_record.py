@@ -7,8 +7,12 @@ serialised by rosbags' ROS2_JAZZY typestore on the graph's topics and types:
   /scan                                               scan_rate_hz (40 Hz), when record_scan
   /elevation_map                                      map_rate_hz (default 1 Hz: a footstep decision
                                                       needs one map per set of steps, about 1 s)
-Bag timestamps and header stamps are sim time. Not recorded here: /footstep_plan, /gait_status
-(the dataset does not need them). This is `gail-footstep record --via inproc`, the fast alternative
+  /gait_status                                        every control tick with controller events (the
+                                                      swing_controller_node's JSON body,
+                                                      gail_footstep.gait.status; its set_complete
+                                                      events delimit the dataset's sets of steps)
+Bag timestamps and header stamps are sim time. Not recorded here: /footstep_plan (the dataset does
+not need it). This is `gail-footstep record --via inproc`, the fast alternative
 to recording through the ROS graph (--via ros, the default); the simulator topics and types are the
 same.
 """
@@ -22,6 +26,7 @@ import numpy as np
 
 from elevation_map.core import ElevationMap, ElevationMapConfig
 from gail_footstep.bags.recorder import TYPESTORE, BagRecorder, RecorderConfig
+from gail_footstep.gait.status import gait_status_json
 from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
 from sim_bridge.physics.simulator import SimConfig
 from sim_bridge.robot.model import JOINT_NAMES, LEG_NAMES
@@ -34,6 +39,7 @@ TOPICS = {
     "/odom": "nav_msgs/msg/Odometry",
     "/scan": "sensor_msgs/msg/LaserScan",
     "/elevation_map": "sensor_msgs/msg/PointCloud2",
+    "/gait_status": "std_msgs/msg/String",
 }
 
 
@@ -100,6 +106,9 @@ def record_episode(world, out: Path, seed: int, metadata: dict, config: RecordCo
     def on_tick(sim, ctrl, events) -> None:
         t = sim.time_s
         write("/clock", t, M["rosgraph_msgs/msg/Clock"](clock=_time(t)))
+        if events:
+            body = gait_status_json(ctrl.status(), t, ctrl.p_world_stance is not None, events, 0)
+            write("/gait_status", t, M["std_msgs/msg/String"](data=body))
         q, qd, tau = sim.joint_state()
         write("/joint_states", t, M["sensor_msgs/msg/JointState"](
             header=_header(t, ""), name=list(JOINT_NAMES), position=np.ascontiguousarray(q, float),

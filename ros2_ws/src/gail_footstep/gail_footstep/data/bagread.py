@@ -13,6 +13,7 @@ recorder's receive clock is wall time, the stamps are what the simulator meant.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,7 +34,9 @@ T_JOINTS = "/joint_states"
 T_ODOM = "/odom"
 T_MAP = "/elevation_map"
 T_CONTACT = tuple(f"/contact_forces/{leg}" for leg in LEG_NAMES)
+T_STATUS = "/gait_status"  # optional: the swing controller's JSON (gail_footstep.gait.status)
 TYPES = {
+    T_STATUS: "std_msgs/msg/String",
     T_JOINTS: "sensor_msgs/msg/JointState",
     T_ODOM: "nav_msgs/msg/Odometry",
     T_MAP: "sensor_msgs/msg/PointCloud2",
@@ -74,6 +77,10 @@ class BagStreams:
     map_centre_xy: np.ndarray  # (M, 2) [m] odom
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict = field(default_factory=dict)
+    t_set_complete: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(S,) the controller's set_complete events (/gait_status, JSON "t") [s]; empty without the topic."""
+    t_survey_done: float | None = None
+    """The start-up survey's end (/gait_status survey_done event) [s]: the first plan follows it."""
 
     @property
     def messages(self) -> int:
@@ -164,6 +171,21 @@ def decode_cloud(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return pts["z"].astype(np.float32), pts["variance"].astype(np.float32), centre
 
 
+def _status_events(path: Path, data: str, index: int, t_sets: dict[int, float], t_survey: list[float]) -> None:
+    """Collect the set_complete and survey_done events of one /gait_status JSON text."""
+    try:
+        body = json.loads(data)
+        events = body["events"]
+        for ev in events:
+            if ev.get("event") == "set_complete":
+                t_sets.setdefault(int(ev["set"]), float(ev["t"]))
+            elif ev.get("event") == "survey_done":
+                t_survey.append(float(ev["t"]))
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise BagError(path, f"{T_STATUS}: message {index} is not the controller's status JSON "
+                             f"(a set_complete/survey_done event needs 'set' and 't'): {type(exc).__name__}: {exc}") from None
+
+
 def _stamp_s(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
@@ -185,6 +207,8 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
     t_c = [[] for _ in LEG_NAMES]
     f_c = [[] for _ in LEG_NAMES]
     t_m, z_m, v_m, c_m = [], [], [], []
+    t_sets: dict[int, float] = {}  # set index -> its set_complete time (a status may be repeated)
+    t_survey: list[float] = []
     counts: dict[str, int] = {}
     try:
         reader = Reader(path)
@@ -242,6 +266,8 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
                     z_m.append(z)
                     v_m.append(var)
                     c_m.append(centre)
+                elif topic == T_STATUS:
+                    _status_events(path, msg.data, counts[topic] - 1, t_sets, t_survey)
         except BagError:
             raise
         except Exception as exc:
@@ -270,4 +296,6 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
         map_centre_xy=c_m,
         counts=counts,
         metadata=read_metadata(path),
+        t_set_complete=np.sort(np.fromiter(t_sets.values(), float, len(t_sets))),
+        t_survey_done=min(t_survey) if t_survey else None,
     )

@@ -14,10 +14,12 @@ np.load(path, allow_pickle=False) reads them all):
     episode         (N,)       int64 index into bag_paths
     bag_paths       (B,)       str, the bags in input order
     bag_world, bag_suite (B,)  str; bag_seed (B,) int64 (-1 unknown): from the recording's metadata
+    bag_set_rule    (B,)       str, footstep mode: "gait_status" or "touchdowns", the bag's set rule
   footstep mode (M == N, map_index == arange(N))
     feet            (N, 8)     (p_odom_foot - p_odom_base) x, z per leg LF RF LH RH [m]
     base_pose       (N, 7)     p_odom_base xyz [m], q_odom_base xyzw
-    footholds_odom  (N, 4, 3)  the touchdown footholds F_k of the set ending at t_s [m]
+    footholds_odom  (N, 4, 3)  the footholds F_k of the set ending at t_s [m] (the feet measured at t_s
+                               with the controller's sets, the touchdowns with the contact rule)
     next_footholds_odom (N, 4, 3)  F_{k+1}; action = (F_{k+1} - F_k)[:, :, (x, z)]
     set_index       (N,)       int64: k, the set's number within its bag
   joint mode (maps deduplicated, M <= N)
@@ -36,7 +38,7 @@ import hashlib
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +46,7 @@ import numpy as np
 from gail_footstep.data.bagread import BagError, classify, read_bag
 from gail_footstep.data.extract import ExtractConfig, footstep_pairs, joint_pairs
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 MODES = ("footstep", "joint")
 MANIFEST = "manifest.json"
 
@@ -112,12 +114,14 @@ class DatasetSummary:
     pairs: int
     skipped_no_map: int
     seconds: float
+    set_rules: dict = field(default_factory=dict)
 
     def line(self, mode: str) -> str:
         unit = "touchdowns" if mode == "footstep" else "samples"
         return (
             f"bags: {self.bags} ({self.cached} from cache), messages: {self.messages}, steps: {self.steps} {unit}, "
             f"sets: {self.sets}, pairs: {self.pairs}, skipped (no map yet): {self.skipped_no_map}, {self.seconds:.2f} s"
+            + ("" if not self.set_rules else ", sets from: " + ", ".join(f"{k} ({n} bags)" for k, n in sorted(self.set_rules.items())))
         )
 
 
@@ -194,6 +198,9 @@ def build_dataset(
     out["bag_world"] = np.array([str(p["_world"]) for p in parts])
     out["bag_suite"] = np.array([str(p["_suite"]) for p in parts])
     out["bag_seed"] = np.array([int(p["_seed"]) for p in parts], np.int64)
+    rules = [str(p["_set_rule"]) for p in parts if "_set_rule" in p]
+    if rules:
+        out["bag_set_rule"] = np.array(rules)
     summary = DatasetSummary(
         bags=len(bags),
         cached=cached,
@@ -203,6 +210,7 @@ def build_dataset(
         pairs=int(len(out["action"])),
         skipped_no_map=int(sum(int(p["_skipped_no_map"]) for p in parts)),
         seconds=time.perf_counter() - t0,
+        set_rules={r: rules.count(r) for r in set(rules)},
     )
     return out, summary
 

@@ -16,16 +16,31 @@ The foothold is the foot-sphere centre at the touchdown stamp, in odom:
     p_odom_foot = p_odom_base + R_odom_base @ fk_all(q)[leg]
 with q (/joint_states) and the base pose (/odom) the latest samples at or before that stamp.
 
-Set-of-steps rule: touchdowns are taken in time order (ties in leg order LF RF LH RH); a set is
-complete when every leg has touched down at least once since the previous set completed; its
-footholds F_k (4, 3) are each leg's latest touchdown in the set, its time t_k the completing
-touchdown's stamp. (The bag must begin before the first step, as `gail-footstep record` ensures;
-no /footstep_plan or /gait_status is needed.)
+Set-of-steps rule, from the controller (ExtractConfig.sets_from "auto" when the bag has
+/gait_status, or "gait_status"): the sets are the swing controller's own. Its set_complete events
+(JSON "t") end set k at t_k; the first boundary t_0 is the start-up survey's end (survey_done), when
+the first plan is made. The state is taken at t_k, when the planner plans set k + 1 from the feet it
+measures then (M_k). The next footholds F_{k+1} (4, 3): a leg's latest touchdown in (t_k, t_{k+1}]
+(by the touchdown rule below), or M_k for a leg that did not step (the planner kept it). Pair k:
+action = F_{k+1} - M_k, the set as planned: a touchdown lands within 1 mm of the swing's target,
+while the foot-sphere centre, measured later, has rolled forward ~8 mm as the base moved on; so
+the next state's M_{k+1} is not the last action's foothold. The scripted expert's next set,
+replanned from each stored state, matches these labels to a median under 1 mm (README).
+
+Set-of-steps rule, from touchdowns alone (sets_from "touchdowns", or "auto" on a bag without
+/gait_status; the report's rule): touchdowns are taken in time order (ties in leg order LF RF LH
+RH); a set is complete when every leg has touched down at least once since the previous set
+completed; its footholds F_k (4, 3) are each leg's latest touchdown in the set, its time t_k the
+completing touchdown's stamp. A leg the planner keeps does not touch down, so this rule merges a
+planned set that keeps a foot with the next one (the expert keeps a foot in about 40 % of its sets
+on a staircase). (The bag must begin before the first step, as `gail-footstep record` ensures;
+no /footstep_plan is needed.)
 
 Pair k (sets k and k+1 both complete, and a map published at or before t_k):
     state   map: the latest /elevation_map at or before t_k (NaN = unknown kept);
             feet (8,) = (p_odom_foot - p_odom_base) at t_k, (x, z) per leg: [x_LF, z_LF, x_RF, ...];
-    action  (8,) = F_{k+1} - F_k, (x, z) per leg in odom (world) axes: the next set's displacement.
+    action  (8,) = F_{k+1} - F_k (touchdown rule) or F_{k+1} - M_k (controller rule), (x, z) per leg
+            in odom (world) axes: the next set's displacement.
 
 Joint mode (the report's first statement)
 -----------------------------------------
@@ -48,6 +63,7 @@ from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
 from sim_bridge.robot.transforms import quat_to_matrix
 
+SETS_FROM = ("auto", "gait_status", "touchdowns")
 _EPS_S = 1e-6  # stamps are ns integers turned into float seconds: "at or before" tolerates this
 
 
@@ -70,6 +86,10 @@ class ExtractConfig:
     """Joint mode: sampling period of states and of the action's horizon [s]."""
     history: int = 4
     """Joint mode: joint-position vectors stacked per state, oldest first [-]."""
+    sets_from: str = "auto"
+    """Footstep mode: where sets of steps begin and end (module docstring): "gait_status" (the
+    controller's set_complete events; an error on a bag without them), "touchdowns" (the contact rule
+    alone), or "auto" (gait_status when the bag has set_complete events, else touchdowns)."""
 
     def __post_init__(self) -> None:
         if not self.contact_threshold_n > 0.0:
@@ -84,6 +104,8 @@ class ExtractConfig:
             raise ValueError(f"period_s: must be > 0, got {self.period_s}")
         if not (isinstance(self.history, int) and self.history >= 1):
             raise ValueError(f"history: must be an int >= 1, got {self.history}")
+        if self.sets_from not in SETS_FROM:
+            raise ValueError(f"sets_from: must be one of {SETS_FROM}, got {self.sets_from!r}")
 
 
 def _at_or_before(t_samples: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -139,8 +161,9 @@ def _lifted(bag: BagStreams, t_lift, t_td, z_lift, leg: int, min_lift_m: float, 
     return out
 
 
-def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
-    """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the rules above."""
+def step_events(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B) -> tuple[list, np.ndarray]:
+    """The steps by the touchdown rule: ([(stamp, leg)] in time order (ties in leg order), the
+    feet in odom at each stamp (n, 4, 3); the stepping leg's row is its foothold)."""
     events = []
     t0 = max(bag.t_joints[0], bag.t_odom[0])
     for leg in range(4):
@@ -155,9 +178,16 @@ def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = A
         events += [(t, leg) for t in t_td]
     events.sort()
     if not events:
+        return [], np.zeros((0, 4, 3))
+    p_feet, _, _ = feet_odom(bag, np.array([e[0] for e in events]), model)
+    return events, p_feet
+
+
+def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
+    """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the touchdown rule."""
+    events, p_feet = step_events(bag, config, model)
+    if not events:
         return 0, np.zeros(0), np.zeros((0, 4, 3))
-    t_ev = np.array([e[0] for e in events])
-    p_feet, _, _ = feet_odom(bag, t_ev, model)
     set_t, set_f = [], []
     pending: dict[int, np.ndarray] = {}
     for (t, leg), p in zip(events, p_feet):
@@ -169,9 +199,46 @@ def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = A
     return len(events), np.asarray(set_t, float), np.asarray(set_f, float).reshape(-1, 4, 3)
 
 
+def set_rule(bag: BagStreams, config: ExtractConfig) -> str:
+    """"gait_status" or "touchdowns": the set-of-steps rule config.sets_from picks for this bag."""
+    has_status = len(bag.t_set_complete) > 0
+    if config.sets_from == "gait_status" and not has_status:
+        raise ValueError(f"{bag.path}: sets_from='gait_status' but the bag has no /gait_status set_complete events "
+                         "(recorded before /gait_status was written, or without it): use sets_from 'touchdowns' or 'auto'")
+    if config.sets_from == "touchdowns" or not has_status:
+        return "touchdowns"
+    return "gait_status"
+
+
+def controller_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
+    """The controller's sets: (boundary times t_k (K,), feet measured there (K, 4, 3), the footholds
+    that follow each boundary but the last (K - 1, 4, 3)). Boundaries: the survey's end (when the
+    bag has it), then every set_complete. A leg's foothold after t_k is its latest touchdown in
+    (t_k, t_{k+1}], or, when it did not step, its position measured at t_k (kept)."""
+    t = bag.t_set_complete
+    if bag.t_survey_done is not None and (len(t) == 0 or bag.t_survey_done < t[0]):
+        t = np.concatenate([[bag.t_survey_done], t])
+    t = t[t + _EPS_S >= max(bag.t_joints[0], bag.t_odom[0])]  # a pose and a joint state at or before each
+    if not len(t):
+        return np.zeros(0), np.zeros((0, 4, 3)), np.zeros((0, 4, 3))
+    p_meas, _, _ = feet_odom(bag, t, model)
+    nxt = p_meas[:-1].copy()
+    events, p_ev = step_events(bag, config, model)
+    for (t_ev, leg), p in zip(events, p_ev):
+        k = int(np.searchsorted(t, t_ev - _EPS_S, side="left")) - 1  # t_k < t_ev <= t_{k+1}
+        if 0 <= k < len(nxt):
+            nxt[k, leg] = p[leg]  # time order: the latest touchdown in the set stays
+    return t, p_meas, nxt
+
+
 def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), model: RobotModel = ANYMAL_B) -> dict:
     """Footstep-mode arrays of one bag (map_index indexes this bag's map_elevation rows)."""
     n_steps, set_t, set_f = steps_and_sets(bag, config, model)
+    rule = set_rule(bag, config)
+    if rule == "gait_status":
+        set_t, set_f, set_next = controller_sets(bag, config, model)
+    else:
+        set_next = set_f[1:]
     k = np.arange(max(0, len(set_t) - 1))
     im = _at_or_before(bag.t_map, set_t[k]) if len(k) else np.zeros(0, int)
     keep = im >= 0
@@ -182,7 +249,7 @@ def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), mod
     else:
         p_feet, p_base, q_base = np.zeros((0, 4, 3)), np.zeros((0, 3)), np.zeros((0, 4))
     rel = p_feet - p_base[:, None, :]  # p_odom_foot - p_odom_base, odom axes
-    disp = set_f[k + 1] - set_f[k] if len(k) else np.zeros((0, 4, 3))
+    disp = set_next[k] - set_f[k] if len(k) else np.zeros((0, 4, 3))
     return {
         "map_elevation": bag.map_elevation[im],
         "map_variance": bag.map_variance[im],
@@ -191,12 +258,13 @@ def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), mod
         "feet": rel[:, :, [0, 2]].reshape(-1, 8).astype(np.float32),
         "action": disp[:, :, [0, 2]].reshape(-1, 8).astype(np.float32),
         "footholds_odom": set_f[k].astype(np.float32),
-        "next_footholds_odom": set_f[k + 1].astype(np.float32) if len(k) else np.zeros((0, 4, 3), np.float32),
+        "next_footholds_odom": set_next[k].astype(np.float32) if len(k) else np.zeros((0, 4, 3), np.float32),
         "base_pose": np.concatenate([p_base, q_base], axis=1).astype(np.float32),
         "t_s": t_k,
         "set_index": k.astype(np.int64),
         "_steps": n_steps,
         "_sets": len(set_t),
+        "_set_rule": rule,
         "_skipped_no_map": int((~keep).sum()),
     }
 
