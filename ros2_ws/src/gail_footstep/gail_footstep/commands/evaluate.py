@@ -193,12 +193,19 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from gail_footstep.evaluation.metrics import summarize
-    from sim_bridge.worlds.spec import load_suite
+    from sim_bridge.worlds.spec import WorldSpecError, load_suite, resolve_suite_path
 
-    suite = load_suite(args.suite)
+    try:
+        args.suite = str(resolve_suite_path(args.suite))  # a path, or a shipped suite's name (smoke, test.yaml)
+        suite = load_suite(args.suite)
+    except (FileNotFoundError, WorldSpecError) as exc:
+        raise SystemExit(f"evaluate: --suite: {exc}") from None
     names = list(args.worlds) if args.worlds else list(suite.names)
     for n in names:
-        suite.world(n)  # KeyError listing the names
+        try:
+            suite.world(n)
+        except KeyError as exc:
+            raise SystemExit(f"evaluate: --worlds: {exc.args[0] if exc.args else n}") from None
     if args.episodes < 1:
         raise SystemExit(f"evaluate: --episodes must be >= 1, got {args.episodes}")
     if args.episodes > 1 and args.via == "ros":

@@ -35,6 +35,7 @@ environment (ROS_DOMAIN_ID ...) is this process's.
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
 from dataclasses import dataclass, field
@@ -46,6 +47,7 @@ from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -317,10 +319,15 @@ def run_episode_ros(
         nice=config.background_nice,
     )
     context = Context()
-    rclpy.init(context=context)
+    # No rclpy signal handler: Ctrl-C must raise KeyboardInterrupt here (rclpy's would only shut
+    # the context down and leave this loop waiting), and SIGTERM raises SystemExit, so that the
+    # `finally` below stops every node process either way (they run in their own sessions and
+    # get neither signal from a terminal).
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor(context=context)
     procs: list[NodeProcess] = []
     mon = None
+    restore_term = _raise_on_sigterm()
     try:
         mon = _Monitor(context, geometry, monitor, joint_mode=planner.joint_commands)
         executor.add_node(mon.node)
@@ -356,8 +363,22 @@ def run_episode_ros(
         if mon is not None:
             mon.node.destroy_node()
         context.try_shutdown()
+        restore_term()
     with mon.lock:
         return mon.mon.record(time.perf_counter() - wall0), mon.mon
+
+
+def _raise_on_sigterm():
+    """While an episode runs in the main thread, SIGTERM raises SystemExit(143) (Python's default
+    is to die without running `finally`, leaving the node processes behind); returns the undo."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def on_term(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
 def _controller_ready_topic() -> str:
