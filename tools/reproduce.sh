@@ -16,10 +16,10 @@ step() { echo "[reproduce] $(( $(date +%s) - t0 )) s: $*"; }
 # bags were recorded with then; see policies/README.md).
 rec() { [ -f "$OUT/bags/$1/manifest.json" ] || gail-footstep record --suite worlds/train.yaml --out "$OUT/bags/$1" --via inproc "${@:2}"; }
 step "record: the expert on worlds/train.yaml (3 runs, in-process physics)"
-rec v6_600 --seed 600 --random-start
-rec v6_700 --seed 700 --random-start
+rec v7_600 --seed 600 --random-start
+rec v7_700 --seed 700 --random-start
 rec v2 --seed 100 --max-sim-time 240
-BAGS="$OUT/bags/v6_600 $OUT/bags/v6_700"
+BAGS="$OUT/bags/v7_600 $OUT/bags/v7_700"
 
 # Each train command is the one the shipped policy came from (policies/README.md).
 step "train: footstep BC"

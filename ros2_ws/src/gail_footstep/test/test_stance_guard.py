@@ -258,10 +258,11 @@ def test_guard_plans_with_the_experts_rule_when_the_learned_set_cannot_go_on():
     expected[moved, 2] += 0.01  # the known margin on every new foothold
     np.testing.assert_allclose(out, expected)
     assert float(np.mean(out[:, 0] - feet[:, 0])) >= 0.02 and stats == {"planned": 1}
-    # without planning or yielding: the guarded set, three feet kept and RH back_step_m (4 cm)
-    # back, the nearest passing point to its ask
+    # without planning, the shifted up-edges or yielding: the guarded set, three feet kept and RH
+    # back_step_m (4 cm) back, the nearest passing point to its ask
     stats = {}
-    held = guard_footholds(t, feet, E, (1.5, 0.0), config=StanceGuardConfig(plan_when_stuck=False, yield_when_stuck=False),
+    held = guard_footholds(t, feet, E, (1.5, 0.0),
+                           config=StanceGuardConfig(plan_when_stuck=False, yield_when_stuck=False, stuck_rise_shift_m=0.0),
                            stats=stats)
     np.testing.assert_array_equal(held[:3], feet[:3])
     np.testing.assert_allclose(held[3], feet[3] + [-0.04, 0.0, 0.01])
@@ -341,3 +342,40 @@ def test_a_noisy_low_row_inside_a_tread_does_not_split_it():
     assert merged.step_edges_x.tolist() == pytest.approx([1.31])
     # without the merge the dip cuts the tread: edges at 1.31, 1.36 and 1.39 (up again, at the centre)
     assert split.step_edges_x.tolist() == pytest.approx([1.31, 1.36, 1.39])
+
+
+def test_rises_shifted_moves_only_the_up_edges():
+    t = MapTerrain(np.array([0.0, 1.0, 1.04, 2.0, 3.0]), np.array([0.0, 0.1, 0.2, 0.0]))
+    # up-edges at 1.0 and 1.04 go 2 cm later; the down-edge at 2.0 stays
+    np.testing.assert_allclose(t.rises_shifted(0.02).step_edges_x, [1.02, 1.06, 2.0])
+    # an up-edge that would reach the next break stays where it is (1.0 + 0.05 >= 1.04)
+    np.testing.assert_allclose(t.rises_shifted(0.05).step_edges_x, [1.0, 1.09, 2.0])
+    # the footable levels are kept
+    f = MapTerrain(np.array([0.0, 1.0, 1.04, 2.0]), np.array([0.0, 0.1, 0.2]), footable=np.array([True, False, True]))
+    assert [(tr.x_start, tr.z) for tr in f.rises_shifted(0.01).treads] == [(0.0, 0.0), (pytest.approx(1.05), 0.2)]
+
+
+def test_guard_frees_a_measured_hold_with_the_up_edges_later():
+    """A stance of the shipped GAIL policy on worlds/test.yaml updown02 e0 (set 17 of an in-process
+    episode, 2026-12-21: the robot's own map, its feet and the learned targets). The fitted up-edges
+    lie 0.4-2.2 cm before the true ones; no set passes on them, nothing progresses, the learned set
+    breaks the stance rules, so the guard held the robot for ever. With the up-edges 2 cm later
+    (stuck_rise_shift_m) the expert's rule moves the front pair a tread on, and every moved
+    foothold is >= 6 cm from the world's true edges."""
+    from pathlib import Path
+
+    from sim_bridge.worlds.spec import load_suite
+
+    z = np.load(Path(__file__).parent / "data" / "guard_updown02_hold.npz")
+    E, c, feet, t = z["E"].astype(float), z["c"], z["feet"], z["raw"]
+    stats: dict = {}
+    held = guard_footholds(t, feet, E, c, config=StanceGuardConfig(stuck_rise_shift_m=0.0), stats=stats)
+    np.testing.assert_allclose(held, feet)
+    assert stats == {"moved": 1}
+    stats = {}
+    out = guard_footholds(t, feet, E, c, stats=stats)
+    assert stats == {"shifted": 1}
+    assert np.mean(out[:, 0] - feet[:, 0]) >= 0.1
+    edges = TerrainGeometry.from_spec(load_suite("worlds/test.yaml").world("updown02_r187t286s8")).step_edges_x
+    moved = np.abs(out[:, 0] - feet[:, 0]) > 0.005
+    assert moved.any() and all(np.min(np.abs(edges - x)) >= 0.06 for x in out[moved, 0])

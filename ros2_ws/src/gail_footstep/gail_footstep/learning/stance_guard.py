@@ -34,7 +34,8 @@ A set that leaves the trailing foot of a pair out of one step's reach of its par
 searched again with that foot pulled forward (trailing_reach_m). When that leaves a set that
 does not progress (< min_progress_m, 2 cm), the expert's foothold rule plans the set on the
 fitted staircase instead (plan_when_stuck), then the guard's search runs with the expert's stuck
-relaxation (relax_when_stuck), and only when these fail too is the learned set sent as it is
+relaxation (relax_when_stuck), then the search and the rule on the staircase with its up-edges
+2 cm later (stuck_rise_shift_m: the fitted ones lie early), and only when these fail too is the learned set sent as it is
 (yield_when_stuck), if it keeps the expert's stance rules (yield_needs_stance_rules); else the
 robot holds. `stats` counts which of these each set was, so that an evaluation says how much of
 the walk the policy chose.
@@ -135,6 +136,14 @@ class StanceGuardConfig:
     learned sets took RH a tread up while LH stayed 0.43 m short of that tread's safe part; four
     sets later no set moved it and the robot pitched over. The expert moves LH 0.10 m along the
     floor in the set that takes RH up [m]."""
+    stuck_rise_shift_m: float = 0.02
+    """When nothing above moves the robot (the guarded, planned and relaxed sets all progress
+    < min_progress_m), the guard's search and then the expert's foothold rule run once more on the
+    fitted staircase with every up-edge this much later, before the learned set is yielded (0:
+    off). The fitted up-edges lie 0.4-2.2 cm before the true ones (test updown02 e0, 6 edges, with
+    rise_at_cell_centre), and there the guard held the robot for ever: the expert's rule on the
+    fitted staircase moved nothing, 2 cm later it moved the feet 11.7 cm. A foothold
+    edge_margin_m (8 cm) from a shifted edge is still >= 6 cm from the true one [m]."""
     behind_m: float = 0.8
     """The fitted profile starts this far behind the hindmost foot [m]."""
     ahead_m: float = 1.2
@@ -147,6 +156,8 @@ class StanceGuardConfig:
             raise ValueError(f"max_dip_rows: must be >= 0, got {self.max_dip_rows}")
         if not self.min_tread_rows >= 1:
             raise ValueError(f"min_tread_rows: must be >= 1, got {self.min_tread_rows}")
+        if not (np.isfinite(self.stuck_rise_shift_m) and 0.0 <= self.stuck_rise_shift_m <= 0.05):
+            raise ValueError(f"stuck_rise_shift_m: must be in [0, 0.05] m, got {self.stuck_rise_shift_m}")
         if not self.trailing_reach_m > 0.0:
             raise ValueError(f"trailing_reach_m: must be > 0 (inf: off), got {self.trailing_reach_m}")
         for name in ("step_threshold_m", "max_foot_step_m", "half_band_m", "behind_m", "ahead_m"):
@@ -183,6 +194,7 @@ class MapTerrain:
         if np.any(np.diff(self._px) <= 0.0) or not np.isfinite(self._pz).all():
             raise ValueError("MapTerrain: breakpoints must increase and every level be finite")
         use = np.ones(self._pz.size, dtype=bool) if footable is None else np.asarray(footable, dtype=bool)
+        self._footable = use.copy()
         self.step_edges_x = self._px[1:-1].copy()
         self.treads = tuple(MapTread(float(a), float(b), float(z))
                             for a, b, z, ok in zip(self._px[:-1], self._px[1:], self._pz, use) if ok)
@@ -230,6 +242,16 @@ class MapTerrain:
             breaks, z, footable = np.concatenate([[x_rows[0]], breaks]), np.concatenate([[z[0]], z]), np.concatenate([[False], footable])
         return cls(breaks, z, footable) if footable.any() else None
 
+    def rises_shifted(self, dx_m: float) -> "MapTerrain":
+        """The same staircase with every up-edge (a break to a higher level) dx_m later in x (a
+        break that would pass its neighbour stays where it is)."""
+        px = self._px.copy()
+        rise = np.concatenate([[False], self._pz[1:] > self._pz[:-1], [False]])
+        for k in np.nonzero(rise)[0]:
+            if px[k] + dx_m < px[k + 1] - 1e-6:
+                px[k] += dx_m
+        return MapTerrain(px, self._pz, self._footable)
+
     @property
     def final_flat(self) -> MapTread:
         return self.treads[-1]
@@ -253,8 +275,9 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
     controller's window); a kept foot is the foot itself; a target that passed keeps its z.
     Unchanged when disabled or when the map row has too few known rows. stats, when given, counts
     each call's outcome: passed (every learned target as it was), moved (some moved or kept),
-    planned (the expert's rule on the fitted staircase), yielded (the learned set sent as it is),
-    unguarded (no staircase could be fitted)."""
+    planned (the expert's rule on the fitted staircase), relaxed (the search with the expert's
+    stuck relaxation), shifted (a search on the staircase with its up-edges stuck_rise_shift_m
+    later), yielded (the learned set sent as it is), unguarded (no staircase could be fitted)."""
     t = np.asarray(p_odom_targets, dtype=float).copy()
     feet = np.asarray(p_odom_feet, dtype=float)
     if not config.enabled or not np.isfinite(t).all():
@@ -289,8 +312,14 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
                 relaxed = ExpertPlanner(terrain, replace(planner.config.relaxed(), pair_split_cost_m=planner.config.pair_split_cost_m),
                                         model, crawl)
                 alt = relaxed.footholds_near(feet, t[:, :2], fallback=not config.no_search_fallback)
+            late = None
+            if progress(alt) < expert.min_progress_m and config.stuck_rise_shift_m > 0.0:
+                late = _shifted_set(terrain.rises_shifted(config.stuck_rise_shift_m), planner.config, model, crawl,
+                                    feet, t, config, lambda p: progress(p) >= expert.min_progress_m)
             if progress(alt) >= expert.min_progress_m:
                 g, how = alt, "relaxed"
+            elif late is not None:
+                g, how = late, "shifted"
             elif (config.yield_when_stuck and progress(t) >= expert.min_progress_m
                   and (not config.yield_needs_stance_rules or _stance_rules_ok(t, expert))):
                 _count(stats, "yielded")
@@ -307,8 +336,21 @@ def guard_footholds(p_odom_targets: np.ndarray, p_odom_feet: np.ndarray, map_ele
             out[leg] = g[leg]
             out[leg, 2] += known_margin_m
             moved = True
-    _count(stats, how if how in ("planned", "relaxed") else ("moved" if moved else "passed"))
+    _count(stats, how if how in ("planned", "relaxed", "shifted") else ("moved" if moved else "passed"))
     return out
+
+
+def _shifted_set(terrain: MapTerrain, expert: ExpertConfig, model: RobotModel, crawl: CrawlConfig, feet: np.ndarray,
+                 targets: np.ndarray, config: StanceGuardConfig, progresses) -> np.ndarray | None:
+    """On `terrain` (the fitted staircase, its up-edges later: stuck_rise_shift_m), the guard's
+    search around the learned targets, else the expert's foothold rule: the first set that
+    progresses, or None."""
+    planner = ExpertPlanner(terrain, expert, model, crawl)
+    g = planner.footholds_near(feet, targets[:, :2], fallback=not config.no_search_fallback)
+    if progresses(g):
+        return g
+    g = planner.next_set(feet, _heading(feet))
+    return g if progresses(g) else None
 
 
 def _trailing_gaps(terrain: MapTerrain, stance: np.ndarray, config: StanceGuardConfig) -> list[tuple[int, int, float]]:
