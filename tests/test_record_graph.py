@@ -8,9 +8,8 @@ Checks (with --scan): the manifest; every default topic of demo_recorder in the 
 the simulator's streams are gapless (sim_node stamps every output on a fixed schedule, so a count
 equal to last stamp / period means nothing it published was lost); every touchdown and completed
 set the controller reported on /gait_status is in the bag; one /footstep_plan per set started (or
-refused); the number of footstep pairs = the sets whose four touchdowns /gait_status reported - 1
-(= completed sets - 1, or completed sets when the episode ended between a set's last touchdown
-and its completion).
+refused); the footstep pairs are the controller's sets: one per set_complete (and the survey's
+end) but the last, at the times /gait_status reported.
 """
 
 from __future__ import annotations
@@ -121,14 +120,16 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     with np.load(npz) as d:
         n_pairs = len(d["action"])
         assert d["feet"].shape == (n_pairs, 8) and d["map_elevation"].shape[1:] == (200, 200)
-    # A set's last touchdown comes before the controller's set_complete (after its settle phase): the
-    # graph may stop in between, so the bag can hold one more contact-complete set than completed_sets.
-    touched = {}
-    for e in events:
-        if e["event"] == "touchdown":
-            touched.setdefault(e["set"], set()).add(e["leg"])
-    sets_touched = sum(legs == {"LF", "RF", "LH", "RH"} for legs in touched.values())
-    assert sets_touched in (last["completed_sets"], last["completed_sets"] + 1), (touched, last)
-    assert n_pairs == sets_touched - 1, (n_pairs, sets_touched, last["completed_sets"])
+    # The dataset's sets are the controller's (the bag has /gait_status): one boundary at the
+    # survey's end and one per set_complete, a pair between consecutive boundaries with a map at
+    # or before the first (the mapper's first map may come after the survey's end).
+    with np.load(npz) as d:
+        assert d["bag_set_rule"].tolist() == ["gait_status"]
+        t_pairs = d["t_s"]
+    t_bounds = sorted([e["t"] for e in events if e["event"] == "survey_done"] + [e["t"] for e in events if e["event"] == "set_complete"])
+    assert len(t_bounds) == last["completed_sets"] + 1
+    expected = [t for t in t_bounds[:-1] if t >= t_map[0] - 1e-6]
+    np.testing.assert_allclose(t_pairs, expected, atol=1e-6)
+    assert n_pairs == len(expected) >= last["completed_sets"] - 1, (n_pairs, t_bounds, t_map[0])
     print(f"record {wall_record:.1f} s wall for {outcome['sim_time_s']} s of sim (from ready), {ep['bytes'] / 1e6:.2f} MB; "
           f"{n_pairs} pairs, counts {counts}")
