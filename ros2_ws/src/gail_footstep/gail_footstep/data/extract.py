@@ -183,9 +183,10 @@ def step_events(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYM
     return events, p_feet
 
 
-def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
-    """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the touchdown rule."""
-    events, p_feet = step_events(bag, config, model)
+def steps_and_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B, steps=None):
+    """(number of touchdowns, set times (K,), set footholds (K, 4, 3)) per the touchdown rule;
+    steps: step_events(bag, config, model) when the caller has them already."""
+    events, p_feet = steps if steps is not None else step_events(bag, config, model)
     if not events:
         return 0, np.zeros(0), np.zeros((0, 4, 3))
     set_t, set_f = [], []
@@ -210,7 +211,7 @@ def set_rule(bag: BagStreams, config: ExtractConfig) -> str:
     return "gait_status"
 
 
-def controller_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B):
+def controller_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = ANYMAL_B, steps=None):
     """The controller's sets: (boundary times t_k (K,), feet measured there (K, 4, 3), the footholds
     that follow each boundary but the last (K - 1, 4, 3)). Boundaries: the survey's end (when the
     bag has it), then every set_complete. A leg's foothold after t_k is its latest touchdown in
@@ -223,7 +224,7 @@ def controller_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = 
         return np.zeros(0), np.zeros((0, 4, 3)), np.zeros((0, 4, 3))
     p_meas, _, _ = feet_odom(bag, t, model)
     nxt = p_meas[:-1].copy()
-    events, p_ev = step_events(bag, config, model)
+    events, p_ev = steps if steps is not None else step_events(bag, config, model)
     for (t_ev, leg), p in zip(events, p_ev):
         k = int(np.searchsorted(t, t_ev - _EPS_S, side="left")) - 1  # t_k < t_ev <= t_{k+1}
         if 0 <= k < len(nxt):
@@ -233,10 +234,11 @@ def controller_sets(bag: BagStreams, config: ExtractConfig, model: RobotModel = 
 
 def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), model: RobotModel = ANYMAL_B) -> dict:
     """Footstep-mode arrays of one bag (map_index indexes this bag's map_elevation rows)."""
-    n_steps, set_t, set_f = steps_and_sets(bag, config, model)
+    steps = step_events(bag, config, model)  # the touchdowns, once for both rules
+    n_steps, set_t, set_f = steps_and_sets(bag, config, model, steps)
     rule = set_rule(bag, config)
     if rule == "gait_status":
-        set_t, set_f, set_next = controller_sets(bag, config, model)
+        set_t, set_f, set_next = controller_sets(bag, config, model, steps)
     else:
         set_next = set_f[1:]
     k = np.arange(max(0, len(set_t) - 1))
