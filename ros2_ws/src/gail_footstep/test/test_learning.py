@@ -34,6 +34,62 @@ def test_discriminator_loss_matches_hand_values():
     assert float(good) == pytest.approx(2 * math.log1p(math.exp(-5)), abs=1e-6) and float(bad) > 9.9
 
 
+
+class _Norm:
+    """The one part of an ActorCritic that imitation_loss uses: the action normaliser."""
+
+    def __init__(self, mean, std):
+        from gail_footstep.learning.models.normalizer import Normalizer
+
+        self.act_norm = Normalizer(len(mean))
+        self.act_norm.mean.copy_(torch.tensor(mean))
+        self.act_norm.std.copy_(torch.tensor(std))
+
+
+def test_bc_losses_match_hand_values():
+    from gail_footstep.learning.algorithms.bc import imitation_loss
+
+    ac = _Norm([0.1, 0.0, 0.2, -0.1], [0.1, 0.05, 0.2, 0.1])
+    # mu_u = (1, 2, 0, -1) -> a_pi = mean + std u = (0.2, 0.1, 0.2, -0.2) [m]; expert (0.23, 0.06, 0.2, -0.2):
+    # leg 0 off by (-3, 4) cm -> 5 cm, leg 1 by 0 -> 0.01 cm (eps = 0.01 cm); the mean over legs 2.505 cm.
+    mu_u = torch.tensor([[1.0, 2.0, 0.0, -1.0]])
+    a_e = torch.tensor([[0.23, 0.06, 0.2, -0.2]])
+    assert float(imitation_loss(ac, mu_u, a_e, "distance")) == pytest.approx(0.5 * (5.0 + 0.01), abs=1e-4)
+    # mse in normalised units: u_E = ((0.23 - 0.1) / 0.1, 0.06 / 0.05, 0, -1) = (1.3, 1.2, 0, -1);
+    # (1 - 1.3)^2 + (2 - 1.2)^2 = 0.09 + 0.64
+    assert float(imitation_loss(ac, mu_u, a_e, "mse")) == pytest.approx(0.73, abs=1e-5)
+    with pytest.raises(ValueError, match="loss"):
+        imitation_loss(ac, mu_u, a_e, "l3")
+    with pytest.raises(ValueError, match="loss"):
+        BCConfig(loss="huber")
+
+
+def test_bc_distance_loss_fits_the_median_foothold_where_mse_fits_the_mean():
+    # One state, three expert labels for one leg: the foot kept twice (0, 0) and stepped 0.3 m once.
+    # The distance loss's minimiser is the median, (0, 0); mse's the mean, (0.1, 0), 10 cm from
+    # both kinds of label. This is why BC on the recorded sets (the expert keeps a foot in ~40 %
+    # of them) regresses with the distance loss.
+    from gail_footstep.learning.algorithms.bc import imitation_loss
+
+    ac = _Norm([0.0, 0.0], [1.0, 1.0])
+    a_e = torch.tensor([[0.0, 0.0], [0.0, 0.0], [0.3, 0.0]])
+    fits = {}
+    for loss in ("distance", "mse"):
+        mu = torch.zeros(1, 2, requires_grad=True)
+        with torch.no_grad():
+            mu[0, 0] = 0.15
+        opt = torch.optim.Adam([mu], lr=3e-3)
+        for _ in range(2000):
+            opt.zero_grad()
+            imitation_loss(ac, mu.expand(3, 2), a_e, loss).backward()
+            opt.step()
+        fits[loss] = mu.detach()[0].numpy()
+    assert abs(fits["distance"][0]) < 0.005 and abs(fits["mse"][0] - 0.1) < 0.005
+    with pytest.raises(ValueError, match="pairs"):
+        from gail_footstep.learning.algorithms.bc import check_loss
+
+        check_loss("distance", 3)
+
 def test_gradient_penalty_matches_hand_values():
     w, v = torch.tensor([1.0, -2.0]), torch.tensor([3.0])
     x, a = torch.randn(5, 2), torch.randn(5, 1)

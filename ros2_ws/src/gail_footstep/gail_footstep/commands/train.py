@@ -27,6 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-bc-warm-start", action="store_true", help="GAIL from a fresh generator")
     parser.add_argument("--bc-coef", type=float, default=None,
                         help="GAIL: weight of the BC regulariser in every PPO minibatch (default: GAILConfig's, 0)")
+    parser.add_argument("--bc-loss", choices=("distance", "mse"), default=None,
+                        help="BC's loss (warm start, --algo bc, GAIL's regulariser): the per-leg foothold distance "
+                             "[cm] (footstep default) or the squared error in normalised units (joint default)")
     parser.add_argument("--init-log-std", type=float, default=None,
                         help="initial policy log std, normalised action units (default: TrainConfig's)")
     parser.add_argument("--actor", choices=("cnn", "per_leg"), default="cnn",
@@ -117,7 +120,7 @@ def merge_demos(sets, args):
 
 def train_config(args, cfg):
     """`cfg` with the command line's overrides (--iterations, --num-steps, --bc-epochs,
-    --init-log-std, --no-bc-warm-start, --bc-coef)."""
+    --bc-loss, --init-log-std, --no-bc-warm-start, --bc-coef)."""
     from dataclasses import replace
 
     if args.iterations is not None:
@@ -126,6 +129,8 @@ def train_config(args, cfg):
         cfg = replace(cfg, num_steps=args.num_steps)
     if args.bc_epochs is not None:
         cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
+    if getattr(args, "bc_loss", None) is not None:
+        cfg = replace(cfg, bc=replace(cfg.bc, loss=args.bc_loss))
     if getattr(args, "init_log_std", None) is not None:
         cfg = replace(cfg, init_log_std=args.init_log_std)
     if args.no_bc_warm_start:

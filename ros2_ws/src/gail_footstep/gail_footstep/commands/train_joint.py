@@ -59,6 +59,7 @@ def run_joint(args: argparse.Namespace) -> int:
     from gail_footstep.learning.envs.joint_physics import JointEnvConfig, JointPhysicsEnv
     from gail_footstep.learning.joint_space import JointModeConfig
     from gail_footstep.learning.observation import ViewConfig
+    from gail_footstep.learning.algorithms import BCConfig
     from gail_footstep.learning.runners import CheckpointError, TrainConfig
     from gail_footstep.learning.runners.joint_runner import JointRunner
     from gail_footstep.learning.storage.joint_demos import load_joint_demos
@@ -71,7 +72,8 @@ def run_joint(args: argparse.Namespace) -> int:
 
     sets = [load_joint_demos(p, view, joint.stack) for p in _demo_files(args.bags, args.out, view, joint.stack)]
     demos = merge_demos(sets, args)
-    cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, num_steps=256))
+    # joint targets are not (x, z) pairs: BC's squared error in normalised units (BCConfig.loss)
+    cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, num_steps=256, bc=BCConfig(loss="mse")))
     env = JointPhysicsEnv(JointEnvConfig(suite_path=args.worlds, joint=joint, view=view)) if args.algo == "gail" else None
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
              "action": "joint", "joint_mode": joint.to_dict()}

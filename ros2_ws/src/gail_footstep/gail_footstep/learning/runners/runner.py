@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from gail_footstep.learning.algorithms import BC, GAIL, PPO, BCConfig, GAILConfig, PPOConfig
-from gail_footstep.learning.algorithms.bc import foothold_error_m
+from gail_footstep.learning.algorithms.bc import foothold_error_m, imitation_loss
 from gail_footstep.learning.models import ActorCritic, Discriminator
 from gail_footstep.learning.runners.checkpoint import (
     CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT, CheckpointError, load_checkpoint, save_atomic,
@@ -178,11 +178,12 @@ class Runner:
         return {"foothold_error_median_cm": 100 * float(e.median()), "foothold_error_mean_cm": 100 * float(e.mean())}
 
     def _bc_regulariser(self):
-        """n -> gail.bc_coef * mean ||mu(s_E) - u_E||^2 over n expert pairs drawn with the run's generator."""
+        """n -> gail.bc_coef * the BC loss (bc.loss, algorithms.bc.imitation_loss) over n expert
+        pairs drawn with the run's generator."""
 
         def loss(n: int) -> torch.Tensor:
             obs, actions = self.train_demos.sample(n, self.gen)
-            return self.cfg.gail.bc_coef * ((self.ac.mean_u(obs) - self.ac.act_norm(actions)) ** 2).sum(-1).mean()
+            return self.cfg.gail.bc_coef * imitation_loss(self.ac, self.ac.mean_u(obs), actions, self.cfg.bc.loss)
 
         return loss
 
