@@ -305,6 +305,8 @@ def test_policy_node_runs_a_joint_checkpoint_alone(tmp_path):
     _tiny_view_npz(tmp_path / "demos.npz")
     assert main(["train", "--bags", str(tmp_path / "demos.npz"), "--action", "joint", "--algo", "bc", "--out",
                  str(tmp_path / "run"), "--bc-epochs", "1", "--no-tensorboard"]) == 0
+    # joint targets are not (x, z) pairs: the joint command's BC loss is the squared error
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["bc"]["loss"] == "mse"
     rclpy.init(args=["--ros-args", "-p", f"policy:={tmp_path / 'run' / 'policy.pt'}", "-p", f"suite:={SMOKE}"])
     try:
         node = FootstepPolicyNode()

@@ -586,6 +586,23 @@ def test_runner_trains_on_all_pairs_and_scores_on_a_given_heldout_set(tmp_path):
     assert m["train_pairs"] == len(demos) and m["heldout_pairs"] == len(held)
 
 
+def test_train_command_takes_the_bc_loss(tmp_path):
+    """`train --algo bc` on a tiny footstep view file: the distance loss by default, `--bc-loss mse`
+    on request, each written to RUN/config.json."""
+    from gail_footstep.cli import main as cli_main
+
+    rng = np.random.default_rng(0)
+    n, view = 32, ViewConfig()
+    feet = np.tile([0.3, -0.45, 0.3, -0.45, -0.3, -0.45, -0.3, -0.45], (n, 1)) + 0.01 * rng.standard_normal((n, 8))
+    np.savez(tmp_path / "demos.npz", view_map=np.zeros((n, *view.map_shape), np.float32),
+             view_feet=feet.astype(np.float32), action=(0.1 * rng.standard_normal((n, 8))).astype(np.float32),
+             episode=np.arange(n) // 8)
+    for extra, loss in (([], "distance"), (["--bc-loss", "mse"], "mse")):
+        out = tmp_path / loss
+        assert cli_main(["train", "--bags", str(tmp_path / "demos.npz"), "--algo", "bc", "--actor", "per_leg",
+                         "--bc-epochs", "1", "--out", str(out), "--no-tensorboard"] + extra) == 0
+        assert json.loads((out / "config.json").read_text())["bc"]["loss"] == loss
+
 def test_dagger_command_aggregates_learner_states_and_writes_a_policy(tmp_path):
     """`gail-footstep dagger` end to end on the smoke suite: one round of one episode after BC on
     a 2-episode expert fixture; the aggregate holds that round's pairs and the final BC policy
