@@ -50,8 +50,11 @@ class Probe:
         self.lock = threading.Lock()
         self.msgs: dict[str, list] = {name: [] for name in TOPICS}
         self.status: list[str] = []
+        # History of 10 s of each topic (the node's publishers keep as much): a probe starved by
+        # other load takes the samples late instead of losing them (depth 50, 0.25 s of /clock,
+        # counted 208 of 400 /clock stamps in a 2 s window under a load of 3).
         for name, kind in TOPICS.items():
-            self.node.create_subscription(kind, name, lambda m, n=name: self._add(n, m), 50)
+            self.node.create_subscription(kind, name, lambda m, n=name: self._add(n, m), int(10 * RATES_HZ[name]))
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.node.create_subscription(String, "/sim_status", lambda m: self.status.append(m.data), latched)
         self.pub = self.node.create_publisher(JointState, "/joint_commands", 10)
