@@ -3,12 +3,13 @@
 Two losses (BCConfig.loss; imitation_loss), over the pairs i of a minibatch:
   "distance" (footstep mode): L = 100 mean_i mean_legs ||(x, z)_pi - (x, z)_E||  [cm], the per-leg
       foothold distance in centimetres (a = mean_a + std_a u; cm so that the logged loss reads as
-      the training pairs' mean foothold error and GAIL's bc_coef of ~1 keeps its pull). This is the open-loop foothold error that
-      the issue's goal takes the median of. Its minimiser at a state is the conditional
-      (geometric) median of the expert's footholds, not their mean. Where the expert sometimes
-      keeps a foot and sometimes steps it ~0.3 m, the mean lands between the two and is wrong
-      for both; the median is one of them. Measured on the v7 bags (300 epochs, the same split):
-      the test worlds' held-out median went from 2.52 cm (mse) to 1.94 cm.
+      the training pairs' mean foothold error and GAIL's bc_coef of ~1 keeps its pull). This is
+      the open-loop foothold error that the issue's goal takes the median of. Its minimiser at a
+      state is the conditional (geometric) median of the expert's footholds, not their mean.
+      Where the expert sometimes keeps a foot and sometimes steps it ~0.3 m, the mean lands
+      between the two and is wrong for both; the median is one of them. Measured on the v7 bags
+      (300 epochs, the same split): the test worlds' held-out median went from 2.52 cm (mse) to
+      1.94 cm.
   "mse": L = mean_i ||mu(s_i) - u_i||^2 in normalised action units u = (a - mean_a) / std_a, for
       any action (joint mode's 12 joint targets are not (x, z) pairs).
 Used alone (--algo bc), as GAIL's optional warm start on the same pairs, and as GAIL's BC
@@ -21,9 +22,9 @@ from dataclasses import asdict, dataclass
 
 import torch
 
-BC_LOSSES = ("distance", "mse")
-
 from gail_footstep.learning.models import ActorCritic
+
+BC_LOSSES = ("distance", "mse")
 
 
 @dataclass(frozen=True)
