@@ -69,7 +69,7 @@ def test_bc_distance_loss_fits_the_median_foothold_where_mse_fits_the_mean():
     # The distance loss's minimiser is the median, (0, 0); mse's the mean, (0.1, 0), 10 cm from
     # both kinds of label. This is why BC on the recorded sets (the expert keeps a foot in ~40 %
     # of them) regresses with the distance loss.
-    from gail_footstep.learning.algorithms.bc import imitation_loss
+    from gail_footstep.learning.algorithms.bc import check_loss, imitation_loss
 
     ac = _Norm([0.0, 0.0], [1.0, 1.0])
     a_e = torch.tensor([[0.0, 0.0], [0.0, 0.0], [0.3, 0.0]])
@@ -86,8 +86,6 @@ def test_bc_distance_loss_fits_the_median_foothold_where_mse_fits_the_mean():
         fits[loss] = mu.detach()[0].numpy()
     assert abs(fits["distance"][0]) < 0.005 and abs(fits["mse"][0] - 0.1) < 0.005
     with pytest.raises(ValueError, match="pairs"):
-        from gail_footstep.learning.algorithms.bc import check_loss
-
         check_loss("distance", 3)
 
 def test_gradient_penalty_matches_hand_values():

@@ -48,8 +48,8 @@ class GAILConfig:
     """Adam weight decay of D [-]."""
     bc_coef: float = 0.0
     """Weight of a BC term on the generator in every PPO minibatch: L = L_PPO + bc_coef * the BC
-    loss (BCConfig.loss, algorithms.bc.imitation_loss) over an expert minibatch of the same size (the BC warm start kept as
-    a regulariser, as in GAIL + BC / DAPG; 0 = plain GAIL) [-]."""
+    loss (BCConfig.loss, algorithms.bc.imitation_loss) over an expert minibatch of the same size
+    (the BC warm start kept as a regulariser, as in GAIL + BC / DAPG; 0 = plain GAIL) [-]."""
 
     def __post_init__(self) -> None:
         if not self.learning_rate > 0.0:
