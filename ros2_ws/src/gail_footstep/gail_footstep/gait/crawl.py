@@ -248,15 +248,15 @@ def _fore_minus_hind(f: list) -> tuple[float, float, float]:
 
 
 def _base_orientation(f: list, config: CrawlConfig) -> tuple[float, float, float]:
-    """base_orientation_for_footholds on four (x, y, z) rows. The angles use np.arctan2 (its last
-    bit differs from math.atan2's), so R is bit for bit the array code's."""
+    """base_orientation_for_footholds on four (x, y, z) rows (math.atan2: libm's, as np.arctan2 on
+    scalars, without numpy's per-call overhead)."""
     (f0x, f0y, f0z), (f1x, f1y, f1z), (f2x, f2y, f2z), (f3x, f3y, f3z) = f[0], f[1], f[2], f[3]
     dx, dy, dz = _fore_minus_hind(f)
     # lr = left-mid - right-mid
     lrx, lry, lrz = 0.5 * (f0x + f2x) - 0.5 * (f1x + f3x), 0.5 * (f0y + f2y) - 0.5 * (f1y + f3y), 0.5 * (f0z + f2z) - 0.5 * (f1z + f3z)
-    yaw = float(np.arctan2(dy, dx))
-    pitch = -config.pitch_gain * float(np.arctan2(dz, hypot(dx, dy)))
-    roll = config.roll_gain * float(np.arctan2(-lrz, max(hypot(lrx, lry), 1e-6)))
+    yaw = math.atan2(dy, dx)
+    pitch = -config.pitch_gain * math.atan2(dz, hypot(dx, dy))
+    roll = config.roll_gain * math.atan2(-lrz, max(hypot(lrx, lry), 1e-6))
     lim = config.max_tilt_rad
     return yaw, min(max(pitch, -lim), lim), min(max(roll, -lim), lim)
 

@@ -211,17 +211,17 @@ def _wrap(a: float) -> float:
 
 def ik_leg_xyz(x: float, y: float, z: float, consts: _LegIK) -> tuple[float, float, float, str]:
     """ik_leg on a finite foot-centre position given as floats (consts: ik_constants(model)[leg]): (q_haa, q_hfe, q_kfe, reason), q NaN
-    when reason is 'out of reach'. Scalar code; the few transcendental functions are numpy's
-    (np.arctan2, np.arccos differ from math's in the last bit), hypot is libm's (abs of a complex,
-    the same function as np.hypot), so the angles are bit for bit those of the array code."""
+    when reason is 'out of reach'. Scalar code on Python floats: math.atan2 and math.acos (libm's,
+    the functions numpy's scalar np.arctan2 / np.arccos call, without their ~1.5 us per-call
+    overhead: 84 solves per FootstepPolicy.act), hypot libm's too (abs of a complex)."""
     w1, w2, w3, d = consts.w1, consts.w2, consts.w3, consts.d
     px, py, pz = x - consts.r0[0], y - consts.r0[1], z - consts.r0[2]
     # Step 1: HAA from the y-z projection (u_y = d).
     rho = hypot(py, pz)
     if rho < abs(d) or rho == 0.0:
         return math.nan, math.nan, math.nan, "out of reach"
-    phi = float(np.arctan2(pz, py))
-    delta = float(np.arccos(min(max(d / rho, -1.0), 1.0)))
+    phi = math.atan2(pz, py)
+    delta = math.acos(min(max(d / rho, -1.0), 1.0))
     uz_down = -math.sqrt(max(rho * rho - d * d, 0.0))
     # Step 2, per HAA branch (standing one first): the planar 2-link problem in the rotated frame.
     L1, L2, k = consts.L1, consts.L2, consts.k
@@ -234,10 +234,10 @@ def ik_leg_xyz(x: float, y: float, z: float, consts: _LegIK) -> tuple[float, flo
         if not (consts.min_len - _LENGTH_TOL_M <= length <= consts.max_len + _LENGTH_TOL_M):
             continue
         C = (length * length - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-        q_kfe = consts.beta + k * float(np.arccos(min(max(C, -1.0), 1.0)))
+        q_kfe = consts.beta + k * math.acos(min(max(C, -1.0), 1.0))
         # V = w2 + exp(-i q_kfe) w3;  q_hfe = arg(V) - arg(w_u - w1)
         v = w2 + complex(math.cos(q_kfe), -math.sin(q_kfe)) * w3
-        q_hfe = _wrap(float(np.arctan2(v.imag, v.real)) - float(np.arctan2(e.imag, e.real)))
+        q_hfe = _wrap(math.atan2(v.imag, v.real) - math.atan2(e.imag, e.real))
         q_haa = _wrap(q_haa)
         if lo0 <= q_haa <= hi0 and lo1 <= q_hfe <= hi1 and lo2 <= q_kfe <= hi2:
             return q_haa, q_hfe, q_kfe, ""

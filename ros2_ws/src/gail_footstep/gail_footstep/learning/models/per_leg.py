@@ -56,23 +56,22 @@ class PerLegActor(nn.Module):
         r0 = torch.floor(f)
         w = (f - r0).unsqueeze(-1)  # (B, 4, 1)
         rows = r0.long().unsqueeze(-1) + self.offsets.to(view_map.device)  # (B, 4, R)
-        out = []
-        for leg in range(4):
-            band = view_map[:, :, :, self.cols[leg]]  # (B, 2, n_x, 2)
-            hm, m = torch.zeros(()), torch.zeros(())
-            for k, wk in ((0, 1.0 - w[:, leg]), (1, w[:, leg])):
-                r = rows[:, leg] + k  # (B, R)
-                inside = ((r >= 0) & (r < self.n_x)).to(view_map.dtype)
-                idx = r.clamp(0, self.n_x - 1)
-                g = torch.gather(band, 2, idx[:, None, :, None].expand(B, 2, idx.shape[1], 2))  # (B, 2, R, 2)
-                mk = g[:, 1] * inside[:, :, None] * wk.view(B, 1, 1)  # interpolation weight x known fraction
-                hm = hm + mk * g[:, 0]
-                m = m + mk
-            # the known-weighted mean height of the two rows, re-referenced to the foot; 0 where unknown
-            known = m > 1e-6
-            height = torch.where(known, hm / m.clamp(min=1e-6) - z[:, leg].view(B, 1, 1), torch.zeros_like(m))
-            out.append(torch.stack([height, m], dim=1).permute(0, 1, 3, 2))  # (B, 2 ch, 2 cols, R)
-        return torch.stack(out, dim=1)
+        R = rows.shape[-1]
+        # every leg at once (one gather per interpolation row, not four): band[b, leg, ch, row, col]
+        band = view_map[:, :, :, self.cols].permute(0, 3, 1, 2, 4)  # (B, 4, 2, n_x, 2)
+        hm, m = torch.zeros(()), torch.zeros(())
+        for k, wk in ((0, 1.0 - w), (1, w)):  # wk (B, 4, 1)
+            r = rows + k  # (B, 4, R)
+            inside = ((r >= 0) & (r < self.n_x)).to(view_map.dtype)
+            idx = r.clamp(0, self.n_x - 1)
+            g = torch.gather(band, 3, idx[:, :, None, :, None].expand(B, 4, 2, R, 2))  # (B, 4, 2, R, 2)
+            mk = g[:, :, 1] * inside[..., None] * wk.view(B, 4, 1, 1)  # interpolation weight x known fraction
+            hm = hm + mk * g[:, :, 0]
+            m = m + mk
+        # the known-weighted mean height of the two rows, re-referenced to the foot; 0 where unknown
+        known = m > 1e-6
+        height = torch.where(known, hm / m.clamp(min=1e-6) - z.view(B, 4, 1, 1), torch.zeros_like(m))
+        return torch.stack([height, m], dim=2).permute(0, 1, 2, 4, 3)  # (B, 4, 2 ch, 2 cols, R)
 
     def forward(self, obs: dict[str, torch.Tensor], feet_normalised: torch.Tensor) -> torch.Tensor:
         """mu (B, 8) in normalised action units, legs in order (x, z) each."""
