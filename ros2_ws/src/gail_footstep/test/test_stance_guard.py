@@ -3,6 +3,8 @@ what it does to learned footholds on a map of a known world."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -218,16 +220,32 @@ def test_the_level_the_feet_stand_on_is_a_tread_before_the_map_has_scanned_it():
     feet = _start_feet(0.8)  # front feet at 1.25, hind at 0.35
     terrain = MapTerrain.from_map(E, (1.5, 0.0), feet)
     floor = [tr for tr in terrain.treads if tr.z == pytest.approx(0.0, abs=1e-9)]
-    # (the up-edge at the centre of the first tread row [1.50, 1.52): rise_at_cell_centre)
-    assert len(floor) == 1 and floor[0].x_start <= feet[2, 0] and floor[0].x_end == pytest.approx(1.51)
+    # (the up-edge at the far end of the first tread row [1.50, 1.52): rise_offset_cells 1)
+    assert len(floor) == 1 and floor[0].x_start <= feet[2, 0] and floor[0].x_end == pytest.approx(1.52)
     # so the guard checks a learned set there: LF asked 1 cm before the riser's edge moves back to
-    # at least 8 cm before it (without the rule: no floor tread, the set went out unchecked)
+    # at least 8 cm before the fitted edge (without the rule: no floor tread, the set went out
+    # unchecked)
     t = feet.copy()
     t[:, 0] += 0.1
     t[0, 0] = 1.49
     stats: dict = {}
     out = guard_footholds(t, feet, E, (1.5, 0.0), stats=stats)
-    assert out[0, 0] <= 1.51 - 0.08 + 1e-9 and stats == {"moved": 1}
+    assert out[0, 0] <= 1.52 - 0.08 + 1e-9 and stats == {"moved": 1}
+
+
+@pytest.mark.parametrize("cells, edge", [(0.0, 1.50), (0.5, 1.51), (1.0, 1.52)])
+def test_up_edges_lie_rise_offset_cells_into_the_first_higher_row(cells, edge):
+    # The perfect map of _geometry: the first riser at x = 1.5 is a row boundary, the first tread
+    # row is [1.50, 1.52); its up-edge lies `cells` cells past that boundary, every up-edge alike
+    # (1.8, 2.1 one tread and two on; the world's own start at x = 0 is left out).
+    g = _geometry()
+    feet = _start_feet(1.0)  # hind feet at 0.55, front feet at 1.45 (on the floor)
+    terrain = MapTerrain.from_map(_perfect_map(g), (1.5, 0.0), feet,
+                                  config=StanceGuardConfig(rise_offset_cells=cells, ahead_m=1.4))
+    ups = [b for b, z0, z1 in zip(terrain.step_edges_x, terrain._pz[:-1], terrain._pz[1:]) if z1 > z0 and b > 1.0]
+    np.testing.assert_allclose(ups, [edge, edge + 0.3, edge + 0.6], atol=1e-9)
+    with pytest.raises(ValueError):
+        StanceGuardConfig(rise_offset_cells=1.5)
 
 
 def test_stance_guard_config_refuses_bad_values():
@@ -284,10 +302,26 @@ def test_a_riser_smear_takes_the_higher_neighbours_height():
     feet = np.array([[1.0, 0.25, R], [1.0, -0.25, R], [0.2, 0.25, R], [0.2, -0.25, R]])
     high = MapTerrain.from_map(E, (1.0, 0.0), feet)
     low = MapTerrain.from_map(E, (1.0, 0.0), feet, config=StanceGuardConfig(smear_high=False))
-    # (each up-edge at its row's centre: the smear level is [1.31, 1.33))
-    assert high.height_at(1.32, 0.0) == pytest.approx(0.18) and low.height_at(1.32, 0.0) == pytest.approx(0.09)
+    # (each up-edge a cell into its row, rise_offset_cells 1, but a one-row level's at the row's
+    # centre: the smear level is [1.31, 1.34))
+    assert high.height_at(1.33, 0.0) == pytest.approx(0.18) and low.height_at(1.33, 0.0) == pytest.approx(0.09)
+    assert high.height_at(1.305, 0.0) == pytest.approx(0.0) and high.height_at(1.345, 0.0) == pytest.approx(0.18)
+    np.testing.assert_allclose(high.step_edges_x, [1.31, 1.34])
     # neither is a tread: the treads are the floor and the step
     assert [round(t.z, 3) for t in high.treads] == [0.0, 0.18]
+
+
+def test_a_one_row_spike_keeps_a_width():
+    # One row [1.30, 1.32) mapped 0.09 high inside the floor: its up-edge cannot go a cell in
+    # (it would meet the down-edge at 1.32 and leave a level of no width: a ValueError that ended
+    # an evaluation); it stays at the row's centre.
+    x = -1.0 + (np.arange(200) + 0.5) * 0.02
+    prof = np.where((x > 1.30) & (x < 1.32), 0.09, 0.0)
+    prof[x > 1.6] = 0.18
+    E = np.repeat(prof[:, None], 200, axis=1)
+    feet = np.array([[1.0, 0.25, R], [1.0, -0.25, R], [0.2, 0.25, R], [0.2, -0.25, R]])
+    terrain = MapTerrain.from_map(E, (1.0, 0.0), feet)
+    np.testing.assert_allclose(terrain.step_edges_x, [1.31, 1.32, 1.62])
 
 
 def test_refine_on_map_lifts_a_guarded_target_from_the_map_cell():
@@ -338,10 +372,10 @@ def test_a_noisy_low_row_inside_a_tread_does_not_split_it():
     merged = MapTerrain.from_map(E, (1.0, 0.0), feet)
     split = MapTerrain.from_map(E, (1.0, 0.0), feet, config=StanceGuardConfig(max_dip_rows=0))
     tread = [t for t in merged.treads if t.z == pytest.approx(0.18)]
-    assert len(tread) == 1 and tread[0].x_start == pytest.approx(1.31) and tread[0].x_end > 1.9
-    assert merged.step_edges_x.tolist() == pytest.approx([1.31])
-    # without the merge the dip cuts the tread: edges at 1.31, 1.36 and 1.39 (up again, at the centre)
-    assert split.step_edges_x.tolist() == pytest.approx([1.31, 1.36, 1.39])
+    assert len(tread) == 1 and tread[0].x_start == pytest.approx(1.32) and tread[0].x_end > 1.9
+    assert merged.step_edges_x.tolist() == pytest.approx([1.32])
+    # without the merge the dip cuts the tread: edges at 1.32, 1.36 and 1.40 (up again, a cell in)
+    assert split.step_edges_x.tolist() == pytest.approx([1.32, 1.36, 1.40])
 
 
 def test_rises_shifted_moves_only_the_up_edges():
@@ -361,7 +395,8 @@ def test_guard_frees_a_measured_hold_with_the_up_edges_later():
     lie 0.4-2.2 cm before the true ones; no set passes on them, nothing progresses, the learned set
     breaks the stance rules, so the guard held the robot for ever. With the up-edges 2 cm later
     (stuck_rise_shift_m) the expert's rule moves the front pair a tread on, and every moved
-    foothold is >= 6 cm from the world's true edges."""
+    foothold is >= 6 cm from the world's true edges. The up-edges as they were fitted then: at the
+    centre of the first higher row (rise_offset_cells 0.5)."""
     from pathlib import Path
 
     from sim_bridge.worlds.spec import load_suite
@@ -369,11 +404,12 @@ def test_guard_frees_a_measured_hold_with_the_up_edges_later():
     z = np.load(Path(__file__).parent / "data" / "guard_updown02_hold.npz")
     E, c, feet, t = z["E"].astype(float), z["c"], z["feet"], z["raw"]
     stats: dict = {}
-    held = guard_footholds(t, feet, E, c, config=StanceGuardConfig(stuck_rise_shift_m=0.0), stats=stats)
+    then = StanceGuardConfig(rise_offset_cells=0.5)
+    held = guard_footholds(t, feet, E, c, config=replace(then, stuck_rise_shift_m=0.0), stats=stats)
     np.testing.assert_allclose(held, feet)
     assert stats == {"moved": 1}
     stats = {}
-    out = guard_footholds(t, feet, E, c, stats=stats)
+    out = guard_footholds(t, feet, E, c, config=then, stats=stats)
     assert stats == {"shifted": 1}
     assert np.mean(out[:, 0] - feet[:, 0]) >= 0.1
     edges = TerrainGeometry.from_spec(load_suite("worlds/test.yaml").world("updown02_r187t286s8")).step_edges_x

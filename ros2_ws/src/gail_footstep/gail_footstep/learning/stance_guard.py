@@ -20,8 +20,8 @@ the world's geometry:
               (map_profile.profile_levels: a riser smeared into a ramp is still cut), each at
               the median of its heights; a level of <= max_dip_rows rows lower than both of its
               (equal) neighbours is noise inside one tread and merged into it
-              (map_profile.merge_dips); the cuts are the edges, an up-edge at the centre of the
-              first higher row; a level is a tread (footholds allowed) with at least
+              (map_profile.merge_dips); the cuts are the edges, an up-edge rise_offset_cells
+              into the first higher row; a level is a tread (footholds allowed) with at least
               min_tread_rows known rows or a stance foot on it;
     z(x, y):  piecewise constant in x (the higher side at an edge), independent of y.
 
@@ -120,13 +120,20 @@ class StanceGuardConfig:
     past an up-edge (the riser face under the nosing), cut the treads in two; the safe part of
     the tread beyond shrank to 6 cm and the expert's own rule on the fitted staircase stalled
     there (0: no merging) [rows]."""
-    rise_at_cell_centre: bool = True
-    """An up-edge is put at the centre of the first map row of the higher level, not at its lower
-    boundary: the edge lies somewhere in that row, and the map's keep-the-highest fusion moves
-    the upper height into the row before the nosing too (the fitted up-edges were 1.8 cm before
-    the true ones, median, on the expert's walks of test.yaml up03 and updown02). A hind foot
-    before a riser then failed the replay's shank clearance by 6 mm on the fitted staircase
-    where it passed by 7-16 mm on the true one (test updown02: a stall) [-]."""
+    rise_offset_cells: float = 1.0
+    """An up-edge is put this many cells past the lower boundary of the first map row of the
+    higher level (1: at that row's far boundary; 0: at its lower one). The map's keep-the-highest
+    fusion and the nosing move the upper height into the rows before the riser, so the fitted
+    up-edges lie early: 1.8 cm before the true ones (median) at the row's lower boundary, on the
+    expert's walks of test.yaml up03 and updown02, and still 0.2-1.8 cm before them (6 edges of
+    updown02 e1) at the row's centre (0.5, the value until 2026-12-22). A hind foot before a riser
+    then fails the replay's shank clearance on the fitted staircase where it passes on the true
+    one: at 0.5 the fronts of test updown02 e1 could not step up from a tread (RH 8.6 cm before a
+    fitted edge 1.6 cm early), every later set went through the guard's last resorts and the
+    robot stalled; at 1.0 the three episodes of updown02 traversed. On a map that samples the
+    surface at the cell centres exactly the edge lies within half a cell of the row's lower
+    boundary, so 1.0 puts it up to a cell (2 cm) late there; the 8 cm edge margin and the 3 cm
+    shank clearance take that [cells]."""
     trailing_reach_m: float = 0.35
     """Where the two feet of a pair end a set on different levels, the trailing one (the smaller
     x) must be at most this short of the first safe point of the leading one's level (its start
@@ -141,7 +148,7 @@ class StanceGuardConfig:
     < min_progress_m), the guard's search and then the expert's foothold rule run once more on the
     fitted staircase with every up-edge this much later, before the learned set is yielded (0:
     off). The fitted up-edges lie 0.4-2.2 cm before the true ones (test updown02 e0, 6 edges, with
-    rise_at_cell_centre), and there the guard held the robot for ever: the expert's rule on the
+    rise_offset_cells 0.5), and there the guard held the robot for ever: the expert's rule on the
     fitted staircase moved nothing, 2 cm later it moved the feet 11.7 cm. A foothold
     edge_margin_m (8 cm) from a shifted edge is still >= 6 cm from the true one [m]."""
     behind_m: float = 0.8
@@ -152,6 +159,8 @@ class StanceGuardConfig:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.edge_margin_m) and self.edge_margin_m >= 0.05):
             raise ValueError(f"edge_margin_m: must be >= 0.05 m (the foothold rule), got {self.edge_margin_m}")
+        if not (np.isfinite(self.rise_offset_cells) and 0.0 <= self.rise_offset_cells <= 1.0):
+            raise ValueError(f"rise_offset_cells: must be in [0, 1] cells, got {self.rise_offset_cells}")
         if not self.max_dip_rows >= 0:
             raise ValueError(f"max_dip_rows: must be >= 0, got {self.max_dip_rows}")
         if not self.min_tread_rows >= 1:
@@ -216,9 +225,13 @@ class MapTerrain:
             return None
         breaks, z, known = profile_levels(x_rows, h, config.step_threshold_m)
         breaks, z, known = merge_dips(breaks, z, known, config.max_dip_rows, config.step_threshold_m)
-        if config.rise_at_cell_centre and z.size > 1:
+        if config.rise_offset_cells > 0.0 and z.size > 1:
             rise = np.concatenate([[False], z[1:] > z[:-1], [False]])
-            breaks = np.where(rise, breaks + 0.5 * resolution_m, breaks)
+            # ... but a level of one row keeps its up-edge at the row's centre (the cut must stay
+            # before the next one: a one-row level at 1 cell would have no width)
+            nxt = np.concatenate([breaks[1:], [np.inf]])
+            moved = np.minimum(breaks + config.rise_offset_cells * resolution_m, nxt - 0.5 * resolution_m)
+            breaks = np.where(rise, np.maximum(breaks, moved), breaks)
         footable = known >= config.min_tread_rows
         # A level a stance foot stands on is a tread, however few of its rows the map knows: at the
         # start the map has not scanned the floor between the hind and front feet, so the floor's
