@@ -80,7 +80,7 @@ class FootstepPolicyNode(Node):
         self.goal = ExpertPlanner(TerrainGeometry.from_spec(world))  # only its done() rule
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = self.map = None
-        self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0}
+        self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0, "policy_error": 0}
         self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)
         self.pub_status = self.create_publisher(String, "/planner_status", LATCHED)
         self.create_subscription(String, "/gait_status", self._on_status, STATUS_QOS)
@@ -146,7 +146,13 @@ class FootstepPolicyNode(Node):
         else:
             p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
             t0 = time.perf_counter()
-            targets = self.policy.act(self.map[0], self.map[1], self.p_base, yaw_from_quat(self.q_base), p_feet)
+            try:
+                targets = self.policy.act(self.map[0], self.map[1], self.p_base, yaw_from_quat(self.q_base), p_feet)
+            except Exception as exc:  # a fault in the refinement or the guard must not end the node: hold
+                self.counts["policy_error"] += 1
+                self.get_logger().error(f"set {self.trigger.sent + 1}: the policy failed ({exc!r}); holding the feet "
+                                        f"[{self.counts['policy_error']} sets]", throttle_duration_sec=1.0)
+                targets = p_feet
             if not np.isfinite(targets).all():  # FootstepPolicy already guarantees this
                 self.counts["non_finite"] += 1
                 targets = p_feet
