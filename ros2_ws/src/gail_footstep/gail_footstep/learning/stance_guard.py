@@ -132,8 +132,8 @@ class StanceGuardConfig:
     fitted edge 1.6 cm early), every later set went through the guard's last resorts and the
     robot stalled; at 1.0 the three episodes of updown02 traversed. On a map that samples the
     surface at the cell centres exactly the edge lies within half a cell of the row's lower
-    boundary, so 1.0 puts it up to a cell (2 cm) late there; the 8 cm edge margin and the 3 cm
-    shank clearance take that [cells]."""
+    boundary, so 1.0 puts it 1-3 cm late there (the tests' perfect maps; on the fast env's map the
+    guard then moves more of the expert's own footholds: README, Benchmarks) [cells]."""
     trailing_reach_m: float = 0.35
     """Where the two feet of a pair end a set on different levels, the trailing one (the smaller
     x) must be at most this short of the first safe point of the leading one's level (its start
