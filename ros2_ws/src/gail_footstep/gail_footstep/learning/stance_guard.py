@@ -231,7 +231,7 @@ class MapTerrain:
             # before the next one: a one-row level at 1 cell would have no width)
             nxt = np.concatenate([breaks[1:], [np.inf]])
             moved = np.minimum(breaks + config.rise_offset_cells * resolution_m, nxt - 0.5 * resolution_m)
-            breaks = np.where(rise, np.maximum(breaks, moved), breaks)
+            breaks = np.where(rise, moved, breaks)  # >= the break: every level is >= a row wide
         footable = known >= config.min_tread_rows
         # A level a stance foot stands on is a tread, however few of its rows the map knows: at the
         # start the map has not scanned the floor between the hind and front feet, so the floor's
