@@ -107,27 +107,46 @@ class InputSync:
 
 class PlanTrigger:
     """When the planner publishes the next set: the controller is ready and idle, and either it
-    completed a set since the last plan (or none was sent), or retry_s passed without it starting."""
+    completed a set since the last plan (or none was sent), or retry_s passed without it starting.
+
+    Statuses that the middleware received before the last plan was published predate it (they
+    queue up while a slow planner computes, and an idle one among them is not a refusal): they
+    never trigger. The retry counts from the first status received after the publish, i.e. from
+    the controller's sim time when the plan was on its way. Stamps are the subscription's
+    MessageInfo received_timestamp and time.time_ns() at the publish [ns, system clock]; a status
+    without one (None or 0) is taken as received after the publish.
+    """
 
     def __init__(self, retry_s: float):
         self.retry_s = retry_s
         self.sent = 0
         self.completed_at_send: int | None = None
-        self.t_sent = -np.inf
+        self.t_sent: float | None = -np.inf
+        self.sent_ns: int | None = None
+        self.stale_statuses = 0
+        """Statuses ignored because they were received before the last plan was published [-]."""
         self.done = False
 
-    def due(self, status: dict) -> bool:
-        if self.done or not status.get("ready") or status.get("busy"):
+    def due(self, status: dict, received_ns: int | None = None) -> bool:
+        if self.sent_ns is not None and received_ns and received_ns < self.sent_ns:
+            self.stale_statuses += 1
             return False
         t, completed = float(status["t"]), int(status["completed_sets"])
+        if self.t_sent is None:
+            self.t_sent = t
+        if self.done or not status.get("ready") or status.get("busy"):
+            return False
         if self.completed_at_send is None or completed > self.completed_at_send:
             return True
         return t - self.t_sent >= self.retry_s
 
-    def mark_sent(self, status: dict) -> None:
+    def mark_sent(self, status: dict, sent_ns: int | None = None) -> None:
+        """A plan computed from `status` was published at sent_ns [ns, system clock; None: the
+        retry counts from status["t"], for callers without message stamps]."""
         self.sent += 1
         self.completed_at_send = int(status["completed_sets"])
-        self.t_sent = float(status["t"])
+        self.sent_ns = sent_ns
+        self.t_sent = None if sent_ns is not None else float(status["t"])
 
 
 def feet_in_odom(p_odom_base: np.ndarray, R_odom_base: np.ndarray, p_base_feet: np.ndarray) -> np.ndarray:

@@ -67,6 +67,15 @@ def test_jobs_need_a_positive_count_and_no_ros_graph():
         evaluate.run(_args(jobs=2, via="ros"))
 
 
+
+def test_log_and_trace_dirs_need_the_ros_graph_and_a_policy(tmp_path):
+    with pytest.raises(SystemExit, match="--log-dir and --trace-dir need --via ros"):
+        evaluate.run(_args(log_dir=tmp_path, via="inproc"))
+    with pytest.raises(SystemExit, match="--log-dir and --trace-dir need --via ros"):
+        evaluate.run(_args(trace_dir=tmp_path, via="fast", policy="gail"))
+    with pytest.raises(SystemExit, match="--trace-dir needs --policy PATH"):
+        evaluate.run(_args(trace_dir=tmp_path, via="ros"))
+
 def test_parallel_episodes_give_the_same_records_in_the_same_order(tmp_path):
     """evaluate --jobs 2: two spawned processes run the 2 x 2 episodes (8 s of sim each); every
     record but the wall time equals the serial run's, in the same order."""

@@ -118,6 +118,31 @@ def test_plan_trigger_first_plan_then_one_per_completed_set_and_retry():
     assert not trig.due(st(20.0, False, 5))
 
 
+
+def test_plan_trigger_ignores_statuses_received_before_the_publish():
+    """A slow plan (act() took 3 s of sim): the idle statuses queued meanwhile must not trigger a
+    retry (the controller would refuse the duplicate: "set N still running"); the retry counts
+    from the first status received after the publish."""
+    trig = PlanTrigger(retry_s=2.0)
+    st = lambda t, busy, done: {"t": t, "ready": True, "busy": busy, "completed_sets": done}  # noqa: E731
+    ns = 1_000_000_000
+    assert trig.due(st(10.0, False, 3), received_ns=100 * ns)
+    trig.mark_sent(st(10.0, False, 3), sent_ns=103 * ns)  # published 3 s (wall) later
+    assert trig.t_sent is None
+    for k, t in enumerate((11.0, 12.5, 13.0)):  # queued during the computation: t - 10 >= 2 s, idle
+        assert not trig.due(st(t, False, 3), received_ns=int((100.5 + k) * ns))
+    assert trig.stale_statuses == 3
+    assert not trig.due(st(13.1, False, 3), received_ns=103 * ns + 1)  # sent before the plan arrived
+    assert trig.t_sent == 13.1
+    assert not trig.due(st(13.2, True, 3), received_ns=104 * ns)  # the set runs
+    assert trig.due(st(18.0, False, 4), received_ns=109 * ns)  # and completes
+    trig.mark_sent(st(18.0, False, 4), sent_ns=109 * ns + 5)
+    assert not trig.due(st(18.1, False, 4), received_ns=109 * ns + 9)  # first after the publish
+    assert not trig.due(st(20.0, False, 4), received_ns=111 * ns)
+    assert trig.due(st(20.2, False, 4), received_ns=111 * ns + 2)  # 2.1 s idle: lost or refused
+    assert trig.stale_statuses == 3
+
+
 # ---------------------------------------------------------------------- the node's callbacks
 @pytest.fixture
 def controller_node(request):
@@ -206,3 +231,59 @@ def test_node_refuses_malformed_plans_holds_stance_and_keeps_commanding(controll
     _state(node, 0.40, q0, p_base)
     _state(node, 0.45, q0, p_base)  # the next periodic status (every 0.1 s: the last was at 0.31 s)
     assert node.ctrl.busy and sent["status"][-1]["phase"] == "shift" and sent["status"][-1]["set_index"] == 0
+
+
+# ---------------------------------------------------------------------- footstep_policy_node
+SMOKE = __import__("os").path.join(__import__("os").path.dirname(__file__), "..", "..", "..", "..", "worlds", "smoke.yaml")
+
+
+def _gait_status(t, busy=False, completed=0):
+    return String(data=json.dumps({"t": t, "ready": True, "phase": "swing" if busy else "idle", "busy": busy,
+                                   "completed_sets": completed, "events": []}))
+
+
+def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
+    """footstep_policy_node (footstep mode, the shipped GAIL policy) on a flat map: a plan on the
+    first idle status, none on the idle statuses that queued before it was published (no duplicate
+    for the controller to refuse), a retry 2 s of sim after the first status received after it;
+    each published set is traced (its targets, map, feet, guard outcome, act() time)."""
+    from gail_footstep.nodes.footstep_policy_node import FootstepPolicyNode
+
+    rclpy.init(args=["--ros-args", "-p", "policy:=gail", "-p", f"suite:={SMOKE}", "-p", f"trace_dir:={tmp_path / 'trace'}"])
+    try:
+        node = FootstepPolicyNode()
+        plans = []
+        node.pub_plan.publish = plans.append
+        q = np.asarray(ANYMAL_B.nominal_joint_positions(), dtype=float)
+        node.q, node.p_base, node.q_base = q, np.array([0.9, 0.0, 0.5]), np.array([0.0, 0.0, 0.0, 1.0])
+        node.map = (np.zeros((200, 200)), (0.9, 0.0), 10.0)
+        ns = 1_000_000_000
+        node._on_status(_gait_status(10.0), {"received_timestamp": 1 * ns})  # long before any publish
+        assert len(plans) == 1 and node.trigger.sent == 1
+        published = node.trigger.sent_ns
+        node._on_status(_gait_status(12.5), {"received_timestamp": published - 1})  # queued meanwhile
+        assert len(plans) == 1 and node.trigger.stale_statuses == 1
+        node._on_status(_gait_status(12.6), {"received_timestamp": published + 1})
+        node._on_status(_gait_status(14.5), {"received_timestamp": published + 2})
+        assert len(plans) == 1  # 1.9 s idle after the publish
+        node.map = (node.map[0], node.map[1], 14.6)  # a fresh map (map_timeout_s)
+        node._on_status(_gait_status(14.7), {"received_timestamp": published + 3})
+        assert len(plans) == 2  # 2.1 s: lost or refused, sent again
+        files = sorted((tmp_path / "trace").glob("set_*.npz"))
+        assert [f.name for f in files] == ["set_00001.npz", "set_00002.npz"]
+        tr = np.load(files[0])
+        p, _ = cv.plan_to_array(plans[0])
+        np.testing.assert_allclose(tr["targets"], p, atol=1e-9)
+        np.testing.assert_allclose(tr["p_feet"], feet_in_odom(node.p_base, np.eye(3), fk_all(q, ANYMAL_B)), atol=1e-12)
+        assert tr["map_elevation"].shape == (200, 200) and float(tr["t"]) == 10.0 and float(tr["act_s"]) > 0.0
+        assert set(tr["guard"].tolist()) <= {"passed", "moved", "planned", "relaxed", "shifted", "yielded", "unguarded"}
+        assert len(tr["guard"]) == 1  # one outcome per set
+        # A trace directory that cannot be written: logged, tracing stops, the node plans on.
+        node.trace_dir = str(tmp_path / "not_a_dir.txt")
+        (tmp_path / "not_a_dir.txt").write_text("x")
+        node.map = (node.map[0], node.map[1], 19.9)
+        node._on_status(_gait_status(20.0, completed=1), {"received_timestamp": node.trigger.sent_ns + 1})
+        assert len(plans) == 3 and node.trace_dir == ""
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

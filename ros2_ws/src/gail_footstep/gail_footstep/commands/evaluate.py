@@ -3,6 +3,7 @@
     gail-footstep evaluate --suite worlds/test.yaml --policy expert --json OUT [--plots DIR]
                            [--via inproc|ros|fast] [--worlds NAME ...] [--max-sim-time S]
                            [--real-time-factor R] [--episodes N [--seed S]] [--jobs N]
+                           [--log-dir DIR] [--trace-dir DIR]
 
 --via inproc (the default here, for speed) runs the cores in this process
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
@@ -25,6 +26,11 @@ episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 --jobs N (--via inproc or fast) runs N episodes at once, each in a process of its own (spawned;
 every episode builds its own simulator, so a record does not depend on which process ran it or
 on what ran before it there); the JSON lists the records in the same order as with --jobs 1.
+
+--log-dir DIR (--via ros) keeps every node's log (DIR/<world>/<executable>_*.log); --trace-dir DIR
+(--via ros, a footstep policy) has footstep_policy_node write each set's map, feet, targets and
+stance-guard outcome to DIR/<world>/set_NNNNN.npz (PolicyNodeConfig.trace_dir), to replay the
+graph's decisions offline with FootstepPolicy.act.
 """
 
 from __future__ import annotations
@@ -59,6 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-stance-guard", action="store_true",
         help="a policy's targets without the stance guard (learning.stance_guard; an ablation)",
     )
+    parser.add_argument("--log-dir", metavar="DIR", help="--via ros: keep the node logs in DIR/<world>/")
+    parser.add_argument("--trace-dir", metavar="DIR",
+                        help="--via ros, a footstep policy: the policy node's per-set trace in DIR/<world>/")
     parser.add_argument(
         "--no-lockstep", action="store_true",
         help="--via ros: let sim_node free-run instead of waiting for each control tick's command",
@@ -102,7 +111,17 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
     if args.no_lockstep:
         config = replace(config, lockstep=False)
     planner = _planner_spec(args.policy, not args.no_stance_guard)
-    return lambda world: run_episode_ros(suite_path, world.name, config, planner=planner, log=tqdm_write)
+
+    def run(world):
+        cfg, spec = config, planner
+        if args.log_dir:
+            os.makedirs(os.path.join(args.log_dir, world.name), exist_ok=True)
+            cfg = replace(cfg, log_dir=os.path.join(args.log_dir, world.name))
+        if args.trace_dir:
+            spec = replace(spec, params={**spec.params, "trace_dir": os.path.abspath(os.path.join(args.trace_dir, world.name))})
+        return run_episode_ros(suite_path, world.name, cfg, planner=spec, log=tqdm_write)
+
+    return run
 
 
 def _fast_runner(args: argparse.Namespace):
@@ -213,6 +232,11 @@ def run(args: argparse.Namespace) -> int:
                          "each world's start pose from the suite file)")
     if args.jobs < 1:
         raise SystemExit(f"evaluate: --jobs must be >= 1, got {args.jobs}")
+    if (args.log_dir or args.trace_dir) and args.via != "ros":
+        raise SystemExit("evaluate: --log-dir and --trace-dir need --via ros (they keep the graph's node logs and "
+                         "the policy node's per-set trace)")
+    if args.trace_dir and args.policy == "expert":
+        raise SystemExit("evaluate: --trace-dir needs --policy PATH (footstep_policy_node writes the trace)")
     if args.jobs > 1 and args.via == "ros":
         raise SystemExit("evaluate: --jobs needs --via inproc or fast (the ROS graphs of one evaluate share its "
                          "ROS_DOMAIN_ID: graphs run at once would hear each other)")

@@ -76,6 +76,10 @@ class PolicyNodeConfig:
     stance_guard: bool = True
     """Check the policy's targets with the expert's crawl replay on a staircase fitted to the map
     (learning.stance_guard; false: an ablation) [-]."""
+    trace_dir: str = ""
+    """Footstep mode: write one set_NNNNN.npz per published set here (the map, its centre and stamp,
+    the base pose, the feet, the targets and the stance guard's outcome), for replaying the graph's
+    decisions offline (`gail-footstep evaluate --via ros --trace-dir`); "" = off [path]."""
 
     def __post_init__(self) -> None:
         if not self.policy:

@@ -17,6 +17,8 @@ Parameters  suite, world, frame_id, retry_s (ExpertPlannerNodeConfig), and one p
 
 from __future__ import annotations
 
+import time
+
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -64,12 +66,14 @@ class ExpertPlannerNode(Node):
         if q is not None:
             self.q = q
 
-    def _on_status(self, msg: String) -> None:
+    def _on_status(self, msg: String, info: dict) -> None:
+        """info: the subscription's MessageInfo (rclpy passes it to a callback that needs two arguments);
+        its received_timestamp tells PlanTrigger which statuses predate the last plan."""
         status, problem = cv.parse_gait_status(msg)
         if status is None:
             self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
             return
-        if self.q is None or self.p_base is None or not self.trigger.due(status):
+        if self.q is None or self.p_base is None or not self.trigger.due(status, info.get("received_timestamp")):
             return
         p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
         targets = self.planner.plan(p_feet, self.p_base, yaw_from_quat(self.q_base))
@@ -79,7 +83,7 @@ class ExpertPlannerNode(Node):
             self.get_logger().info(f"done at t = {t:.2f} s after {self.trigger.sent} sets (base x = {self.p_base[0]:.2f} m)")
         else:
             self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
-            self.trigger.mark_sent(status)
+            self.trigger.mark_sent(status, time.time_ns())
         self.pub_status.publish(cv.planner_status_msg(self.trigger.done, self.trigger.sent, t))
 
 

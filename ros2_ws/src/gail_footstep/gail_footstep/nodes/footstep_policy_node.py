@@ -18,15 +18,19 @@ Joint mode  (the policy file says action = "joint", issue 7): instead of /footst
 Rules       no map yet, or one older than map_timeout_s against the status time -> wait (logged,
             counted); the policy's output goes through FootstepPolicy.act (finite, clamped to the
             reachable workspace) and is checked finite once more before it is published.
-Parameters  policy, map_timeout_s, stance_guard (PolicyNodeConfig); suite, world, frame_id, retry_s
+Trace       trace_dir (footstep mode): one set_NNNNN.npz per published set (PolicyNodeConfig.trace_dir),
+            written after the plan is published; a failed write is logged once and tracing stops.
+Parameters  policy, map_timeout_s, stance_guard, trace_dir (PolicyNodeConfig); suite, world, frame_id, retry_s
             (ExpertPlannerNodeConfig). Run with use_sim_time.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
+import torch
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -58,6 +62,9 @@ POLICY_READY_TOPIC = "/policy_ready"
 class FootstepPolicyNode(Node):
     def __init__(self):
         super().__init__("footstep_policy_node")
+        # One intra-op thread: the nets are small, and the graph's other nodes share the cores
+        # (torch's default of one thread per core only adds contention here).
+        torch.set_num_threads(1)
         self.node_config = declare_config(self, ExpertPlannerNodeConfig)
         self.config = declare_config(self, PolicyNodeConfig)
         try:
@@ -90,7 +97,11 @@ class FootstepPolicyNode(Node):
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
         if self.joint:  # sim_node's start gate (nodes/start_gate.py)
             announce_when_matched(self, POLICY_READY_TOPIC, subs, "ready: /joint_states and /odom matched")
-        self.get_logger().info(f"footstep policy {path} ({self.policy.algo}) on world '{world.name}'")
+        self.trace_dir = self.config.trace_dir if self.joint is None else ""
+        if self.trace_dir:
+            os.makedirs(self.trace_dir, exist_ok=True)
+        self.get_logger().info(f"footstep policy {path} ({self.policy.algo}) on world '{world.name}'"
+                               + (f"; tracing every set to {self.trace_dir}" if self.trace_dir else ""))
 
     def _on_odom(self, msg: Odometry) -> None:
         self.p_base, self.q_base = cv.odom_pose(msg)
@@ -129,12 +140,16 @@ class FootstepPolicyNode(Node):
         centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
         self.map = (m.elevation, centre, m.stamp_s)
 
-    def _on_status(self, msg: String) -> None:
+    def _on_status(self, msg: String, info: dict) -> None:
+        """info: the subscription's MessageInfo (rclpy passes it to a callback that needs two arguments);
+        its received_timestamp tells PlanTrigger which statuses predate the last plan."""
         status, problem = cv.parse_gait_status(msg)
         if status is None:
             self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
             return
-        if self.joint is not None or self.q is None or self.p_base is None or not self.trigger.due(status):
+        if self.joint is not None or self.q is None or self.p_base is None:
+            return
+        if not self.trigger.due(status, info.get("received_timestamp")):
             return
         t = float(status["t"])
         if self.map is None or t - self.map[2] > self.config.map_timeout_s:
@@ -146,6 +161,7 @@ class FootstepPolicyNode(Node):
         else:
             p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
             t0 = time.perf_counter()
+            guard_before = dict(self.policy.guard_stats)
             try:
                 targets = self.policy.act(self.map[0], self.map[1], self.p_base, yaw_from_quat(self.q_base), p_feet)
             except Exception as exc:  # a fault in the refinement or the guard must not end the node: hold
@@ -156,10 +172,28 @@ class FootstepPolicyNode(Node):
             if not np.isfinite(targets).all():  # FootstepPolicy already guarantees this
                 self.counts["non_finite"] += 1
                 targets = p_feet
+            act_s = time.perf_counter() - t0
             self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
-            self.trigger.mark_sent(status)
-            self.get_logger().debug(f"set {self.trigger.sent}: {1e3 * (time.perf_counter() - t0):.2f} ms")
+            self.trigger.mark_sent(status, time.time_ns())
+            if self.trace_dir:
+                self._trace(t, p_feet, targets, guard_before, act_s)
+            self.get_logger().debug(f"set {self.trigger.sent}: {1e3 * act_s:.2f} ms")
         self.pub_status.publish(cv.planner_status_msg(self.trigger.done, self.trigger.sent, t))
+
+    def _trace(self, t: float, p_feet: np.ndarray, targets: np.ndarray, guard_before: dict, act_s: float) -> None:
+        """One set's inputs and output to trace_dir/set_NNNNN.npz (PolicyNodeConfig.trace_dir);
+        act_s: FootstepPolicy.act's wall time [s]."""
+        guard = {k: v - guard_before.get(k, 0) for k, v in self.policy.guard_stats.items()}
+        path = os.path.join(self.trace_dir, f"set_{self.trigger.sent:05d}.npz")
+        try:
+            np.savez_compressed(
+                path, t=t, map_elevation=self.map[0], map_centre_xy=np.asarray(self.map[1]), map_stamp_s=self.map[2],
+                p_base=self.p_base, q_base=self.q_base, q=self.q, p_feet=p_feet, targets=targets, act_s=act_s,
+                guard=np.array(sorted(k for k, v in guard.items() if v)),
+            )
+        except OSError as exc:
+            self.get_logger().error(f"trace_dir: cannot write {path} ({exc}); tracing stops")
+            self.trace_dir = ""
 
 
 def main(args=None):
