@@ -53,6 +53,30 @@ def test_base_height_rule_above_terrain_near_the_base():
     assert base_pose_for_footholds(feet, nom, cfg, height_fn=far)[0][2] == pytest.approx(p[2])
 
 
+
+def test_fast_sampling_helpers_give_numpys_bits():
+    """shank_clearance_m's samples and terrain_max_near's window are made without linspace and
+    meshgrid per call (the replay's hot path); they must be the same bits, or the expert's search
+    would change."""
+    from gail_footstep.gait.clearance import _unit_samples
+    from gail_footstep.gait.crawl import terrain_max_near
+
+    rng = np.random.default_rng(0)
+    for a in list(rng.uniform(0.0, 1.0, 2000)) + [0.0, 1.0, 0.08 / 0.3]:
+        np.testing.assert_array_equal(_unit_samples(float(a), 12), np.linspace(float(a), 1.0, 12))
+    seen = []
+
+    def h(x, y):
+        seen.append((np.array(x), np.array(y)))
+        return np.asarray(x) * 0.1 + np.asarray(y)
+
+    for x, y, w in ((0.3, -0.1, 0.04), (1.234567, 0.2, 0.04), (2.0, 0.0, 0.07)):
+        xs, ys = np.meshgrid(x + np.linspace(-w, w, 5), y + np.linspace(-w, w, 3))
+        ref = float(np.max(h(xs.ravel(), ys.ravel())))
+        assert terrain_max_near(h, x, y, w) == ref
+        np.testing.assert_array_equal(seen[-1][0], xs.ravel())
+        np.testing.assert_array_equal(seen[-1][1], ys.ravel())
+
 def test_lower_for_reach_hand_computed():
     nom = nominal_foot_positions(ANYMAL_B)  # (+-0.45130, +-0.246, -0.46580); HFE at (+-0.3405, +-0.157, 0)
     cfg = CrawlConfig(max_leg_length_m=0.51)

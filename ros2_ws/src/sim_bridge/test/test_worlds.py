@@ -361,3 +361,14 @@ def test_generator_reproduces_committed_suites(tmp_path):
     subprocess.run([sys.executable, str(TOOLS_SCRIPT), "--out", str(tmp_path)], check=True, capture_output=True)
     for name in ("train.yaml", "test.yaml", "smoke.yaml"):
         assert (tmp_path / name).read_text() == (WORLDS_DIR / name).read_text(), name
+
+
+def test_piecewise_top_hand_values_ends_and_breakpoints():
+    from sim_bridge.worlds.geometry import piecewise_top
+
+    px, pz = np.array([0.0, 1.0, 2.0, 3.0]), np.array([0.1, 0.4, 0.2])
+    x = np.array([-5.0, 0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 9.0])
+    # the end intervals continue beyond the ends; at a breakpoint the higher neighbour
+    np.testing.assert_array_equal(piecewise_top(px, pz, x), [0.1, 0.1, 0.1, 0.4, 0.4, 0.4, 0.2, 0.2, 0.2])
+    assert float(piecewise_top(px, pz, 2.0)) == 0.4 and np.ndim(piecewise_top(px, pz, 2.0)) == 0
+    assert float(piecewise_top(np.array([0.0, 1.0]), np.array([0.7]), -3.0)) == 0.7  # one level

@@ -535,9 +535,18 @@ class ExpertPlanner:
         # the nosing behind): step over the edge (onto the next tread) rather than creep toward
         # it; else nearest, behind costlier.
         in_band = not np.any(np.abs(d) <= 0.01)
+        memo: dict = {}  # x -> (foothold, replay): the nearest is replayed again below
+
+        def replay_at(x: float) -> tuple[np.ndarray, tuple[bool, float]]:
+            if x in memo:
+                self._replays = getattr(self, "_replays", 0) + 1  # counted: max_set_replays cuts as before
+            else:
+                cand = self._foothold(x, desired[leg, 1], half_w)
+                memo[x] = (cand, self._replay(stance, leg, cand))
+            return memo[x][0].copy(), memo[x][1]
+
         if not in_band:
-            nearest = self._foothold(float(xs[np.argmin(np.abs(d))]), desired[leg, 1], half_w)
-            in_band = self._replay(stance, leg, nearest)[0] is False
+            in_band = replay_at(float(xs[np.argmin(np.abs(d))]))[1][0] is False
         factor = 10.0 * cfg.behind_cost_factor if in_band else cfg.behind_cost_factor
 
         def cost_of(dx: float) -> float:
@@ -553,10 +562,10 @@ class ExpertPlanner:
             shorter = bool(out) and x <= float(out[0][0][0]) - cfg.shorter_step_m + 1e-9
             if not scored and len(out) >= cfg.set_branching and not shorter:
                 continue  # branching enough; only the shorter step is still wanted
-            cand = self._foothold(x, desired[leg, 1], half_w)
+            cand, (passed, score) = replay_at(x)
             if scored:
-                out.append((cand, float(cost[j]), self._replay(stance, leg, cand)[1]))
-            elif self._replay(stance, leg, cand)[0]:
+                out.append((cand, float(cost[j]), score))
+            elif passed:
                 out.append((cand, float(cost[j])))
                 has_shorter = has_shorter or shorter
                 if len(out) >= cfg.set_branching and has_shorter:

@@ -45,7 +45,26 @@ def shank_clearance_m(
     knee = p_world_base + R_world_base @ knee_position_base(res.q, leg, model)
     foot = np.asarray(p_world_foot, dtype=float)
     length = float(np.linalg.norm(knee - foot))
-    s = np.linspace(min(skip_near_foot_m / max(length, 1e-6), 1.0), 1.0, samples)
+    s = _unit_samples(min(skip_near_foot_m / max(length, 1e-6), 1.0), samples)
     pts = foot + s[:, None] * (knee - foot)
     h = np.asarray(height_fn(pts[:, 0], pts[:, 1]), dtype=float)
     return float(np.min(pts[:, 2] - h)) - 0.015
+
+
+_ARANGE: dict = {}
+
+
+def _unit_samples(start: float, samples: int) -> np.ndarray:
+    """np.linspace(start, 1.0, samples), bit for bit (the same operations: arange * step + start,
+    the last set to 1.0), without its overhead: shank_clearance_m runs ~10^5 times a set search."""
+    ar = _ARANGE.get(samples)
+    if ar is None:
+        ar = _ARANGE[samples] = np.arange(samples, dtype=float)
+    if samples < 2:
+        return np.linspace(start, 1.0, samples)
+    delta = 1.0 - start
+    step = delta / (samples - 1)
+    y = ar / (samples - 1) * delta if step == 0.0 else ar * step  # linspace's denormal branch
+    y += start
+    y[-1] = 1.0
+    return y

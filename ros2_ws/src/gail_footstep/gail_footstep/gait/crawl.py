@@ -26,6 +26,7 @@ Arrays: feet (4, 3) in leg order LF RF LH RH, world frame (`odom`), metres.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -357,8 +358,18 @@ def lower_for_reach(
 
 def terrain_max_near(height_fn, x: float, y: float, window_m: float) -> float:
     """Highest terrain z within +- window_m of (x, y) in x and y (5 x 3 samples)."""
-    xs, ys = np.meshgrid(x + np.linspace(-window_m, window_m, 5), y + np.linspace(-window_m, window_m, 3))
-    return float(np.max(np.asarray(height_fn(xs.ravel(), ys.ravel()), dtype=float)))
+    dx, dy = _window_offsets(float(window_m))
+    return float(np.max(np.asarray(height_fn(x + dx, y + dy), dtype=float)))
+
+
+@functools.lru_cache(maxsize=8)
+def _window_offsets(window_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """terrain_max_near's 5 x 3 grid of offsets, raveled (the meshgrid of two linspaces), made
+    once per window (read-only)."""
+    dx, dy = np.meshgrid(np.linspace(-window_m, window_m, 5), np.linspace(-window_m, window_m, 3))
+    dx, dy = dx.ravel(), dy.ravel()
+    dx.flags.writeable = dy.flags.writeable = False
+    return dx, dy
 
 
 def com_xy(p_world_base: np.ndarray, R_world_base: np.ndarray, config: CrawlConfig) -> np.ndarray:

@@ -37,11 +37,11 @@ def piecewise_top(px: np.ndarray, pz: np.ndarray, x) -> np.ndarray:
     """Heights of the piecewise-constant profile z = pz[k] on px[k] <= x <= px[k+1] (px (n+1,)
     sorted breakpoints, pz (n,)) at x (vectorised); at a breakpoint the higher side wins; beyond
     the ends the end intervals continue."""
-    n = pz.shape[0]
-    # interval k holds px[k] <= x <= px[k+1]; at a breakpoint both neighbours touch it.
-    k_right = np.clip(np.searchsorted(px, x, side="right") - 1, 0, n - 1)
-    k_left = np.clip(np.searchsorted(px, x, side="left") - 1, 0, n - 1)
-    return np.maximum(pz[k_right], pz[k_left])
+    # interval k holds px[k] <= x <= px[k+1]; at a breakpoint both neighbours touch it. With the
+    # end levels repeated, pz_pad[r] = pz[clip(r - 1, 0, n - 1)] for r = searchsorted(px, x) in
+    # 0..n+1: the end intervals continue without a clip (the hot path of the expert's replay).
+    pz_pad = np.concatenate((pz[:1], pz, pz[-1:]))
+    return np.maximum(pz_pad[np.searchsorted(px, x, side="right")], pz_pad[np.searchsorted(px, x, side="left")])
 
 
 @dataclass(frozen=True)
