@@ -4,7 +4,9 @@ gail_footstep.learning.policy.FootstepPolicy), a drop-in for expert_planner_node
 Subscribes  /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200), /joint_states, /odom,
             /gait_status (std_msgs/String JSON of swing_controller_node).
 Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in `odom`, LF RF LH
-            RH) when closed_loop.PlanTrigger says a plan is due, and /planner_status (done once the
+            RH) when closed_loop.PlanTrigger says a plan is due (a /gait_status received before
+            the last plan was published never triggers: while act() computes, idle statuses
+            queue up), and /planner_status (done once the
             base is past the course's goal; the same rule as the expert's, used only to stop).
 Joint mode  (the policy file says action = "joint", issue 7): instead of /footstep_plan it publishes
             /joint_commands (sensor_msgs/JointState, 12 position targets) on every /joint_states
