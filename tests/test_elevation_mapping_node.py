@@ -78,8 +78,9 @@ def test_map_from_the_simulated_scanner_matches_the_world(start_node, probe, tmp
     suite.write_text(SUITE_YAML)
     world = load_suite(suite).worlds[0]
     geometry = TerrainGeometry.from_spec(world)
-    sim = start_node("sim_bridge", "sim_node", params={"suite": str(suite), "real_time_factor": 1.0})
+    # The mapper first, and sim_node's first step waits for its "ready" (its /scan and /odom matched).
     mapper = start_node("elevation_map", "elevation_mapping_node", params={"use_sim_time": True, "publish_rate_hz": 5.0})
+    sim = start_node("sim_bridge", "sim_node", params={"suite": str(suite), "real_time_factor": 1.0, "start_gate_topic": "/mapper_ready"})
     assert wait_for(lambda: (probe.count() >= 4 and probe.odom is not None) or not (sim.alive() and mapper.alive()), 35.0), (
         f"{probe.count()} maps\n--- sim:\n{sim.output()[-2000:]}\n--- mapper:\n{mapper.output()[-2000:]}"
     )
@@ -107,4 +108,5 @@ def test_map_from_the_simulated_scanner_matches_the_world(start_node, probe, tmp
     on_platform = known & away & (np.abs(m.y) < 0.6)
     assert on_platform.sum() > 100 and np.median(m.elevation[on_platform]) == pytest.approx(0.12, abs=0.005)
     assert np.isnan(m.elevation[m.x < p.x]).all()  # nothing behind the base is in view
+    assert "/mapper_ready: 'ready: /scan and /odom matched'; starting" in sim.output()
     assert "Traceback" not in mapper.output()

@@ -192,6 +192,22 @@ def test_fall_is_reported_and_the_node_keeps_serving(start_node, probe):
     assert probe.last("/odom").pose.pose.position.z > 0.4  # standing again
 
 
+def test_start_gate_waits_for_every_listed_topic(start_node, probe):
+    """With two gate topics, one announcement is not enough: no /clock until both have spoken."""
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    gate = {t: probe.node.create_publisher(String, t, latched) for t in ("/gate_a", "/gate_b")}
+    node = start_node("sim_bridge", "sim_node", params={"real_time_factor": 0.0, "laser_enabled": False,
+                                                       "start_gate_topic": "/gate_a, /gate_b"})
+    assert wait_for(lambda: any(s.startswith("ready") for s in probe.status) or not node.alive(), 30.0), node.output()
+    gate["/gate_a"].publish(String(data="a ready"))
+    assert wait_for(lambda: "still waiting for /gate_b" in node.output() or not node.alive(), 30.0), node.output()
+    time.sleep(1.0)
+    assert probe.count("/clock") == 0 and node.alive(), node.output()
+    gate["/gate_b"].publish(String(data="b ready"))
+    assert wait_for(lambda: probe.count("/clock") > 0, 30.0), node.output()
+    assert "/gate_b: 'b ready'; starting" in node.output()
+
+
 def test_a_bad_suite_file_stops_it_with_a_clear_error(start_node, probe):
     node = start_node("sim_bridge", "sim_node", params={"suite": "/nonexistent/suite.yaml"})
     assert wait_for(lambda: not node.alive(), 30.0)

@@ -287,3 +287,15 @@ def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_sim_start_gate_waits_for_commander_mapper_and_recorder():
+    """sim_node's first step waits for the joints' commander and the mapper; a recorder's gate
+    (sim_params) is added, not swapped in; the mapper's can be turned off."""
+    from gail_footstep.evaluation.ros_runner import NodeSpec, RosEpisodeConfig, expert_planner, sim_start_gate
+
+    assert sim_start_gate(expert_planner(), RosEpisodeConfig()) == "/controller_ready,/mapper_ready"
+    joint = NodeSpec("gail_footstep", "footstep_policy_node", joint_commands=True)
+    assert sim_start_gate(joint, RosEpisodeConfig()) == "/policy_ready,/mapper_ready"
+    rec = RosEpisodeConfig(sim_params={"start_gate_topic": "/recorder_ready"}, mapper_params={"ready_topic": ""})
+    assert sim_start_gate(expert_planner(), rec) == "/controller_ready,/recorder_ready"

@@ -57,6 +57,17 @@ def test_config_validation_names_the_field():
         SimConfig(foot_contact_stiffness_n_m=-1.0)
 
 
+def test_start_gate_topics_parse_and_bad_entries_are_named():
+    from sim_bridge.physics.runner import SimNodeConfig, gate_topics
+
+    assert gate_topics("") == []
+    assert gate_topics(" /controller_ready, /mapper_ready,,/controller_ready ") == ["/controller_ready", "/mapper_ready"]
+    with pytest.raises(ValueError, match="'mapper_ready' is not an absolute topic name"):
+        SimNodeConfig(start_gate_topic="/controller_ready,mapper_ready")
+    with pytest.raises(ValueError, match="start_gate_topic"):
+        gate_topics("/a b")
+
+
 def test_schedule_chunks_hand_computed():
     assert period_steps(100.0, 0.0025, "x") == 4
     sched = OutputSchedule({"clock": 2, "state": 4, "scan": 10})

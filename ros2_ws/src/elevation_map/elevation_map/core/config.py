@@ -132,6 +132,12 @@ class MapperNodeConfig:
     """frame_id of the published map (the frame of /odom's poses)."""
     log_throttle_s: float = 2.0
     """At most one warning per kind of bad input per this many seconds [s]."""
+    ready_topic: str = "/mapper_ready"
+    """Announce "ready" here (std_msgs/String, transient local) once /scan and /odom have matched
+    their publishers, for sim_node's start_gate_topic: the first map then holds the start-up
+    survey's scans (without it, one graph run's map knew 0.4 % of its cells at the first set of
+    steps, against 3-4 % in the others, and the robot fell on a tread never mapped). "" = do not
+    announce."""
 
     def __post_init__(self) -> None:
         for name in ("publish_rate_hz", "log_throttle_s"):
@@ -142,5 +148,7 @@ class MapperNodeConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MapperNodeConfig.{name}: must be a finite number > 0, got {value!r}")
+        if not (isinstance(self.ready_topic, str) and (self.ready_topic == "" or self.ready_topic.startswith("/"))):
+            raise ValueError(f"MapperNodeConfig.ready_topic: must be \"\" or an absolute topic name, got {self.ready_topic!r}")
         if not (isinstance(self.map_frame, str) and self.map_frame):
             raise ValueError(f"MapperNodeConfig.map_frame: must be a non-empty string, got {self.map_frame!r}")

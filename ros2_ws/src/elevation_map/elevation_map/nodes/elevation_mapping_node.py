@@ -4,7 +4,9 @@ Subscribes  /scan (sensor_msgs/LaserScan, frame `laser` at the robot model's fix
             sim_bridge.robot.model.ANYMAL_B.T_base_laser()), /odom (nav_msgs/Odometry, base pose in
             `odom`). The base pose at each scan's stamp is interpolated from the /odom history
             (position lerp, orientation slerp).
-Publishes   /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200 in `odom`, fields x y z
+Publishes   ready_topic (/mapper_ready, std_msgs/String, transient local) once /scan and /odom have
+            matched, for sim_node's start gate (sim_bridge.start_gate);
+            /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200 in `odom`, fields x y z
             variance, NaN = unknown; layout in elevation_map.conversions), stamped with the last
             fused scan's stamp, at publish_rate_hz (default 5 Hz of scan time, right after the scan
             that makes it due; see MapperNodeConfig).
@@ -24,6 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.start_gate import announce_when_matched
 
 from elevation_map import conversions as cv
 from elevation_map.core import ElevationMapConfig, MapperNodeConfig
@@ -41,8 +44,10 @@ class ElevationMappingNode(Node):
         self.pub_map = self.create_publisher(PointCloud2, "/elevation_map", 2)
         # Deep queues (5 s of each stream): a mapper that lags behind the simulator on a loaded
         # machine catches up instead of losing scans (depth 10 dropped 1-2 s of scans in a graph run).
-        self.create_subscription(Odometry, "/odom", self._on_odom, 500)
-        self.create_subscription(LaserScan, "/scan", self._on_scan, 200)
+        subs = [self.create_subscription(Odometry, "/odom", self._on_odom, 500),
+                self.create_subscription(LaserScan, "/scan", self._on_scan, 200)]
+        if self.node_config.ready_topic:  # sim_node's start gate
+            announce_when_matched(self, self.node_config.ready_topic, subs, "ready: /scan and /odom matched")
         self.get_logger().info(
             f"mapping {self.config.length_cells} x {self.config.length_cells} cells of {self.config.resolution_m} m "
             f"in '{self.node_config.map_frame}', publishing /elevation_map at {self.node_config.publish_rate_hz} Hz"

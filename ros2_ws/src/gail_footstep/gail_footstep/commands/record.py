@@ -15,7 +15,8 @@ expert_planner_node) with demo_recorder as an extra node; sim_node gets `seed` (
 recorder stores suite, world and seed in the bag, the mapper publishes at --map-rate. The bag
 starts at the first physics step: the recorder subscribes the default topics at start (before
 sim_node exists), announces on /recorder_ready once every one has a matched publisher, and sim_node
-(start_gate_topic) does not step before that. Besides the simulator's topics the bag holds
+(start_gate_topic) does not step before that, nor before the controller's and the mapper's "ready"
+(ros_runner.sim_start_gate). Besides the simulator's topics the bag holds
 /footstep_plan and /gait_status.
 The outcome comes from the runner's EpisodeMonitor (the same metrics as `evaluate`). A graph that
 fails to come up or a node that dies marks the episode failed with outcome["error"]; a bag whose

@@ -8,7 +8,9 @@ The graph (gail_footstep.launch.NodeProcess, `ros2 run` per node, always stopped
   `policy:=PATH`), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
   (real_time_factor as configured, 0 = as fast as it goes). Every node but sim_node runs with
   use_sim_time. sim_node starts only once the other nodes are in the graph, so the robot is not left
-  standing for long while they start; the episode clock starts at the controller's first "ready"
+  standing for long while they start, and its first step waits at its start gate
+  (SimNodeConfig.start_gate_topic) for the controller's and the mapper's "ready" (their
+  subscriptions matched its publishers); the episode clock starts at the controller's first "ready"
   /gait_status (sim_time_s and max_sim_time_s count from there; inproc counts from its first tick).
 
 Joint mode (issue 7): a planner NodeSpec with joint_commands=True (policy_planner sets it when the
@@ -51,11 +53,12 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from elevation_map.core import MapperNodeConfig
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import InputSync, feet_in_odom
 from gail_footstep.evaluation.metrics import ContactTouchdowns, EpisodeMonitor, MonitorConfig
 from gail_footstep.launch import NodeProcess, wait_for
-from sim_bridge.physics.runner import resolve_world
+from sim_bridge.physics.runner import gate_topics, resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
 from sim_bridge.robot.transforms import quat_to_matrix
@@ -310,11 +313,8 @@ def run_episode_ros(
             "real_time_factor": config.real_time_factor,
             "lockstep": config.lockstep,
             "laser_enabled": config.laser_enabled,
-            # The first step waits for the node that commands the joints to have matched its state
-            # subscriptions: the policy node (joint mode) or swing_controller_node (footstep mode;
-            # without it sim_node stood 7-46 s of sim time before the first command under load).
-            "start_gate_topic": _policy_ready_topic() if planner.joint_commands else _controller_ready_topic(),
             **config.sim_params,
+            "start_gate_topic": sim_start_gate(planner, config),
         },
         nice=config.background_nice,
     )
@@ -379,6 +379,20 @@ def _raise_on_sigterm():
 
     previous = signal.signal(signal.SIGTERM, on_term)
     return lambda: signal.signal(signal.SIGTERM, previous)
+
+
+def sim_start_gate(planner: NodeSpec, config: RosEpisodeConfig) -> str:
+    """sim_node's start_gate_topic for this graph. The first step waits for the node that commands
+    the joints to have matched its state subscriptions: the policy node (joint mode) or
+    swing_controller_node (footstep mode; without it sim_node stood 7-46 s of sim time before the
+    first command under load); and for the mapper, so that the first map holds the start-up survey
+    (unless mapper_params sets ready_topic ""). sim_params' own start_gate_topic (the recorder's)
+    is added to these."""
+    return ",".join(gate_topics(",".join([
+        _policy_ready_topic() if planner.joint_commands else _controller_ready_topic(),
+        str(config.mapper_params.get("ready_topic", MapperNodeConfig.ready_topic)),
+        str(config.sim_params.get("start_gate_topic", "")),
+    ])))
 
 
 def _controller_ready_topic() -> str:

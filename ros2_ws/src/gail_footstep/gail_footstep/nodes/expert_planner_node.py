@@ -22,7 +22,7 @@ import time
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -35,10 +35,10 @@ from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
+from sim_bridge.start_gate import LATCHED
 from sim_bridge.worlds.geometry import TerrainGeometry
 
 STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class ExpertPlannerNode(Node):

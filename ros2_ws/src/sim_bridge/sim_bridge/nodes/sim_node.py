@@ -9,7 +9,8 @@ Publishes (stamps are sim time; /clock never goes backwards, also not across /re
   /sim_status                std_msgs/String            on events ("ready ...", "reset ...", "fell: ...");
                                                         transient local, so late joiners get the last
 Subscribes /joint_commands (sensor_msgs/JointState position targets by joint name, any subset);
-           start_gate_topic when set (std_msgs/String, transient local): the first step waits for it.
+           start_gate_topic when set (std_msgs/String, transient local; one or more topics,
+           comma-separated): the first step waits until each has delivered a message.
 Service /reset (std_srvs/Trigger): back to the world's start pose in the nominal stance.
 Parameters: every field of SimConfig and SimNodeConfig, under the same name and default.
 
@@ -19,8 +20,9 @@ that the physics thread carries out between two chunks). The node's own clock is
 the sim-time source); everything it stamps is sim time. Without lockstep nothing waits for the
 other nodes: at real_time_factor 0 (or any factor they cannot keep up with) closed loops see their
 commands late in sim time, so closed-loop runs should use a factor the graph keeps up with or
-lockstep. With start_gate_topic the first step waits for a recorder's "ready" (its publishers are
-created before that, so the recorder can match them first).
+lockstep. With start_gate_topic the first step waits for the "ready" of each node that must see
+the simulation from its first step: a recorder, the controller, the mapper (sim_bridge.start_gate;
+this node's publishers are created before that, so those nodes can match them first).
 """
 
 from __future__ import annotations
@@ -33,7 +35,6 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
@@ -43,9 +44,10 @@ from std_srvs.srv import Trigger
 
 from sim_bridge import conversions as cv
 from sim_bridge.params import declare_config
-from sim_bridge.physics.runner import Pacer, SimNodeConfig, output_schedule, resolve_world
+from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.model import LEG_NAMES
+from sim_bridge.start_gate import LATCHED
 
 
 QUEUE_DEPTH = 2000
@@ -81,13 +83,14 @@ class SimNode(Node):
         self.pub_contacts = [self.create_publisher(WrenchStamped, f"/contact_forces/{leg}", depth) for leg in LEG_NAMES]
         self.pub_odom = self.create_publisher(Odometry, "/odom", depth)
         self.pub_scan = self.create_publisher(LaserScan, "/scan", depth)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_status = self.create_publisher(String, "/sim_status", latched)
+        self.pub_status = self.create_publisher(String, "/sim_status", LATCHED)
         self.create_subscription(JointState, "/joint_commands", self._on_command, 10)
         self.start_gate = threading.Event()
-        if self.node_config.start_gate_topic:
-            self.create_subscription(String, self.node_config.start_gate_topic, self._on_start_gate, latched)
-        else:
+        self._gate_waiting = gate_topics(self.node_config.start_gate_topic)  # topics not heard from yet
+        self._gate_lock = threading.Lock()
+        for topic in self._gate_waiting:
+            self.create_subscription(String, topic, lambda msg, topic=topic: self._on_start_gate(topic, msg), LATCHED)
+        if not self._gate_waiting:
             self.start_gate.set()
         self.create_service(Trigger, "/reset", self._on_reset)
 
@@ -120,9 +123,14 @@ class SimNode(Node):
             self._command_stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             self._command_arrived.notify()
 
-    def _on_start_gate(self, msg: String) -> None:
-        if not self.start_gate.is_set():
-            self.get_logger().info(f"{self.node_config.start_gate_topic}: '{msg.data[:200]}'; starting")
+    def _on_start_gate(self, topic: str, msg: String) -> None:
+        with self._gate_lock:
+            if topic not in self._gate_waiting:
+                return
+            self._gate_waiting.remove(topic)
+            left = list(self._gate_waiting)
+        self.get_logger().info(f"{topic}: '{msg.data[:200]}'; " + (f"still waiting for {', '.join(left)}" if left else "starting"))
+        if not left:
             self.start_gate.set()
 
     def wait_at_start_gate(self) -> None:
@@ -133,7 +141,9 @@ class SimNode(Node):
             if not rclpy.ok():  # shut down (SIGINT/SIGTERM) while waiting
                 return
             if time.monotonic() > deadline:
-                self.get_logger().warning(f"start gate: nothing on {nc.start_gate_topic} within {nc.start_gate_timeout_s} s; starting anyway")
+                with self._gate_lock:
+                    left = ", ".join(self._gate_waiting)
+                self.get_logger().warning(f"start gate: nothing on {left} within {nc.start_gate_timeout_s} s; starting anyway")
                 return
 
     def _on_reset(self, request, response):

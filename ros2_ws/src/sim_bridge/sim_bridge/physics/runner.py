@@ -37,20 +37,37 @@ class SimNodeConfig:
     """Wall seconds to wait for the controller in lockstep before stepping on anyway (with the last
     command held, and a warning), so a dead controller cannot hang the simulator [s]."""
     start_gate_topic: str = ""
-    """If set, the first physics step waits for a message on this topic (std_msgs/String, reliable,
-    transient local): a bag recorder announces there that it has matched the publishers of every
-    topic it records (demo_recorder's ready_topic), so the bag holds the simulation from its first
-    step. "" = start at once."""
+    """If set, the first physics step waits for a message on each of these topics (comma-separated;
+    std_msgs/String, reliable, transient local): a node that must see the simulation from its first
+    step announces there that its subscriptions matched this node's publishers (sim_bridge.start_gate:
+    the bag recorder's /recorder_ready, the controller's /controller_ready, the mapper's
+    /mapper_ready). "" = start at once."""
     start_gate_timeout_s: float = 30.0
     """Wall seconds to wait at the start gate before starting anyway (with a warning) [s]."""
 
     def __post_init__(self) -> None:
+        gate_topics(self.start_gate_topic)  # raises on a bad entry
         if not (self.start_gate_timeout_s > 0.0):
             raise ValueError(f"start_gate_timeout_s: must be > 0, got {self.start_gate_timeout_s}")
         if not (self.real_time_factor >= 0.0):
             raise ValueError(f"real_time_factor: must be >= 0 (0 = as fast as possible), got {self.real_time_factor}")
         if not (self.lockstep_timeout_s > 0.0):
             raise ValueError(f"lockstep_timeout_s: must be > 0, got {self.lockstep_timeout_s}")
+
+
+def gate_topics(spec: str) -> list[str]:
+    """The topics of a start_gate_topic value: comma-separated, blanks ignored, duplicates once,
+    in order; "" = none. Raises ValueError naming the entry that is not an absolute topic name."""
+    topics: list[str] = []
+    for part in spec.split(","):
+        name = part.strip()
+        if not name:
+            continue
+        if not name.startswith("/") or any(c.isspace() for c in name):
+            raise ValueError(f"start_gate_topic: {name!r} is not an absolute topic name (e.g. /controller_ready)")
+        if name not in topics:
+            topics.append(name)
+    return topics
 
 
 def resolve_world(suite_path: str, world_name: str) -> WorldSpec:
