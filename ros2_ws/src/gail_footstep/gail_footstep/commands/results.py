@@ -45,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="evaluations run at once")
     parser.add_argument("--heldout", default=".cache_bags/heldout_test",
                         help="held-out expert bags of the suite (recorded here when missing)")
-    parser.add_argument("--max-sim-time", type=float, default=400.0, help="sim-time limit per world [s]")
+    parser.add_argument("--max-sim-time", type=float, default=600.0,
+                        help="sim-time limit per world [s] (evaluate's default: updown02 takes 401-480 s)")
     parser.add_argument("--reuse", action="store_true",
                         help="keep OUT/<policy>.json where it exists for the same suite, policy and --via")
     parser.add_argument("--readme", help="rewrite the results block of this file")
