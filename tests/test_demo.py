@@ -31,6 +31,13 @@ def test_demo_writes_bag_json_plots_and_video(tmp_path):
     assert 11.0 <= world["sim_time_s"] <= 14.0
     assert set(evaluation["summary"]) >= {"worlds", "traversed_rate", "fall_rate", "edge_distance_p01_m"}
     assert (out / "bag" / "metadata.yaml").exists()
+    # sim_node's start gate waited for the recorder: the bag begins at the first step (/clock at
+    # one clock period, 5 ms), with no gate time-out.
+    from gail_footstep.commands.record import first_clock_s
+
+    assert first_clock_s(out / "bag") == pytest.approx(0.005, abs=1e-9)
+    [sim_log] = (out / "logs").glob("sim_node_*.log")
+    assert "starting anyway" not in sim_log.read_text()
     for png in ("footsteps.png", "elevation_map.png"):
         assert (out / png).stat().st_size > 5000
     # 12 s at one frame per 2 s of sim time: at least 5 renders. The GIF writer (Pillow) merges

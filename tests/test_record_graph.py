@@ -78,6 +78,10 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     assert 23.9 <= outcome["sim_time_s"] <= 30.0  # the graph stops a little after the cap (wall-time polling)
     # The recorder matched every publisher before sim_node's first step (the start gate).
     assert outcome["bag_first_clock_s"] == 0.005 and outcome["bag_starts_at_first_step"] is True
+    # ... because every node of the gate announced, not because the gate timed out (30 s).
+    [sim_log] = (out / "logs" / ep["bag"]).glob("sim_node_*.log")
+    sim_text = sim_log.read_text()
+    assert "starting anyway" not in sim_text and "/recorder_ready: 'ready" in sim_text, sim_text[-2000:]
     bag = out / ep["bag"]
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["custom_data"] == {"suite": str(suite), "world": "up2", "seed": str(SEED)}

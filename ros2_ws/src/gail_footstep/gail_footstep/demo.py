@@ -28,6 +28,7 @@ from tqdm import tqdm
 from gail_footstep.evaluation.metrics import summarize
 from gail_footstep.evaluation.plots import plot_side_profile
 from gail_footstep.evaluation.ros_runner import RosEpisodeConfig, demo_recorder, expert_planner, policy_planner, run_episode_ros
+from gail_footstep.nodes.demo_recorder import RecorderNodeConfig
 from sim_bridge.worlds.geometry import TerrainGeometry
 from sim_bridge.worlds.spec import load_suite, resolve_suite_path
 
@@ -72,7 +73,10 @@ def run_demo(args) -> int:
             bar.set_postfix_str(f"sim {mon.sim_time_s:.0f} s, {len(mon.touchdowns)} touchdowns", refresh=False)
             bar.update(x - bar.n)
 
-    config = RosEpisodeConfig(max_sim_time_s=args.max_sim_time, log_dir=str(out / "logs"))
+    # sim_node's first step also waits for the recorder (ros_runner.sim_start_gate): the bag holds
+    # the episode from its first step.
+    config = RosEpisodeConfig(max_sim_time_s=args.max_sim_time, log_dir=str(out / "logs"),
+                              sim_params={"start_gate_topic": RecorderNodeConfig.ready_topic})
     record, mon = run_episode_ros(
         suite_path, world.name, config, planner=planner,
         extra_nodes=[demo_recorder(str(out / "bag"), suite=suite_path, world=world.name)],

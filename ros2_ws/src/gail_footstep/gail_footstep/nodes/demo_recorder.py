@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -119,9 +120,13 @@ class DemoRecorder(Node):
         for topic in self._wanted:
             if topic in KNOWN_TYPES:
                 self._subscribe(topic, KNOWN_TYPES[topic])
-        self.create_timer(0.2, self._discover)
-        # Flush also when no message arrives (write() flushes only when one does): wall-time timer.
-        self.create_timer(self._config.flush_period_s, self._flush)
+        # Both timers on steady (wall) time: with use_sim_time a timer on the node's clock does not
+        # fire before the first /clock, and sim_node's start gate waits for this node's "ready"
+        # before it publishes one (the gate then timed out after 30 s).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.2, self._discover, clock=steady)
+        # Flush also when no message arrives (write() flushes only when one does).
+        self.create_timer(self._config.flush_period_s, self._flush, clock=steady)
         self.get_logger().info(f"recording {len(self._wanted)} topics to {self._out} ({self._config.storage})")
 
     def _discover(self) -> None:
