@@ -33,8 +33,11 @@ BENCH_SIM_S = 40.0
 def _record_ros(out: Path, suite: str, world: str) -> dict:
     from gail_footstep.commands import record
 
-    args = argparse.Namespace(suite=suite, out=str(out), episodes=1, seed=0, worlds=[world], via="ros",
-                              map_rate=1.0, scan=False, max_sim_time=BENCH_SIM_S)
+    # Through record's own parser, so that every option it has gets its default.
+    parser = argparse.ArgumentParser()
+    record.add_arguments(parser)
+    args = parser.parse_args(["--suite", suite, "--out", str(out), "--worlds", world, "--via", "ros",
+                              "--max-sim-time", str(BENCH_SIM_S)])
     pinned = os.sched_getaffinity(0)
     os.sched_setaffinity(0, range(os.cpu_count() or 1))
     try:
