@@ -5,7 +5,7 @@ Subscribes  /scan (sensor_msgs/LaserScan, frame `laser` at the robot model's fix
             `odom`). The base pose at each scan's stamp is interpolated from the /odom history
             (position lerp, orientation slerp).
 Publishes   ready_topic (/mapper_ready, std_msgs/String, transient local) once /scan and /odom have
-            matched, for sim_node's start gate (sim_bridge.start_gate);
+            matched, for sim_node's start gate (sim_bridge.nodes.start_gate);
             /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200 in `odom`, fields x y z
             variance, NaN = unknown; layout in elevation_map.conversions), stamped with the last
             fused scan's stamp, at publish_rate_hz (default 5 Hz of scan time, right after the scan
@@ -26,7 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.model import ANYMAL_B
-from sim_bridge.start_gate import announce_when_matched
+from sim_bridge.nodes.start_gate import announce_when_matched
 
 from elevation_map import conversions as cv
 from elevation_map.core import ElevationMapConfig, MapperNodeConfig

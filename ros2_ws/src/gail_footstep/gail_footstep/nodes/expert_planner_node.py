@@ -35,7 +35,7 @@ from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
-from sim_bridge.start_gate import LATCHED
+from sim_bridge.nodes.start_gate import LATCHED
 from sim_bridge.worlds.geometry import TerrainGeometry
 
 STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)

@@ -48,7 +48,7 @@ from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, reso
 from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
-from sim_bridge.start_gate import announce_when_matched
+from sim_bridge.nodes.start_gate import announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
@@ -97,7 +97,7 @@ class FootstepPolicyNode(Node):
                 self.create_subscription(JointState, "/joint_states", self._on_joints, 10)]
         self.create_subscription(PointCloud2, "/elevation_map", self._on_map, 2)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
-        if self.joint:  # sim_node's start gate (sim_bridge/start_gate.py)
+        if self.joint:  # sim_node's start gate (sim_bridge/nodes/start_gate.py)
             announce_when_matched(self, POLICY_READY_TOPIC, subs, "ready: /joint_states and /odom matched")
         self.trace_dir = self.config.trace_dir if self.joint is None else ""
         if self.trace_dir:

@@ -36,7 +36,7 @@ from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
-from sim_bridge.start_gate import announce_when_matched
+from sim_bridge.nodes.start_gate import announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
@@ -76,7 +76,7 @@ class SwingControllerNode(Node):
         for i, leg in enumerate(LEG_NAMES):
             state_subs.append(self.create_subscription(WrenchStamped, f"/contact_forces/{leg}",
                                                        lambda m, i=i: self._on_contact(i, m), 10))
-        # sim_node's start gate (sim_bridge/start_gate.py): once every state subscription has matched.
+        # sim_node's start gate (sim_bridge/nodes/start_gate.py): once every state subscription has matched.
         announce_when_matched(self, CONTROLLER_READY_TOPIC, state_subs,
                               "ready: /joint_states, /odom and /contact_forces/* matched")
         self.get_logger().info(

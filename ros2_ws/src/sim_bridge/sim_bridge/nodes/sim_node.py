@@ -21,7 +21,7 @@ the sim-time source); everything it stamps is sim time. Without lockstep nothing
 other nodes: at real_time_factor 0 (or any factor they cannot keep up with) closed loops see their
 commands late in sim time, so closed-loop runs should use a factor the graph keeps up with or
 lockstep. With start_gate_topic the first step waits for the "ready" of each node that must see
-the simulation from its first step: a recorder, the controller, the mapper (sim_bridge.start_gate;
+the simulation from its first step: a recorder, the controller, the mapper (sim_bridge.nodes.start_gate;
 this node's publishers are created before that, so those nodes can match them first).
 """
 
@@ -47,7 +47,7 @@ from sim_bridge.params import declare_config
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.model import LEG_NAMES
-from sim_bridge.start_gate import LATCHED
+from sim_bridge.nodes.start_gate import LATCHED
 
 
 QUEUE_DEPTH = 2000

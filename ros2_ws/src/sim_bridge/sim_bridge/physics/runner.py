@@ -39,7 +39,7 @@ class SimNodeConfig:
     start_gate_topic: str = ""
     """If set, the first physics step waits for a message on each of these topics (comma-separated;
     std_msgs/String, reliable, transient local): a node that must see the simulation from its first
-    step announces there that its subscriptions matched this node's publishers (sim_bridge.start_gate:
+    step announces there that its subscriptions matched this node's publishers (sim_bridge.nodes.start_gate:
     the bag recorder's /recorder_ready, the controller's /controller_ready, the mapper's
     /mapper_ready). "" = start at once."""
     start_gate_timeout_s: float = 30.0
