@@ -10,6 +10,8 @@ Knee position (same chain as sim_bridge.robot.kinematics.fk_leg, one link shorte
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from sim_bridge.robot.kinematics import ik_leg
@@ -51,17 +53,19 @@ def shank_clearance_m(
     return float(np.min(pts[:, 2] - h)) - 0.015
 
 
-_ARANGE: dict = {}
+@functools.lru_cache(maxsize=8)
+def _arange(samples: int) -> np.ndarray:
+    ar = np.arange(samples, dtype=float)
+    ar.flags.writeable = False
+    return ar
 
 
 def _unit_samples(start: float, samples: int) -> np.ndarray:
     """np.linspace(start, 1.0, samples), bit for bit (the same operations: arange * step + start,
     the last set to 1.0), without its overhead: shank_clearance_m runs ~10^5 times a set search."""
-    ar = _ARANGE.get(samples)
-    if ar is None:
-        ar = _ARANGE[samples] = np.arange(samples, dtype=float)
     if samples < 2:
         return np.linspace(start, 1.0, samples)
+    ar = _arange(samples)
     delta = 1.0 - start
     step = delta / (samples - 1)
     y = ar / (samples - 1) * delta if step == 0.0 else ar * step  # linspace's denormal branch

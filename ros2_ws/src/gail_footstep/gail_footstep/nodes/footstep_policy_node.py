@@ -47,8 +47,8 @@ from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, pol
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.runners.checkpoint import load_policy
-from gail_footstep.nodes.expert_planner_node import LATCHED, STATUS_QOS
-from sim_bridge.nodes.start_gate import announce_when_matched
+from gail_footstep.nodes.expert_planner_node import STATUS_QOS
+from sim_bridge.nodes.start_gate import LATCHED, announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
