@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Regenerate the world suites worlds/train.yaml, worlds/test.yaml and worlds/smoke.yaml.
+"""Regenerate the world suites worlds/train.yaml, worlds/val.yaml, worlds/test.yaml and worlds/smoke.yaml.
 
 Deterministic (fixed seeds, numpy only): rerunning it rewrites the same bytes. Usage:
 
@@ -12,6 +12,8 @@ Design of the suites (ranges from the project's issue 2 and shared/reference/any
 - rise, tread and width Latin-hypercube stratified so each suite spans its ranges evenly;
 - test: no nominal rise (mm) and no nominal tread (mm) of the test suite occurs in train, so its
   (rise, tread, steps) combinations are disjoint from train's;
+- val (every tuning choice is made on it): 24 worlds whose nominal rises and treads occur in
+  neither train nor test;
 - start on the first flat 0.6-1.0 m before the first step edge; a third yawed (|yaw| <= 0.2 rad),
   a third offset sideways (|y| <= 0.1 m); first flat >= 1.5 m, landing 1.2-1.8 m, final flat
   1.5-2.0 m.
@@ -164,9 +166,16 @@ def main(argv=None) -> None:
         "tread_mm": {int(round(w["segments"][1][1]["tread"] * 1000)) for w in train},
     }
     test = make_worlds(12, rng_seed=20240602, world_seed0=5000, forbid=forbid)
+    forbid_val = {
+        "rise_mm": forbid["rise_mm"] | {int(round(abs(w["segments"][1][1]["rise"]) * 1000)) for w in test},
+        "tread_mm": forbid["tread_mm"] | {int(round(w["segments"][1][1]["tread"] * 1000)) for w in test},
+    }
+    val = make_worlds(24, rng_seed=20240603, world_seed0=3000, forbid=forbid_val)
     args.out.mkdir(parents=True, exist_ok=True)
     files = {
         "train.yaml": to_yaml("train", "36 training staircases (tools/make_suites.py)", train),
+        "val.yaml": to_yaml("val", "24 validation staircases for every tuning choice, rise and tread values in neither "
+                                   "train nor test", val),
         "test.yaml": to_yaml("test", "12 held-out staircases, rise and tread values unseen in train", test),
         "smoke.yaml": to_yaml("smoke", "one 3-step up-landing-down world for fast tests", smoke_worlds()),
     }

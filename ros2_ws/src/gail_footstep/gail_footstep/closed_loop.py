@@ -19,7 +19,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.robot.model import NUM_LEGS
+from sim_bridge.robot.kinematics import nominal_foot_positions
+from sim_bridge.robot.model import ANYMAL_B, NUM_LEGS, RobotModel
+
+
+def course_goal_x(geometry, into_final_flat_m: float = 0.7, edge_margin_m: float = 0.075,
+                  model: RobotModel = ANYMAL_B) -> float:
+    """The base x at which a planner is done: into_final_flat_m into the final flat, but never so
+    far that the front feet would be planned off the end of a short final flat (the nominal front
+    foot x + edge_margin_m + 5 cm before the course end) [m]."""
+    ff = geometry.final_flat
+    front_reach = float(np.max(nominal_foot_positions(model)[:, 0])) + edge_margin_m + 0.05
+    return min(ff.x_start + into_final_flat_m, float(geometry.x_end) - front_reach)
 
 
 @dataclass(frozen=True)

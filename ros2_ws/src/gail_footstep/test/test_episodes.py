@@ -112,19 +112,22 @@ def test_fast_env_episodes_start_from_their_jittered_poses(tmp_path):
         assert any(e0[k] != e1[k] for k in keys), (name, [(e0[k], e1[k]) for k in keys])
 
 
-def test_a_policy_evaluation_counts_the_stance_guards_sets(tmp_path):
-    """evaluate --policy gail --via inproc: each record says how the stance guard treated the
-    policy's sets, the summary sums them; --no-stance-guard has neither."""
+def test_a_policy_evaluation_counts_the_safety_layers_sets(tmp_path):
+    """evaluate --policy gail --via inproc: each record says what the safety layer did with the
+    policy's sets and footholds, the summary sums them; --safety none counts every set unchecked."""
     out = {}
-    for guard in (True, False):
-        path = tmp_path / f"guard{guard}.json"
+    for safety in ("verifier", "none"):
+        path = tmp_path / f"{safety}.json"
         args = _args(policy="gail", max_sim_time=14.0)
-        args.json, args.worlds, args.no_stance_guard = str(path), ["up00_r160t277s3"], not guard
+        args.json, args.worlds, args.safety = str(path), ["up00_r160t277s3"], safety
         assert evaluate.run(args) == 0
-        out[guard] = json.loads(path.read_text())
-    rec = out[True]["worlds"][0]
-    counts = rec["stance_guard"]
-    assert set(counts) <= {"passed", "moved", "planned", "relaxed", "yielded", "unguarded"} and sum(counts.values()) >= 2
-    assert out[True]["summary"]["stance_guard_sets"] == counts
-    assert "stance_guard" not in out[False]["worlds"][0] and "stance_guard_sets" not in out[False]["summary"]
-    assert rec["touchdowns"] > 0 and out[False]["worlds"][0]["touchdowns"] > 0
+        out[safety] = json.loads(path.read_text())
+    rec = out["verifier"]["worlds"][0]
+    st = rec["safety"]
+    assert set(st["sets"]) == {"passed", "chosen", "held", "unverified", "unchecked"} and sum(st["sets"].values()) >= 2
+    assert st["sets"]["unchecked"] == 0 and st["footholds"] == 4 * sum(st["sets"].values())
+    assert out["verifier"]["summary"]["safety_sets"] == st["sets"] and out["verifier"]["safety"] == "verifier"
+    none = out["none"]["worlds"][0]["safety"]
+    assert none["sets"]["unchecked"] == sum(none["sets"].values()) >= 2 and none["footholds_changed"] == 0
+    assert out["none"]["summary"]["footholds_changed_fraction"] == 0.0
+    assert rec["touchdowns"] > 0 and out["none"]["worlds"][0]["touchdowns"] > 0

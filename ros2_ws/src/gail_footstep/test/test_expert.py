@@ -5,7 +5,8 @@ import os
 import numpy as np
 import pytest
 
-from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner, nearest_in_intervals, safe_intervals
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner, nearest_in_intervals
+from gail_footstep.feasibility import FeasibilityConfig, safe_intervals
 from gail_footstep.evaluation.metrics import EpisodeMonitor, summarize
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.worlds.geometry import TerrainGeometry
@@ -247,7 +248,7 @@ def test_a_front_foot_stays_the_same_side_gap_ahead_of_its_hind_foot():
     desired = feet[:, :2].copy()
     desired[0, 0] = 1.15
     for gap, first, cost in ((0.20, 1.25, 0.10), (0.15, 1.21, 0.06)):
-        planner = ExpertPlanner(g, ExpertConfig(min_same_side_gap_m=gap, shorter_step_m=0.0))
+        planner = ExpertPlanner(g, ExpertConfig(shorter_step_m=0.0), rules=FeasibilityConfig(min_same_side_gap_m=gap))
         options, _ = planner._leg_options(feet, 0, desired, 0.35, 0.6)
         xs = [float(c[0]) for c, _ in options]
         assert xs[0] == pytest.approx(first) and min(xs) >= first - 1e-9
@@ -330,10 +331,11 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
 
 def test_stuck_config_is_the_config_with_the_stuck_values():
     cfg = ExpertConfig(stuck_max_span_slack_m=0.09)
-    r = cfg.relaxed()
-    assert (r.pair_split_cost_m, r.reach_margin_down_m, r.reach_margin_out_m, r.min_shank_clearance_m, r.max_span_slack_m) == (
-        0.0, 0.005, 0.0, 0.015, 0.09)
-    assert r.stride_m == cfg.stride_m and cfg.max_span_slack_m == 0.03
+    r, rules = cfg.relaxed(), cfg.relaxed_rules(FeasibilityConfig())
+    assert r.pair_split_cost_m == 0.0 and r.stride_m == cfg.stride_m
+    assert (rules.reach_margin_down_m, rules.reach_margin_out_m, rules.min_shank_clearance_m, rules.max_span_slack_m) == (
+        0.005, 0.0, 0.015, 0.09)
+    assert FeasibilityConfig().max_span_slack_m == 0.03 and rules.max_pair_rise_m == FeasibilityConfig().max_pair_rise_m
     with pytest.raises(ValueError, match="stuck_escalate_calls"):
         ExpertConfig(stuck_escalate_calls=-1)
     with pytest.raises(ValueError, match="stuck_reach_margin_down_m"):
@@ -348,7 +350,7 @@ def test_climb_gap_keeps_a_lower_hind_foot_farther_behind_its_front_foot(gap, al
     x 1.65 (the tread's safe part is [1.575, 1.725]), at 0.20 the usual gap allows up to 1.725."""
     g = TerrainGeometry.from_spec(_world())
     feet = np.array([[2.0, 0.25, 0.331], [2.0, -0.25, 0.331], [1.45, 0.25, 0.031], [1.45, -0.25, 0.031]])
-    planner = ExpertPlanner(g, ExpertConfig(min_same_side_gap_climb_m=gap))
+    planner = ExpertPlanner(g, rules=FeasibilityConfig(min_same_side_gap_climb_m=gap))
     desired = np.array([[2.2, 0.25], [2.2, -0.25], [1.75, 0.25], [1.75, -0.25]])
     options, _ = planner._leg_options(feet, 2, desired, 0.3, 0.6, scored=True)
     xs = np.array([c[0] for c, _, _ in options])
@@ -372,7 +374,7 @@ def test_a_front_foot_climbs_at_most_max_front_over_hind_above_the_lower_hind_fo
     (LH + 0.9 + 0.03) past the upper tread."""
     g = TerrainGeometry.from_spec(_world())
     feet = np.array([[2.0, 0.25, 0.331], [2.0, -0.25, 0.331], [lh[0], 0.25, lh[1]], [1.65, -0.25, 0.181]])
-    planner = ExpertPlanner(g, ExpertConfig(max_front_over_hind_m=limit))
+    planner = ExpertPlanner(g, rules=FeasibilityConfig(max_front_over_hind_m=limit))
     desired = np.array([[2.25, 0.25], [2.25, -0.25], [1.7, 0.25], [1.7, -0.25]])
     options, _ = planner._leg_options(feet, 0, desired, 0.45, 0.6, scored=True)
     xs = np.array([c[0] for c, _, _ in options])
@@ -381,4 +383,4 @@ def test_a_front_foot_climbs_at_most_max_front_over_hind_above_the_lower_hind_fo
     if upper_tread:
         assert np.all((xs[xs > 2.1] >= 2.175 - 1e-9) & (xs[xs > 2.1] <= 2.325 + 1e-9))
     with pytest.raises(ValueError, match="max_front_over_hind_m"):
-        ExpertConfig(max_front_over_hind_m=0.0)
+        FeasibilityConfig(max_front_over_hind_m=0.0)

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from gail_footstep.learning.algorithms.gail import discriminator_loss, gail_reward, gradient_penalty
-from gail_footstep.learning.algorithms.ppo import gaussian_kl
+from gail_footstep.learning.models.distributions import gaussian_kl
 from gail_footstep.learning.envs.checker import check_env
 from gail_footstep.learning.envs.toy import EXPERT_A, EXPERT_B, LinearExpertEnv
 from gail_footstep.learning.observation import ViewConfig, policy_view
@@ -36,7 +36,7 @@ def test_discriminator_loss_matches_hand_values():
 
 
 class _Norm:
-    """The one part of an ActorCritic that imitation_loss uses: the action normaliser."""
+    """The one part of an ActorCritic that mean_loss uses: the action normaliser."""
 
     def __init__(self, mean, std):
         from gail_footstep.learning.models.normalizer import Normalizer
@@ -47,7 +47,7 @@ class _Norm:
 
 
 def test_bc_losses_match_hand_values():
-    from gail_footstep.learning.algorithms.bc import imitation_loss
+    from gail_footstep.learning.algorithms.bc import mean_loss as imitation_loss
 
     ac = _Norm([0.1, 0.0, 0.2, -0.1], [0.1, 0.05, 0.2, 0.1])
     # mu_u = (1, 2, 0, -1) -> a_pi = mean + std u = (0.2, 0.1, 0.2, -0.2) [m]; expert (0.23, 0.06, 0.2, -0.2):
@@ -69,7 +69,8 @@ def test_bc_distance_loss_fits_the_median_foothold_where_mse_fits_the_mean():
     # The distance loss's minimiser is the median, (0, 0); mse's the mean, (0.1, 0), 10 cm from
     # both kinds of label. This is why BC on the recorded sets (the expert keeps a foot in ~40 %
     # of them) regresses with the distance loss.
-    from gail_footstep.learning.algorithms.bc import check_loss, imitation_loss
+    from gail_footstep.learning.algorithms.bc import check_loss
+    from gail_footstep.learning.algorithms.bc import mean_loss as imitation_loss
 
     ac = _Norm([0.0, 0.0], [1.0, 1.0])
     a_e = torch.tensor([[0.0, 0.0], [0.0, 0.0], [0.3, 0.0]])
@@ -163,42 +164,6 @@ def _step_map(profile) -> np.ndarray:
     return np.repeat(np.asarray([profile(x) for x in xs], dtype=float)[:, None], 200, axis=1)
 
 
-def test_map_edges_and_edge_avoid_hand_values():
-    from gail_footstep.learning.footholds import EdgeAvoidConfig, avoid_map_edges, map_edges_x
-
-    # Up step at x = 1.30 (a cell boundary: row 115 starts there).
-    E = _step_map(lambda x: 0.15 if x > 1.30 else 0.0)
-    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.28, 0.0, 0.2, 0.04), [1.30])
-    t = np.array([[1.28, 0.0, 0.03], [1.00, 0.1, 0.03], [0.5, 0.0, 0.03], [1.37, 0.0, 0.18]])
-    out = avoid_map_edges(t, E, (1.0, 0.0), config=EdgeAvoidConfig(margin_m=0.06))
-    # 1.28 is 2 cm from the edge -> nearest x on the 1 cm grid >= 6 cm away: 1.24 (backward 4 cm
-    # beats forward 8 cm); 1.00, 0.5 and 1.37 (7 cm) are left alone; z is never changed.
-    assert np.allclose(out[:, 0], [1.24, 1.00, 0.5, 1.37]) and np.array_equal(out[:, 1:], t[:, 1:])
-    # Down step with the laser's shadow: known 0.15 up to 1.30, unknown 1.30-1.40, 0 beyond: the
-    # edge right after the higher run (1.30); 1.33 -> 1.24 (backward 9 cm beats forward 3 cm? no:
-    # the nearest x >= 6 cm away is 1.36, forward 3 cm).
-    E = _step_map(lambda x: 0.15 if x < 1.30 else (np.nan if x < 1.40 else 0.0))
-    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.35, 0.0, 0.2, 0.04), [1.30])
-    out = avoid_map_edges(np.array([[1.33, 0.0, 0.1]] * 4), E, (1.0, 0.0), config=EdgeAvoidConfig(margin_m=0.06))
-    assert np.allclose(out[:, 0], 1.36)
-    # the default margin (8 cm): the nearest x >= 8 cm from 1.30 is 1.38 (forward 5 cm beats back 11)
-    assert np.allclose(avoid_map_edges(np.array([[1.33, 0.0, 0.1]] * 4), E, (1.0, 0.0))[:, 0], 1.38)
-    # Up step behind an unscanned area, the stance feet filling the cells under them: a foot at
-    # x 1.05 (contact height 0), unknown up to 1.30, 0.15 beyond -> edge 1.30 (before the higher run).
-    E = _step_map(lambda x: np.nan if x < 1.30 else 0.15)
-    feet = np.array([[1.05, 0.0, 0.031]] * 4)
-    assert np.allclose(map_edges_x(E, (1.0, 0.0), 1.2, 0.0, 0.2, 0.04, p_odom_feet=feet), [1.30])
-    assert map_edges_x(E, (1.0, 0.0), 1.2, 0.0, 0.2, 0.04).size == 0  # no feet: nothing known below
-    # The same step with the foot 0.35 m behind a target at 1.33, outside window + margin (0.24):
-    # the edge is seen only with context_m (0.25 m more rows): 1.33 -> 1.38 (forward 5 cm beats
-    # back 11); without it the target stays 3 cm past the edge (test.yaml up06 in the fast env).
-    far = np.array([[0.98, 0.0, 0.031]] * 4)
-    tgt = np.array([[1.33, 0.0, 0.2]] * 4)
-    assert np.allclose(avoid_map_edges(tgt, E, (1.0, 0.0), p_odom_feet=far)[:, 0], 1.38)
-    assert np.allclose(avoid_map_edges(tgt, E, (1.0, 0.0), config=EdgeAvoidConfig(context_m=0.0), p_odom_feet=far)[:, 0], 1.33)
-    assert np.array_equal(avoid_map_edges(t, E, (1.0, 0.0), config=EdgeAvoidConfig(enabled=False)), t)
-
-
 def test_lift_to_map_surface_known_and_unknown_cells():
     from gail_footstep.learning.footholds import TargetHeightConfig, lift_to_map_surface
 
@@ -245,11 +210,11 @@ def test_toy_env_passes_checker():
 def fast_env():
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
 
-    from gail_footstep.learning.envs.feasibility import FeasibilityConfig
+    from gail_footstep.learning.envs.fast_check import FastCheckConfig
 
     # Raw targets, strict checks (no controller fix-ups), so a riser target is infeasible.
-    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False,
-                                         feasibility=FeasibilityConfig(controller_rules=False)))
+    return FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8,
+                                         check=FastCheckConfig(controller_rules=False)))
 
 
 def test_fast_env_passes_checker(fast_env):
@@ -261,24 +226,29 @@ def test_fast_env_expert_step_is_feasible_and_a_riser_step_is_not(fast_env):
     a = fast_env.expert_action()
     _, r, term, _, info = fast_env.step(a)
     assert not term and info["reason"] == "" and r > 0.05  # the base advanced
-    # Put LF 5 cm below the surface under its target: inside the terrain -> infeasible, terminated.
+    # Put LF 5 cm below the surface under its target (raw targets, not decoded onto the map):
+    # inside the terrain -> infeasible, terminated.
+    from gail_footstep.learning.footholds import targets_from_action
+
     bad = np.zeros(8, dtype=np.float32)
     bad[0], bad[1] = 0.1, -0.05
-    _, r, term, trunc, info = fast_env.step(bad)
+    _, r, term, trunc, info = fast_env.step_targets(targets_from_action(bad, fast_env.feet, fast_env.yaw_rad))
     assert term and not trunc and "inside the terrain" in info["reason"] and r == 0.0
 
 
 def test_fast_env_controller_rules_keep_a_riser_target_like_physics():
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
-    from gail_footstep.learning.envs.feasibility import FeasibilityConfig
+    from gail_footstep.learning.envs.fast_check import FastCheckConfig
 
-    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8, lift_to_map=False,
-                                        feasibility=FeasibilityConfig(controller_rules=True)))
+    from gail_footstep.learning.footholds import targets_from_action
+
+    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=8,
+                                        check=FastCheckConfig(controller_rules=True)))
     env.reset(seed=0)
     feet0 = env.feet.copy()
     bad = env.expert_action()
     bad[1] = -0.05  # LF 5 cm below the surface: the controller keeps that foot, the others step
-    _, r, term, _, info = env.step(bad)
+    _, r, term, _, info = env.step_targets(targets_from_action(bad, env.feet, env.yaw_rad))
     assert not term and info["reason"] == ""
     assert np.array_equal(env.feet[0], feet0[0]) and np.all(env.feet[1:, 0] > feet0[1:, 0])
 
@@ -436,8 +406,8 @@ def test_ppo_aux_loss_is_added_to_every_minibatch(tmp_path):
         for _ in range(16):
             o = {"feet": torch.randn(2, generator=g)}
             u = torch.randn(2, generator=g)
-            st.add(o, u, torch.tensor(-1.0), torch.tensor(0.0), torch.zeros(2), torch.ones(2), float(torch.rand(1, generator=g)),
-                   False, False, 0.0)
+            st.add(o, u, torch.tensor(-1.0), torch.tensor(0.0), torch.cat([torch.zeros(2), torch.ones(2)]),
+                   float(torch.rand(1, generator=g)), False, False, 0.0)
         st.compute_returns(torch.tensor(0.0), 0.9, 0.9)
         return st
 
@@ -488,40 +458,6 @@ def test_per_leg_actor_reads_the_profile_ahead_of_each_foot_hand_values():
         ActorCritic(48, 12, (2, 100, 10), 16, actor="per_leg", view=view)
 
 
-def test_clamp_to_crawl_reach_shortens_a_step_that_strands_a_stance_foot():
-    from gail_footstep.gait.crawl import CrawlConfig, pre_swing_base_pose
-    from gail_footstep.learning.footholds import clamp_to_crawl_reach
-    from sim_bridge.robot.kinematics import is_reachable, nominal_foot_positions
-
-    # A steep climb (fast env, train.yaml up03): the front feet three treads above LH. LH's full
-    # step (1.894 -> 2.103) lifts the pre-swing base out of RF's reach.
-    feet = np.array([[2.788, 0.246, 0.667], [2.801, -0.246, 0.667], [1.894, 0.246, 0.19], [2.136, -0.246, 0.349]])
-    t = np.array([[2.784, 0.246, 0.675], [2.804, -0.246, 0.676], [2.103, 0.246, 0.357], [2.237, -0.246, 0.36]])
-    p_nom = nominal_foot_positions()
-
-    def rf_reachable(land):
-        p_b, R_b, _ = pre_swing_base_pose(feet, 2, land, p_nom, CrawlConfig())
-        return is_reachable(R_b.T @ (feet[1] - p_b), 1)
-
-    assert not rf_reachable(t[2] - [0, 0, 0.01])
-    out = clamp_to_crawl_reach(t, feet)
-    s = (out[2, 0] - feet[2, 0]) / (t[2, 0] - feet[2, 0])
-    assert 0.0 <= s < 0.9 and rf_reachable(out[2] - [0, 0, 0.01])  # shortened, with the back-off
-    assert np.allclose(out[2], feet[2] + s * (t[2] - feet[2]))  # along the segment
-    # edge_ok refusing LH beyond 5 cm of its foot (a stand-in for a mapped edge there): the
-    # fraction goes down by edge_step (0.05) until it says yes, along the same segment.
-    dx = t[2, 0] - feet[2, 0]
-    assert s > 0.05 / dx  # the plain clamp leaves LH farther: the predicate has work to do
-    out_e = clamp_to_crawl_reach(t, feet, edge_ok=lambda leg, p: leg != 2 or p[0] <= feet[2, 0] + 0.05)
-    s_e = (out_e[2, 0] - feet[2, 0]) / dx
-    assert np.allclose(out_e[2], feet[2] + s_e * (t[2] - feet[2]))
-    assert s_e <= 0.05 / dx + 1e-9 and s_e > 0.05 / dx - 0.05 - 1e-9 and np.isclose((s - s_e) / 0.05, round((s - s_e) / 0.05))
-    # A nominal 10 cm step on flat ground is executable: unchanged.
-    flat = np.array([[0.45, 0.246, 0.031], [0.45, -0.246, 0.031], [-0.45, 0.246, 0.031], [-0.45, -0.246, 0.031]])
-    step = flat + np.array([0.10, 0.0, 0.0])
-    assert np.array_equal(clamp_to_crawl_reach(step, flat), step)
-
-
 def test_resume_at_the_stop_unit_returns_without_training(tmp_path):
     out = str(tmp_path / "run")
     first = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
@@ -534,7 +470,7 @@ def test_resume_at_the_stop_unit_returns_without_training(tmp_path):
 # ----------------------------------------------------------------------------- DAgger
 def _refused_action(env, obs):
     a = env.expert_action()
-    a[1] = -0.05  # LF 5 cm below the surface: infeasible in the strict env
+    a[0] = 0.6  # LF 0.6 m on: beyond the controller's longest step, infeasible in the strict env
     return a
 
 

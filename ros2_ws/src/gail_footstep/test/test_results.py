@@ -10,28 +10,44 @@ from gail_footstep.commands.results import BEGIN, END, rewrite_block, table
 from gail_footstep.learning.policy import SHIPPED_POLICIES, resolve_policy_path
 
 
-def _rec(traversed, ascended, descended, fell):
-    return {"traversed": traversed, "ascended": ascended, "descended": descended, "fell": fell}
+def _rec(traversed, ascended, descended, fell, stalled=False):
+    return {"traversed": traversed, "ascended": ascended, "descended": descended, "fell": fell, "stalled": stalled}
 
 
-def test_table_counts_worlds_and_skips_worlds_without_descent():
+def test_table_puts_the_report_first_and_counts_the_layers_changes():
     evals = {
-        "expert": {"worlds": [_rec(True, True, True, False), _rec(True, True, None, False)],
-                   "summary": {"edge_distance_p01_m": 0.0754}},
-        "gail": {"worlds": [_rec(False, True, False, True), _rec(True, True, None, False)],
-                 "summary": {"edge_distance_p01_m": 0.031}},
-        "bc-joint": {"worlds": [_rec(False, False, False, False), _rec(False, False, None, True)],
-                     "summary": {"edge_distance_p01_m": None}},
+        ("gail", "none"): {"worlds": [_rec(False, True, False, True), _rec(True, True, None, False)],
+                           "summary": {"edge_distance_p01_m": 0.031}},
+        ("gail", "verifier"): {"worlds": [_rec(True, True, True, False), _rec(False, False, None, False, True)],
+                               "summary": {"edge_distance_p01_m": 0.06, "footholds_changed_fraction": 0.125,
+                                           "foothold_move_median_m": 0.0342}},
+        ("null", "verifier"): {"worlds": [_rec(False, False, False, False, True), _rec(False, False, None, True)],
+                               "summary": {"edge_distance_p01_m": None, "footholds_changed_fraction": 0.5,
+                                           "foothold_move_median_m": 0.1}},
+        ("expert", "-"): {"worlds": [_rec(True, True, True, False), _rec(True, True, None, False)],
+                          "summary": {"edge_distance_p01_m": 0.0754}},
     }
-    errors = {"gail": {"kind": "foothold_median_cm", "value": 2.345, "pairs": 10},
-              "bc-joint": {"kind": "dq_rms_rad", "value": 0.0421, "pairs": 99}}
-    md = table(evals, errors, "worlds/test.yaml", "inproc")
-    rows = [line for line in md.splitlines() if line.startswith("| ")]
-    assert rows[1] == "| expert | expert (privileged) | 2/2 | 2/2 | 1/1 | 0/2 | 7.5 cm | - |"
+    errors = {"gail": {"kind": "foothold_median_cm", "value": 2.345, "pairs": 10}}
+    md = table(evals, errors, "worlds/test.yaml", "inproc", 3)
+    rows = [line for line in md.splitlines() if line.startswith("| ")][1:]
+    assert rows[0].startswith("| the report (Gazebo, ROS 1; human demonstrations) | none | 4/7")
     # descended counts only the world that goes down (None elsewhere): 0 of 1
-    assert rows[2] == "| gail | footstep | 1/2 | 2/2 | 0/1 | 1/2 | 3.1 cm | 2.3 cm (median) |"
-    assert rows[3] == "| bc-joint | joint | 0/2 | 0/2 | 0/1 | 1/2 | - | 0.042 rad (dq RMS) |"
-    assert rows[4].startswith("| the report (Gazebo, ROS 1) | footstep | 4/7")
+    assert rows[1] == "| gail | none | **1/2** | 1/2 | 0/2 | 2/2 | 0/1 | 0 % (none) | 3.1 cm | 2.3 cm (median) |"
+    assert rows[2] == ("| gail | verifier (veto only) | **1/2** | 0/2 | 1/2 | 1/2 | 1/1 | 12 % (3.4 cm) | 6.0 cm "
+                       "| 2.3 cm (median) |")
+    assert rows[3].startswith("| null control (constant mean step, sees nothing) | verifier (veto only) | **0/2** | 1/2 | 1/2")
+    assert rows[3].endswith("| 50 % (10.0 cm) | - | - |")
+    assert rows[4] == "| scripted expert (privileged geometry) | - | **2/2** | 0/2 | 0/2 | 2/2 | 1/1 | - | 7.5 cm | - |"
+    assert "3 episodes per world" in md
+
+
+def test_parse_run_names_the_layer():
+    from gail_footstep.commands.results import parse_run
+
+    assert parse_run("gail:none") == ("gail", "none") and parse_run("bc") == ("bc", "verifier")
+    assert parse_run("expert") == ("expert", "-")
+    with pytest.raises(SystemExit, match="none or verifier"):
+        parse_run("gail:guard")
 
 
 def test_rewrite_block_replaces_only_the_marked_text(tmp_path):
@@ -72,4 +88,6 @@ def test_every_shipped_policy_is_installed_and_loads_with_weights_only(name):
     payload = load_policy(path)
     assert policy_mode(payload) == ("joint" if name.endswith("-joint") else "footstep")
     assert payload["algo"] == name.split("-")[0]
+    if name == "null":  # the null control: a policy whose output ignores its input
+        assert payload["actor"] == "per_leg_bins" and not payload["actor_critic"]["actor_enc.mlp.4.weight"].any()
     torch.load(path, weights_only=True)  # what load_policy does, asserted directly

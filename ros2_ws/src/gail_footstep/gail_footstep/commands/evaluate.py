@@ -27,6 +27,11 @@ episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 every episode builds its own simulator, so a record does not depend on which process ran it or
 on what ran before it there); the JSON lists the records in the same order as with --jobs 1.
 
+--safety verifier|none (a policy): its proposals through the veto-only verifier (learning.safety),
+or the policy alone. Each record of a policy carries "safety" (the layer's counts: sets passed,
+chosen among the policy's samples, held, unverified; footholds changed and how far), and the
+summary adds "safety_sets", "footholds_changed_fraction" and "foothold_move_median_m".
+
 --log-dir DIR (--via ros) keeps every node's log (DIR/<world>/<executable>_*.log); --trace-dir DIR
 (--via ros, a footstep policy) has footstep_policy_node write each set's map, feet, targets and
 stance-guard outcome to DIR/<world>/set_NNNNN.npz (PolicyNodeConfig.trace_dir), to replay the
@@ -61,10 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
     parser.add_argument("--jobs", type=int, default=1,
                         help="--via inproc or fast: episodes run at once, one process each (records keep their order)")
-    parser.add_argument(
-        "--no-stance-guard", action="store_true",
-        help="a policy's targets without the stance guard (learning.stance_guard; an ablation)",
-    )
+    parser.add_argument("--safety", choices=("none", "verifier"), default="verifier",
+                        help="a policy's safety layer (learning.safety): the veto-only verifier, or none (the policy "
+                             "alone)")
     parser.add_argument("--log-dir", metavar="DIR", help="--via ros: keep the node logs in DIR/<world>/")
     parser.add_argument("--trace-dir", metavar="DIR",
                         help="--via ros, a footstep policy: the policy node's per-set trace in DIR/<world>/")
@@ -74,18 +78,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _planner_spec(policy: str, stance_guard: bool = True):
+def _planner_spec(policy: str, safety: str = "verifier"):
     """The /footstep_plan publisher of the ROS graph for --policy (the GAIL policy node plugs in here)."""
     from gail_footstep.evaluation.ros_runner import expert_planner, policy_planner
 
-    return expert_planner() if policy == "expert" else policy_planner(policy, stance_guard=stance_guard)
-
-
-def _stance_guard(args: argparse.Namespace):
-    """The StanceGuardConfig of --no-stance-guard."""
-    from gail_footstep.learning.stance_guard import StanceGuardConfig
-
-    return StanceGuardConfig(enabled=not getattr(args, "no_stance_guard", False))
+    return expert_planner() if policy == "expert" else policy_planner(policy, safety=safety)
 
 
 def _episode_runner(args: argparse.Namespace, suite_path: str):
@@ -110,7 +107,7 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
         config = replace(config, real_time_factor=args.real_time_factor)
     if args.no_lockstep:
         config = replace(config, lockstep=False)
-    planner = _planner_spec(args.policy, not args.no_stance_guard)
+    planner = _planner_spec(args.policy, args.safety)
 
     def run(world):
         cfg, spec = config, planner
@@ -139,8 +136,7 @@ def _fast_runner(args: argparse.Namespace):
         torch.set_num_threads(1)
         from gail_footstep.learning.policy import resolve_policy_path
 
-        planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy),
-                                                                    stance_guard=_stance_guard(args)))
+        planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy), safety=args.safety))
     def run(world):  # an env of this episode's WorldSpec (its start may be jittered, --episodes)
         env = FastFootstepEnv(config, worlds=[world])
         return fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
@@ -165,7 +161,7 @@ def _inproc_policy_runner(args: argparse.Namespace):
 
         joint_config = JointEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
         return lambda world: run_episode_joint(world, JointPolicy(payload), joint_config)
-    policy = FootstepPolicy(payload, stance_guard=_stance_guard(args))
+    policy = FootstepPolicy(payload, safety=args.safety)
     config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
     return lambda world: run_episode_physics(world, policy, config)
 
@@ -211,7 +207,7 @@ def tqdm_write(text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from gail_footstep.evaluation.metrics import summarize
+    from gail_footstep.evaluation.metrics import summarize, summarize_safety
     from sim_bridge.worlds.spec import WorldSpecError, load_suite, resolve_suite_path
 
     try:
@@ -272,10 +268,9 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes > 1:
         summary = {**summary, "worlds": len(names), "episodes": len(records),
                    "traversed_per_world": {n: sum(bool(r["traversed"]) for r in records if r["name"] == n) for n in names}}
-    guarded = [r["stance_guard"] for r in records if "stance_guard" in r]
-    if guarded:  # how the stance guard treated the policy's sets, over all episodes
-        summary = {**summary, "stance_guard_sets": {k: sum(g.get(k, 0) for g in guarded) for k in sorted(set().union(*guarded))}}
-    out = {"suite": suite.name, "policy": args.policy, "via": args.via, "worlds": records, "summary": summary}
+    summary = {**summary, **summarize_safety(records)}
+    out = {"suite": suite.name, "policy": args.policy, "via": args.via,
+           "safety": args.safety if args.policy != "expert" else "-", "worlds": records, "summary": summary}
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as f:
         json.dump(out, f, indent=2)

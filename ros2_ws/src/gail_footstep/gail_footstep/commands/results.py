@@ -1,24 +1,26 @@
 """`gail-footstep results`: the README's results table, regenerated (`make results`).
 
     gail-footstep results [--suite worlds/test.yaml] [--out outputs/results] [--via inproc|ros]
-                          [--policies expert gail bc gail-joint bc-joint] [--jobs 2]
-                          [--heldout DIR] [--readme README.md --figure docs/results.png]
+                          [--runs gail:none bc:none null:none gail:verifier bc:verifier null:verifier expert]
+                          [--episodes 3] [--jobs 2] [--heldout DIR] [--readme README.md --figure docs/results.png]
 
-1. Every policy (the scripted expert, the shipped policies by name, or policy files) runs on every
-   world of the suite with `gail-footstep evaluate` (one process per policy, --jobs at a time):
-   OUT/<policy>.json, OUT/<policy>.log, side profiles in OUT/plots/<policy>/.
+1. Every run (a planner and its safety layer: POLICY[:none|verifier]; "expert" alone) is one
+   `gail-footstep evaluate` of the suite, --episodes per world (episode 0 from the suite's start,
+   the others jittered), --jobs episodes at a time: OUT/<label>.json, OUT/<label>.log. The planners
+   are the shipped policies by name (gail, bc, null: the null control, a constant mean step that
+   sees nothing) or policy files; the layers: none (the policy alone) or the veto-only verifier
+   (learning.safety), whose changes are counted per foothold.
 2. Open-loop error on held-out expert states: the expert's demonstrations on the suite's worlds
    (never trained on; recorded once with `gail-footstep record --via inproc --seed 1000` into
    --heldout when it has no manifest yet). Footstep mode: the median over (state, leg) of
    ||(x, z) policy - (x, z) expert|| [cm] (learning.algorithms.bc.foothold_error_m, the trainer's
-   figure); joint mode: the RMS over pairs and joints of Delta q policy - Delta q expert [rad]
-   (the joint trainer's dq_error_rms_rad).
-3. OUT/results.md (the table), OUT/results.json (every figure), OUT/results.png (rates per policy);
+   figure); joint mode: the RMS over pairs and joints of Delta q policy - Delta q expert [rad].
+3. OUT/results.md (the table), OUT/results.json (every figure), OUT/results.png (rates per run);
    with --readme the table replaces the text between `<!-- results:begin -->` and
    `<!-- results:end -->` of that file.
 
 The reference row is the report's own figure (Gazebo, ROS 1): 4 of 7 unseen staircases ascended and
-descended, nothing else measured.
+descended, with no safety layer, nothing else measured.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import time
 from pathlib import Path
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-DEFAULT_POLICIES = ("expert", "gail", "bc", "gail-joint", "bc-joint")
+DEFAULT_RUNS = ("gail:none", "bc:none", "null:none", "gail:verifier", "bc:verifier", "null:verifier", "expert")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,58 +42,66 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="outputs/results", help="output directory")
     parser.add_argument("--via", default="inproc", choices=("inproc", "ros"),
                         help="physics in one process (default) or through the ROS graph")
-    parser.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES),
-                        help="'expert', shipped names or policy files")
-    parser.add_argument("--jobs", type=int, default=2, help="evaluations run at once")
+    parser.add_argument("--runs", nargs="+", default=list(DEFAULT_RUNS),
+                        help="POLICY[:none|verifier] ('expert', shipped names or policy files; default layer: verifier)")
+    parser.add_argument("--episodes", type=int, default=3, help="episodes per world (--via inproc)")
+    parser.add_argument("--jobs", type=int, default=2, help="episodes run at once within an evaluation")
     parser.add_argument("--heldout", default=".cache_bags/heldout_test",
                         help="held-out expert bags of the suite (recorded here when missing)")
-    parser.add_argument("--max-sim-time", type=float, default=600.0,
-                        help="sim-time limit per world [s] (evaluate's default: updown02 takes 401-480 s)")
+    parser.add_argument("--max-sim-time", type=float, default=600.0, help="sim-time limit per episode [s]")
     parser.add_argument("--reuse", action="store_true",
-                        help="keep OUT/<policy>.json where it exists for the same suite, policy and --via")
+                        help="keep OUT/<label>.json where it exists for the same suite, run, episodes and --via")
     parser.add_argument("--readme", help="rewrite the results block of this file")
     parser.add_argument("--figure", help="also copy results.png here (the picture the --readme block shows)")
 
 
-def _label(policy: str) -> str:
-    return Path(policy).parent.name if policy.endswith(".pt") else policy
+def parse_run(spec: str) -> tuple[str, str]:
+    """(policy, safety) of 'POLICY[:none|verifier]' ('expert' has no layer: '-')."""
+    policy, _, safety = spec.partition(":")
+    if policy == "expert":
+        return policy, "-"
+    safety = safety or "verifier"
+    if safety not in ("none", "verifier"):
+        raise SystemExit(f"results: --runs {spec!r}: the safety layer must be none or verifier")
+    return policy, safety
+
+
+def _label(policy: str, safety: str = "-") -> str:
+    name = Path(policy).parent.name if policy.endswith(".pt") else policy
+    return name if safety == "-" else f"{name}+{safety}"
 
 
 def _evaluate_all(args, out: Path) -> dict:
-    """policy -> evaluate JSON, --jobs processes at a time."""
-    queue, running, done = [], [], {}
-    for policy in args.policies:
-        path = out / f"{_label(policy)}.json"
+    """(policy, safety) -> evaluate JSON, one evaluation after the other, each with --jobs."""
+    done = {}
+    for spec in args.runs:
+        policy, safety = parse_run(spec)
+        name = _label(policy, safety)
+        path = out / f"{name}.json"
         if args.reuse and path.exists():
             old = json.loads(path.read_text())
-            if old.get("policy") == policy and old.get("via") == args.via and old.get("suite") == _suite_name(args.suite):
-                done[policy] = old
-                print(f"[results] {policy}: reusing {path}", flush=True)
+            if (old.get("policy"), old.get("safety"), old.get("via"), old.get("suite"),
+                    old["summary"].get("episodes", 1)) == (policy, safety, args.via, _suite_name(args.suite),
+                                                           args.episodes if args.via == "inproc" else 1):
+                done[(policy, safety)] = old
+                print(f"[results] {name}: reusing {path}", flush=True)
                 continue
-        queue.append(policy)
-    while queue or running:
-        while queue and len(running) < max(1, args.jobs):
-            policy = queue.pop(0)
-            name = _label(policy)
-            cmd = [sys.executable, "-m", "gail_footstep.cli", "evaluate", "--suite", args.suite, "--policy", policy,
-                   "--via", args.via, "--json", str(out / f"{name}.json"), "--plots", str(out / "plots" / name),
-                   "--max-sim-time", str(args.max_sim_time)]
-            log = open(out / f"{name}.log", "w")
-            running.append((policy, name, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log, time.perf_counter()))
-            print(f"[results] evaluating {policy} on {args.suite} (--via {args.via}); log {out / f'{name}.log'}", flush=True)
-        for item in list(running):
-            policy, name, proc, log, t0 = item
-            if proc.poll() is None:
-                continue
-            running.remove(item)
-            log.close()
-            if proc.returncode != 0:
-                raise SystemExit(f"[results] evaluate {policy} failed (exit {proc.returncode}); see {out / f'{name}.log'}")
-            done[policy] = json.loads((out / f"{name}.json").read_text())
-            s = done[policy]["summary"]
-            print(f"[results] {policy}: traversed {s['traversed_rate']}, fell {s['fall_rate']} "
-                  f"({time.perf_counter() - t0:.0f} s wall)", flush=True)
-        time.sleep(1.0)
+        cmd = [sys.executable, "-m", "gail_footstep.cli", "evaluate", "--suite", args.suite, "--policy", policy,
+               "--via", args.via, "--json", str(path), "--max-sim-time", str(args.max_sim_time)]
+        if safety != "-":
+            cmd += ["--safety", safety]
+        if args.via == "inproc":
+            cmd += ["--episodes", str(args.episodes), "--jobs", str(args.jobs)]
+        t0 = time.perf_counter()
+        print(f"[results] evaluating {name} on {args.suite} (--via {args.via}); log {out / f'{name}.log'}", flush=True)
+        with open(out / f"{name}.log", "w") as log:
+            rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
+        if rc != 0:
+            raise SystemExit(f"[results] evaluate {name} failed (exit {rc}); see {out / f'{name}.log'}")
+        done[(policy, safety)] = json.loads(path.read_text())
+        s = done[(policy, safety)]["summary"]
+        print(f"[results] {name}: traversed {s['traversed_rate']}, fell {s['fall_rate']} "
+              f"({time.perf_counter() - t0:.0f} s wall)", flush=True)
     return done
 
 
@@ -154,24 +164,37 @@ def _count(records: list[dict], key: str) -> str:
     return f"{sum(bool(v) for v in vals)}/{len(vals)}" if vals else "-"
 
 
-def table(evals: dict, errors: dict, suite: str, via: str) -> str:
-    head = ("| policy | mode | traversed | ascended | descended | falls | edge distance p01 | open-loop error "
-            "(held-out expert states) |\n|---|---|---|---|---|---|---|---|\n")
-    rows = []
-    for policy, ev in evals.items():
+LAYER = {"-": "-", "none": "none", "verifier": "verifier (veto only)"}
+
+
+def table(evals: dict, errors: dict, suite: str, via: str, episodes: int) -> str:
+    """The Markdown table: the report first, then each run in the order asked for."""
+    head = ("| planner | safety layer | traversed | falls | stalls | ascended | descended | footholds the layer changed "
+            "(median move) | edge distance p01 | open-loop error (held-out expert states) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n")
+    rows = ["| the report (Gazebo, ROS 1; human demonstrations) | none | 4/7 (ascended and descended) | - | - | - | - | - "
+            "| - | not measured |"]
+    for (policy, safety), ev in evals.items():
         recs, s = ev["worlds"], ev["summary"]
-        kind = errors.get(policy, {}).get("kind")
-        mode = "expert (privileged)" if policy == "expert" else ("joint" if kind == "dq_rms_rad" else "footstep")
-        if policy in errors:
-            e = errors[policy]
-            err = f"{e['value']:.1f} cm (median)" if e["kind"] == "foothold_median_cm" else f"{e['value']:.3f} rad (dq RMS)"
-        else:
+        e = errors.get(policy)
+        if e is None:
             err = "-"
+        else:
+            err = f"{e['value']:.1f} cm (median)" if e["kind"] == "foothold_median_cm" else f"{e['value']:.3f} rad (dq RMS)"
         p01 = f"{100 * s['edge_distance_p01_m']:.1f} cm" if s.get("edge_distance_p01_m") is not None else "-"
-        rows.append(f"| {_label(policy)} | {mode} | {_count(recs, 'traversed')} | {_count(recs, 'ascended')} | "
-                    f"{_count(recs, 'descended')} | {_count(recs, 'fell')} | {p01} | {err} |")
-    rows.append("| the report (Gazebo, ROS 1) | footstep | 4/7 (ascended and descended) | - | - | - | - | not measured |")
-    return (f"On {suite}, `--via {via}`, one episode per world, the policy's mean action "
+        if safety == "verifier" and "footholds_changed_fraction" in s:
+            changed = f"{100 * s['footholds_changed_fraction']:.0f} % ({100 * s['foothold_move_median_m']:.1f} cm)"
+        else:
+            changed = "-" if safety == "-" else "0 % (none)"
+        name = "scripted expert (privileged geometry)" if policy == "expert" else _label(policy)
+        if policy == "null":
+            name = "null control (constant mean step, sees nothing)"
+        rows.append(f"| {name} | {LAYER[safety]} | **{_count(recs, 'traversed')}** | {_count(recs, 'fell')} | "
+                    f"{_count(recs, 'stalled')} | {_count(recs, 'ascended')} | {_count(recs, 'descended')} | {changed} | "
+                    f"{p01} | {err} |")
+    eps = f"{episodes} episodes per world (episode 0 from the suite's start, the others jittered)" if episodes > 1 \
+        else "one episode per world"
+    return (f"On {suite}, `--via {via}`, {eps}, the policy's most likely set "
             f"(`make results`, {time.strftime('%Y-%m-%d')}):\n\n" + head + "\n".join(rows) + "\n")
 
 
@@ -182,21 +205,21 @@ def plot(evals: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    keys = ("traversed", "ascended", "descended", "fell")
-    names = [_label(p) for p in evals]
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    keys = ("traversed", "fell", "stalled")
+    names = [_label(p, s) for p, s in evals]
+    fig, ax = plt.subplots(figsize=(9, 3.6))
     w = 0.8 / len(keys)
     for i, k in enumerate(keys):
         vals = []
         for ev in evals.values():
             v = [r[k] for r in ev["worlds"] if r.get(k) is not None]
             vals.append(np.mean(v) if v else 0.0)
-        ax.bar(np.arange(len(names)) + (i - 1.5) * w, vals, w, label=k)
+        ax.bar(np.arange(len(names)) + (i - 1) * w, vals, w, label=k)
     ax.axhline(4 / 7, color="0.4", ls="--", lw=1, label="report: 4/7")
-    ax.set_xticks(np.arange(len(names)), names)
+    ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right", fontsize=8)
     ax.set_ylim(0, 1.05)
-    ax.set_ylabel("fraction of worlds")
-    ax.legend(fontsize=7, ncol=5, loc="upper right")
+    ax.set_ylabel("fraction of episodes")
+    ax.legend(fontsize=7, ncol=4, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -215,16 +238,18 @@ def rewrite_block(path: str, block: str) -> None:
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     out = Path(args.out)
-    (out / "plots").mkdir(parents=True, exist_ok=True)
-    learned = [p for p in args.policies if p != "expert"]
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [parse_run(r) for r in args.runs]
+    learned = sorted({p for p, _ in runs if p not in ("expert", "null")})
     heldout = _heldout_bags(args) if learned else None
     evals = _evaluate_all(args, out)
-    evals = {p: evals[p] for p in args.policies}  # the order asked for
+    evals = {r: evals[r] for r in runs}  # the order asked for
     errors = open_loop_errors(learned, heldout, out) if learned else {}
-    md = table(evals, errors, args.suite, args.via)
+    md = table(evals, errors, args.suite, args.via, args.episodes if args.via == "inproc" else 1)
     (out / "results.md").write_text(md)
     (out / "results.json").write_text(json.dumps({"suite": args.suite, "via": args.via, "open_loop": errors,
-                                                  "summaries": {p: e["summary"] for p, e in evals.items()}}, indent=2))
+                                                  "summaries": {_label(p, s): e["summary"] for (p, s), e in evals.items()}},
+                                                 indent=2))
     plot(evals, out / "results.png")
     figure = out / "results.png"
     if args.figure:
@@ -232,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
 
         figure = Path(shutil.copyfile(out / "results.png", args.figure))
     if args.readme:
-        rewrite_block(args.readme, md + f"\n![rates per policy]({os.path.relpath(figure, Path(args.readme).parent)})\n")
+        rewrite_block(args.readme, md + f"\n![rates per run]({os.path.relpath(figure, Path(args.readme).parent)})\n")
     print(md)
     print(f"[results] wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'results.png'} "
           f"in {time.perf_counter() - t0:.0f} s wall")

@@ -15,7 +15,8 @@ import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--bags", nargs="+", required=True, metavar="PATH", help="bag dirs, .mcap files or dataset .npz files")
+    parser.add_argument("--bags", nargs="+", required=True, metavar="PATH",
+                        help="bag dirs, .mcap files, dataset .npz files or `collect` folders")
     parser.add_argument("--algo", choices=("gail", "bc"), default="gail")
     parser.add_argument("--action", choices=("footstep", "joint"), default="footstep")
     parser.add_argument("--out", required=True, metavar="RUN", help="run folder (config.json, checkpoint.pt, policy.pt, tb/)")
@@ -27,18 +28,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-bc-warm-start", action="store_true", help="GAIL from a fresh generator")
     parser.add_argument("--bc-coef", type=float, default=None,
                         help="GAIL: weight of the BC regulariser in every PPO minibatch (default: GAILConfig's, 0)")
-    parser.add_argument("--bc-loss", choices=("distance", "mse"), default=None,
+    parser.add_argument("--bc-loss", choices=("distance", "mse", "bins"), default=None,
                         help="BC's loss (warm start, --algo bc, GAIL's regulariser): the per-leg foothold distance "
                              "[cm] (footstep default) or the squared error in normalised units (joint default)")
     parser.add_argument("--init-log-std", type=float, default=None,
                         help="initial policy log std, normalised action units (default: TrainConfig's)")
-    parser.add_argument("--actor", choices=("cnn", "per_leg"), default="cnn",
-                        help="footstep mode's actor network (learning/models): the CNN over the whole view, or one "
-                             "network shared by the legs over the terrain ahead of each foot")
+    parser.add_argument("--actor", choices=("cnn", "per_leg", "per_leg_bins"), default="per_leg_bins",
+                        help="footstep mode's actor network (learning/models): the CNN over the whole view, one "
+                             "network shared by the legs over the terrain ahead of each foot (Gaussian), or that "
+                             "network choosing each leg's x among 1 cm bins (categorical; BC loss 'bins')")
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the fast env samples from")
-    parser.add_argument("--stance-guard", action="store_true",
-                        help="GAIL rollouts through the stance guard (learning.stance_guard; off: the refinement "
-                             "without it, as the shipped policies were trained, about 2x faster)")
+    parser.add_argument("--safety", choices=("none", "verifier"), default="none",
+                        help="GAIL rollouts through the safety layer's verifier (learning.safety; a refused set holds "
+                             "the feet) or as the policy proposes them (none)")
     parser.add_argument("--control", action="store_true", help="no-demonstration control: random expert actions")
     parser.add_argument("--no-tensorboard", action="store_true")
     parser.add_argument("--stop-after", type=int, default=None, metavar="UNITS",
@@ -50,9 +52,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _dataset_npz(paths: list[str], out_dir: str) -> list[str]:
-    """The .npz files for --bags: .npz paths as given, bags through `gail-footstep dataset`."""
+    """The .npz files for --bags: .npz paths as given, a `gail-footstep collect` folder (it has
+    collect.json) as its episodes/*.npz, bags through `gail-footstep dataset` (into
+    out_dir/dataset.npz)."""
+    import glob
+
     npz = [p for p in paths if p.endswith(".npz")]
-    bags = [p for p in paths if not p.endswith(".npz")]
+    for p in paths:
+        if os.path.isfile(os.path.join(p, "collect.json")):
+            npz.extend(sorted(glob.glob(os.path.join(p, "episodes", "*.npz"))))
+    bags = [p for p in paths if not p.endswith(".npz") and not os.path.isfile(os.path.join(p, "collect.json"))]
     if bags:
         target = os.path.join(out_dir, "dataset.npz")
         cmd = [sys.executable, "-m", "gail_footstep.cli", "dataset", "--bags", *bags, "--out", target, "--action", "footstep"]
@@ -72,7 +81,6 @@ def run(args: argparse.Namespace) -> int:
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
     from gail_footstep.learning.observation import ViewConfig
     from gail_footstep.learning.runners import CheckpointError, Runner, TrainConfig
-    from gail_footstep.learning.stance_guard import StanceGuardConfig
     from gail_footstep.learning.storage import load_demos
 
     torch.set_num_threads(1)
@@ -80,10 +88,9 @@ def run(args: argparse.Namespace) -> int:
     view = ViewConfig()
     demos = merge_demos([load_demos(p, view) for p in _dataset_npz(args.bags, args.out)], args)
     cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, actor=args.actor))
-    guard = StanceGuardConfig(enabled=bool(args.stance_guard))
-    env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view, stance_guard=guard)) if args.algo == "gail" else None
+    env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view, safety=args.safety)) if args.algo == "gail" else None
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
-             "action": args.action, "stance_guard_in_rollouts": guard.enabled}
+             "action": args.action, "safety_in_rollouts": args.safety}
     try:
         runner = Runner(cfg, demos, env, args.out, tensorboard=not args.no_tensorboard, extra_config=extra)
         metrics = runner.train(resume=args.resume, stop_after=args.stop_after)
@@ -131,6 +138,8 @@ def train_config(args, cfg):
         cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
     if getattr(args, "bc_loss", None) is not None:
         cfg = replace(cfg, bc=replace(cfg.bc, loss=args.bc_loss))
+    elif cfg.actor == "per_leg_bins":  # the categorical actor learns by its cross-entropy
+        cfg = replace(cfg, bc=replace(cfg.bc, loss="bins"))
     if getattr(args, "init_log_std", None) is not None:
         cfg = replace(cfg, init_log_std=args.init_log_std)
     if args.no_bc_warm_start:

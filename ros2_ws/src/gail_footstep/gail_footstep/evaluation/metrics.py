@@ -237,3 +237,21 @@ def summarize(records: list[dict], edge_distances_m: list[float]) -> dict:
 def _median_of(records: list[dict], key: str) -> float | None:
     vals = [r[key] for r in records if r.get(key) is not None]
     return float(np.median(vals)) if vals else None
+
+
+def summarize_safety(records: list[dict]) -> dict:
+    """Over the records that carry a safety layer's counts (learning.safety.SafetyStats.to_dict):
+    {"safety_sets": {outcome: n}, "footholds_changed_fraction", "foothold_move_median_m"}; {} when
+    none does (the expert)."""
+    stats = [r["safety"] for r in records if isinstance(r.get("safety"), dict)]
+    if not stats:
+        return {}
+    sets: dict = {}
+    for st in stats:
+        for k, v in st.get("sets", {}).items():
+            sets[k] = sets.get(k, 0) + int(v)
+    footholds = sum(int(st.get("footholds", 0)) for st in stats)
+    changed = sum(int(st.get("footholds_changed", 0)) for st in stats)
+    moves = [m for st in stats for m in st.get("moves_m", [])]
+    return {"safety_sets": sets, "footholds_changed_fraction": changed / footholds if footholds else 0.0,
+            "foothold_move_median_m": float(np.median(moves)) if moves else 0.0}

@@ -1,4 +1,4 @@
-"""Bench group of the learning package: policy_inference_ms, stance_guard_ms and fast_env_steps_per_s
+"""Bench group of the learning package: policy_inference_ms, verifier_ms and fast_env_steps_per_s
 (one core)."""
 
 from __future__ import annotations
@@ -9,52 +9,45 @@ import numpy as np
 import torch
 
 
-def _policy():
-    """The shipped GAIL policy (its actor, as the demo runs it) without its stance guard (timed
-    apart, _time_guard); a fresh CNN policy without one."""
+def _policy(safety: str = "none"):
+    """The shipped GAIL policy with the given safety layer; a fresh CNN policy when none is shipped."""
     from gail_footstep.learning.models import ActorCritic
     from gail_footstep.learning.observation import FEET_DIM, ACTION_DIM, ViewConfig
     from gail_footstep.learning.policy import FootstepPolicy, resolve_policy_path
-    from gail_footstep.learning.stance_guard import StanceGuardConfig
 
-    guard = StanceGuardConfig(enabled=False)
     try:
-        return FootstepPolicy.from_file(resolve_policy_path("gail"), stance_guard=guard)
+        return FootstepPolicy.from_file(resolve_policy_path("gail"), safety=safety)
     except FileNotFoundError:
         pass
-
     view = ViewConfig()
     ac = ActorCritic(FEET_DIM, ACTION_DIM, view.map_shape)
     return FootstepPolicy({"view": view.to_dict(), "map_shape": list(view.map_shape), "feet_dim": FEET_DIM,
-                           "action_dim": ACTION_DIM, "hidden": 128, "actor_critic": ac.state_dict()}, stance_guard=guard)
+                           "action_dim": ACTION_DIM, "hidden": 128, "actor_critic": ac.state_dict()}, safety=safety)
 
 
 def bench_learning(n: int = 200, fast_sets: int = 30) -> dict[str, float]:
-    """policy_inference_ms: median wall time of FootstepPolicy.act without the stance guard (view
-    + network + the map refinement) on a 200 x 200 map; policy_network_ms: the network alone;
-    stance_guard_ms, stance_guard_max_ms: median and largest wall time of the stance guard
-    (learning.stance_guard.guard_footholds, once per set of steps) on the states of fast-env
-    episodes of worlds/smoke.yaml driven by the policy; fast_env_steps_per_s: sets of steps per
-    second of the fast env (its default refinement, stance guard included) under the scripted
-    expert's actions (expert planning time excluded)."""
+    """policy_inference_ms: median wall time of FootstepPolicy.act with no safety layer (view +
+    network + decoding) on a 200 x 200 map; policy_network_ms: the network alone; verifier_ms,
+    verifier_max_ms: median and largest wall time of act() with the verifier (the policy's
+    proposals sampled and checked; learning.safety) on the states of fast-env episodes of
+    worlds/smoke.yaml driven by that policy; fast_env_steps_per_s: sets of steps per second of the
+    fast env under the scripted expert's actions (expert planning time excluded)."""
     torch.set_num_threads(1)
     from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+    from gail_footstep.learning.observation import feet_vector, policy_view
     from sim_bridge.robot.kinematics import nominal_foot_positions
 
-    pol = _policy()
+    pol = _policy("none")
     rng = np.random.default_rng(0)
     E = rng.uniform(0.0, 0.3, (200, 200)).astype(np.float32)
     E[:20] = np.nan
     feet = nominal_foot_positions() + np.array([1.0, 0.0, 0.5])
     p_base = np.array([1.0, 0.0, 0.5])
     t_all, t_net = [], []
-    view = None
     for _ in range(n):
         t0 = time.perf_counter()
         pol.act(E, (1.0, 0.0), p_base, 0.0, feet)
         t_all.append(time.perf_counter() - t0)
-    from gail_footstep.learning.observation import feet_vector, policy_view
-
     view = policy_view(E, (1.0, 0.0), p_base, feet_vector(feet, p_base))
     for _ in range(n):
         t0 = time.perf_counter()
@@ -74,27 +67,21 @@ def bench_learning(n: int = 200, fast_sets: int = 30) -> dict[str, float]:
         steps += 1
         if term or trunc:
             env.reset(seed=steps)
-    t_guard = _time_guard(pol, env, fast_sets)
+    t_ver = _time_verifier(_policy("verifier"), env, fast_sets)
     return {"policy_inference_ms": 1e3 * float(np.median(t_all)), "policy_network_ms": 1e3 * float(np.median(t_net)),
-            "stance_guard_ms": 1e3 * float(np.median(t_guard)), "stance_guard_max_ms": 1e3 * float(np.max(t_guard)),
+            "verifier_ms": 1e3 * float(np.median(t_ver)), "verifier_max_ms": 1e3 * float(np.max(t_ver)),
             "fast_env_steps_per_s": steps / max(t_env, 1e-9)}
 
 
-def _time_guard(pol, env, sets: int) -> list[float]:
-    """Wall times [s] of guard_footholds on `sets` fast-env states, the policy (without its own
-    guard) proposing and the guarded targets stepped."""
-    from gail_footstep.learning.stance_guard import StanceGuardConfig, guard_footholds
-
-    guard = StanceGuardConfig()
+def _time_verifier(pol, env, sets: int) -> list[float]:
+    """Wall times [s] of act() with the verifier on `sets` fast-env states, its sets stepped."""
     times: list[float] = []
     env.reset(seed=0)
     while len(times) < sets:
-        feet, E, c = env.feet.copy(), env.map.elevation, env.map_centre_xy()
-        t = pol.act(E, c, env.p_base, env.yaw_rad, feet)
         t0 = time.perf_counter()
-        g = guard_footholds(t, feet, E, c, pol.view.resolution_m, guard, pol.target_height.known_margin_m)
+        t = pol.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet.copy())
         times.append(time.perf_counter() - t0)
-        _, _, term, trunc, _ = env.step_targets(g)
+        _, _, term, trunc, _ = env.step_targets(t)
         if term or trunc:
             env.reset(seed=len(times))
     return times

@@ -1,10 +1,14 @@
 """FootstepPolicy: a trained RUN/policy.pt turned into foothold targets (no ROS; used by the node,
-the bench and evaluation).
+the bench, evaluation and DAgger).
 
-act(): view = observation.policy_view(map, base, feet) -> deterministic mean action (8,) [m] (the
-mean, not a sample, at evaluation) -> footholds.targets_from_action -> footholds.refine_on_map (off
-the mapped edges, clamped to the workspace, z from the map). A non-finite network output keeps
-every foot where it is (a NaN never leaves this class).
+act(): view = observation.policy_view(map, base, feet) -> the policy's distribution pi(. | view)
+-> proposals: its most likely action (the mode), then, when the safety layer wants them, actions
+sampled from pi, ranked by log pi (duplicates dropped) -> each decoded by footholds.decode_action
+(x from the action, y from the steering rule, z from the map) -> learning.safety.SafetyLayer
+(mode "none": the most likely set as it is; "verifier": the first proposal that passes, or the
+feet held). A non-finite network output keeps every foot where it is (a NaN never leaves this
+class). The sampling generator is reseeded by reset(), so an episode's sets do not depend on what
+ran before it.
 """
 
 from __future__ import annotations
@@ -15,53 +19,84 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
-from gail_footstep.learning.stance_guard import StanceGuardConfig
+from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
 from gail_footstep.learning.models import ActorCritic
 from gail_footstep.learning.observation import ViewConfig, feet_vector, policy_view
 from gail_footstep.learning.runners.checkpoint import load_policy
+from gail_footstep.learning.safety import SafetyLayer, VerifierConfig
 
 
 class FootstepPolicy:
-    def __init__(self, payload: dict, target_height: TargetHeightConfig = TargetHeightConfig(),
-                 edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig(), stance_guard: StanceGuardConfig = StanceGuardConfig()):
+    def __init__(self, payload: dict, safety: str = "verifier", verifier: VerifierConfig = VerifierConfig(),
+                 target_height: TargetHeightConfig = TargetHeightConfig(), seed: int = 0):
         self.view = ViewConfig(**payload["view"]) if payload.get("view") else ViewConfig()
         map_shape = tuple(payload["map_shape"]) if payload.get("map_shape") else None
         self.ac = ActorCritic(int(payload["feet_dim"]), int(payload["action_dim"]), map_shape, int(payload["hidden"]),
-                              actor=payload.get("actor", "cnn"), view=self.view.to_dict())
+                              actor=payload.get("actor", "cnn"), view=self.view.to_dict(), bins=payload.get("bins"))
         self.ac.load_state_dict(payload["actor_critic"])
         self.ac.eval()
         self.algo = payload.get("algo", "")
-        self.target_height, self.edge_avoid, self.stance_guard = target_height, edge_avoid, stance_guard
-        self.guard_stats: dict[str, int] = {}
-        """How the stance guard treated each act() (stance_guard.guard_footholds' stats); reset by
-        the caller per episode."""
+        self.target_height = target_height
+        self.safety = SafetyLayer(safety, verifier)
+        self.seed = int(seed)
+        self.reset()
 
     @classmethod
-    def from_file(cls, path: str, target_height: TargetHeightConfig = TargetHeightConfig(),
-                  edge_avoid: EdgeAvoidConfig = EdgeAvoidConfig(),
-                  stance_guard: StanceGuardConfig = StanceGuardConfig()) -> "FootstepPolicy":
+    def from_file(cls, path: str, safety: str = "verifier", verifier: VerifierConfig = VerifierConfig(),
+                  target_height: TargetHeightConfig = TargetHeightConfig(), seed: int = 0) -> "FootstepPolicy":
         """Load RUN/policy.pt (CheckpointError on a corrupt or foreign file)."""
-        return cls(load_policy(path), target_height, edge_avoid, stance_guard)
+        return cls(load_policy(path), safety, verifier, target_height, seed)
+
+    def reset(self) -> None:
+        """A new episode: the safety layer's counts cleared, the sampling generator reseeded."""
+        from gail_footstep.learning.safety import SafetyStats
+
+        self.safety.stats = SafetyStats()
+        self.gen = torch.Generator().manual_seed(self.seed)
+
+    @property
+    def stats(self) -> dict:
+        """The safety layer's counts since reset() (learning.safety.SafetyStats.to_dict)."""
+        return self.safety.stats.to_dict()
 
     @torch.no_grad()
     def action(self, view: dict) -> np.ndarray:
-        """Mean action (8,) [m] for one policy view."""
+        """The most likely action (8,) [m] for one policy view."""
         obs = {k: torch.as_tensor(v, dtype=torch.float32).unsqueeze(0) for k, v in view.items()}
         return self.ac.act_mean(obs)[0].numpy().astype(float)
 
+    @torch.no_grad()
+    def proposals(self, view: dict, samples: int) -> list[np.ndarray]:
+        """Actions (8,) [m]: the most likely one, then `samples` draws from pi(. | view) ranked by
+        log pi, duplicates (the same action to 1 mm) dropped."""
+        obs = {k: torch.as_tensor(v, dtype=torch.float32).unsqueeze(0) for k, v in view.items()}
+        out = self.ac.actor_out(obs)
+        u = [self.ac.distribution(obs, out).mode()]
+        if samples > 0:
+            big = {k: v.expand(samples, *v.shape[1:]) for k, v in obs.items()}
+            dist = self.ac.distribution(big, out.expand(samples, -1))
+            drawn = dist.sample(self.gen)
+            logp = dist.log_prob(drawn)
+            u.extend(drawn[i:i + 1] for i in torch.argsort(logp, descending=True).tolist())
+        out, seen = [], set()
+        for ui in u:
+            a = self.ac.act_norm.inverse(ui)[0].numpy().astype(float)
+            key = tuple(np.round(a, 3))
+            if key not in seen:
+                seen.add(key)
+                out.append(a)
+        return out
+
     def act(self, map_elevation: np.ndarray, map_centre_xy, p_odom_base: np.ndarray, yaw_rad: float,
             p_odom_feet: np.ndarray) -> np.ndarray:
-        """Four clamped, finite foothold targets (4, 3) in `odom` (LF RF LH RH)."""
+        """Four finite foothold targets (4, 3) in `odom` (LF RF LH RH), through the safety layer."""
         feet = np.asarray(p_odom_feet, dtype=float)
         view = policy_view(map_elevation, map_centre_xy, p_odom_base, feet_vector(feet, p_odom_base), self.view)
-        a = self.action(view)
-        if not np.isfinite(a).all():
-            return feet.copy()
-        targets = refine_on_map(targets_from_action(a, feet, yaw_rad), feet, map_elevation, map_centre_xy,
-                                self.view.resolution_m, self.edge_avoid, self.target_height,
-                                guard=self.stance_guard, stats=self.guard_stats)
-        return np.where(np.isfinite(targets), targets, feet)
+        actions = self.proposals(view, self.safety.samples)
+        res = self.view.resolution_m
+        targets = [decode_action(a, feet, yaw_rad, map_elevation, map_centre_xy, res, self.target_height) for a in actions]
+        sent, _ = self.safety.choose(targets, feet, map_elevation, map_centre_xy, res)
+        return np.where(np.isfinite(sent), sent, feet)
 
 
 @dataclass(frozen=True)
@@ -73,12 +108,12 @@ class PolicyNodeConfig:
     """A policy file (RUN/policy.pt) or a shipped name resolved in share/gail_footstep/policies [-]."""
     map_timeout_s: float = 1.5
     """A map older than this (sim time, against the gait status) is stale: the node waits [s]."""
-    stance_guard: bool = True
-    """Check the policy's targets with the expert's crawl replay on a staircase fitted to the map
-    (learning.stance_guard; false: an ablation) [-]."""
+    safety: str = "verifier"
+    """The safety layer (learning.safety): "verifier" (a veto-only check of the policy's own
+    proposals on the robot's map; the feet held when none passes) or "none" (the policy alone) [-]."""
     trace_dir: str = ""
     """Footstep mode: write one set_NNNNN.npz per published set here (the map, its centre and stamp,
-    the base pose, the feet, the targets and the stance guard's outcome), for replaying the graph's
+    the base pose, the feet, the targets and the safety layer's outcome), for replaying the graph's
     decisions offline (`gail-footstep evaluate --via ros --trace-dir`); "" = off [path]."""
 
     def __post_init__(self) -> None:
@@ -86,11 +121,16 @@ class PolicyNodeConfig:
             raise ValueError("policy: must name a policy file or a shipped policy")
         if not (np.isfinite(self.map_timeout_s) and self.map_timeout_s > 0.0):
             raise ValueError(f"map_timeout_s: must be finite and > 0, got {self.map_timeout_s}")
+        from gail_footstep.learning.safety import SAFETY_MODES
+
+        if self.safety not in SAFETY_MODES:
+            raise ValueError(f"safety: must be one of {SAFETY_MODES}, got {self.safety!r}")
 
 
-SHIPPED_POLICIES = ("gail", "bc", "gail-joint", "bc-joint")
+SHIPPED_POLICIES = ("gail", "bc", "null", "gail-joint", "bc-joint")
 """The policies installed with the package (policies/<name>.pt; policies/README.md says how each
-was made): footstep GAIL and BC, joint-mode GAIL and BC."""
+was made): footstep GAIL and BC, the null control (a constant mean step that sees nothing), and
+joint-mode GAIL and BC."""
 
 
 def shipped_policy_dirs() -> list[str]:

@@ -11,7 +11,7 @@ Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in
             /planner_status (std_msgs/String JSON {"done", "sets_sent", "t"}, transient local):
             done = the expert has no more sets (the base is past its goal in the final flat).
 Parameters  suite, world, frame_id, retry_s (ExpertPlannerNodeConfig), and one per field of
-            ExpertConfig and CrawlConfig (same names and defaults; give the controller the same
+            ExpertConfig, FeasibilityConfig, SteeringConfig and CrawlConfig (same names and defaults; give the controller the same
             crawl values). Run with use_sim_time.
 """
 
@@ -22,14 +22,16 @@ import time
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
+from gail_footstep.feasibility import FeasibilityConfig
+from gail_footstep.gait.steering import SteeringConfig
 from gail_footstep.gait.crawl import CrawlConfig
+from gail_footstep.nodes.qos import STATUS_QOS
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
@@ -38,7 +40,6 @@ from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
 from sim_bridge.nodes.start_gate import LATCHED
 from sim_bridge.worlds.geometry import TerrainGeometry
 
-STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class ExpertPlannerNode(Node):
@@ -46,8 +47,9 @@ class ExpertPlannerNode(Node):
         super().__init__("expert_planner_node")
         self.node_config = declare_config(self, ExpertPlannerNodeConfig)
         expert, crawl = declare_config(self, ExpertConfig), declare_config(self, CrawlConfig)
+        rules, steering = declare_config(self, FeasibilityConfig), declare_config(self, SteeringConfig)
         world = resolve_world(self.node_config.suite, self.node_config.world)
-        self.planner = ExpertPlanner(TerrainGeometry.from_spec(world), expert, crawl=crawl)
+        self.planner = ExpertPlanner(TerrainGeometry.from_spec(world), expert, crawl=crawl, rules=rules, steering=steering)
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = None
         self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)

@@ -18,11 +18,12 @@ Joint mode  (the policy file says action = "joint", issue 7): instead of /footst
             time 0, until the first command starts its lockstep). /planner_status (sets_sent = the
             decisions) at the first decision (the episode clock of `--via ros`) and at done.
 Rules       no map yet, or one older than map_timeout_s against the status time -> wait (logged,
-            counted); the policy's output goes through FootstepPolicy.act (finite, clamped to the
-            reachable workspace) and is checked finite once more before it is published.
+            counted); the policy's proposals go through FootstepPolicy.act and its safety layer
+            (`safety`: the veto-only verifier or none) and the set is checked finite once more
+            before it is published.
 Trace       trace_dir (footstep mode): one set_NNNNN.npz per published set (PolicyNodeConfig.trace_dir),
             written after the plan is published; a failed write is logged once and tracing stops.
-Parameters  policy, map_timeout_s, stance_guard, trace_dir (PolicyNodeConfig); suite, world, frame_id, retry_s
+Parameters  policy, map_timeout_s, safety, trace_dir (PolicyNodeConfig); suite, world, frame_id, retry_s
             (ExpertPlannerNodeConfig). Run with use_sim_time.
 """
 
@@ -41,13 +42,11 @@ from std_msgs.msg import String
 
 from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep import conversions as cv
-from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
-from gail_footstep.expert.planner import ExpertPlanner
+from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, course_goal_x, feet_in_odom
 from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, policy_mode
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
-from gail_footstep.learning.stance_guard import StanceGuardConfig
 from gail_footstep.learning.runners.checkpoint import load_policy
-from gail_footstep.nodes.expert_planner_node import STATUS_QOS
+from gail_footstep.nodes.qos import STATUS_QOS
 from sim_bridge.nodes.start_gate import LATCHED, announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
@@ -78,15 +77,14 @@ class FootstepPolicyNode(Node):
         path = resolve_policy_path(self.config.policy, share)
         payload = load_policy(path)
         self.joint = JointCommander(JointPolicy(payload)) if policy_mode(payload) == "joint" else None
-        self.policy = self.joint.policy if self.joint else FootstepPolicy(
-            payload, stance_guard=StanceGuardConfig(enabled=self.config.stance_guard))
+        self.policy = self.joint.policy if self.joint else FootstepPolicy(payload, safety=self.config.safety)
         self.forces = np.zeros(4)
         if self.joint:
             self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
             for i, leg in enumerate(LEG_NAMES):  # the better stack's contact flags
                 self.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_force(i, m), 10)
         world = resolve_world(self.node_config.suite, self.node_config.world)
-        self.goal = ExpertPlanner(TerrainGeometry.from_spec(world))  # only its done() rule
+        self.goal_x = course_goal_x(TerrainGeometry.from_spec(world))  # the expert's done rule
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = self.map = None
         self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0, "policy_error": 0}
@@ -123,7 +121,7 @@ class FootstepPolicyNode(Node):
                 q_cmd = self.joint.update(t, q, self.map[0] if fresh else None, self.map[1] if fresh else None, self.p_base,
                                           self.forces, self.q_base)
                 self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
-                done = self.goal.done(self.p_base)
+                done = float(self.p_base[0]) >= self.goal_x
                 if (first and self.joint.decisions) or (done and not self.trigger.done):  # sets_sent = decisions
                     self.trigger.done = done
                     self.pub_status.publish(cv.planner_status_msg(done, self.joint.decisions, t))
@@ -158,12 +156,12 @@ class FootstepPolicyNode(Node):
             self.counts["stale_map"] += 1
             self.get_logger().warning("/elevation_map: missing or stale, waiting", throttle_duration_sec=2.0)
             return
-        if self.goal.done(self.p_base):
+        if float(self.p_base[0]) >= self.goal_x:
             self.trigger.done = True
         else:
             p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
             t0 = time.perf_counter()
-            guard_before = dict(self.policy.guard_stats)
+            sets_before = dict(self.policy.safety.stats.sets)
             try:
                 targets = self.policy.act(self.map[0], self.map[1], self.p_base, yaw_from_quat(self.q_base), p_feet)
             except Exception as exc:  # a fault in the refinement or the guard must not end the node: hold
@@ -178,20 +176,20 @@ class FootstepPolicyNode(Node):
             self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
             self.trigger.mark_sent(status, time.time_ns())
             if self.trace_dir:
-                self._trace(t, p_feet, targets, guard_before, act_s)
+                self._trace(t, p_feet, targets, sets_before, act_s)
             self.get_logger().debug(f"set {self.trigger.sent}: {1e3 * act_s:.2f} ms")
         self.pub_status.publish(cv.planner_status_msg(self.trigger.done, self.trigger.sent, t))
 
-    def _trace(self, t: float, p_feet: np.ndarray, targets: np.ndarray, guard_before: dict, act_s: float) -> None:
+    def _trace(self, t: float, p_feet: np.ndarray, targets: np.ndarray, sets_before: dict, act_s: float) -> None:
         """One set's inputs and output to trace_dir/set_NNNNN.npz (PolicyNodeConfig.trace_dir);
         act_s: FootstepPolicy.act's wall time [s]."""
-        guard = {k: v - guard_before.get(k, 0) for k, v in self.policy.guard_stats.items()}
+        outcome = [k for k, v in self.policy.safety.stats.sets.items() if v > sets_before.get(k, 0)]
         path = os.path.join(self.trace_dir, f"set_{self.trigger.sent:05d}.npz")
         try:
             np.savez_compressed(
                 path, t=t, map_elevation=self.map[0], map_centre_xy=np.asarray(self.map[1]), map_stamp_s=self.map[2],
                 p_base=self.p_base, q_base=self.q_base, q=self.q, p_feet=p_feet, targets=targets, act_s=act_s,
-                guard=np.array(sorted(k for k, v in guard.items() if v)),
+                safety=np.array(outcome),
             )
         except OSError as exc:
             self.get_logger().error(f"trace_dir: cannot write {path} ({exc}); tracing stops")

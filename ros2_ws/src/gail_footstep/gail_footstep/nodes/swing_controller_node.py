@@ -28,7 +28,6 @@ import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from gail_footstep import conversions as cv
@@ -37,12 +36,12 @@ from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
 from sim_bridge.nodes.start_gate import announce_when_matched
+from gail_footstep.nodes.qos import STATUS_QOS
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
 
-STATUS_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 CONTROLLER_READY_TOPIC = "/controller_ready"
 """std_msgs/String, latched: the controller's state subscriptions have matched sim_node's
 publishers (evaluation.ros_runner makes it sim_node's start gate in footstep mode)."""

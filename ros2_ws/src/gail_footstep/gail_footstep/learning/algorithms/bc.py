@@ -12,6 +12,11 @@ Two losses (BCConfig.loss; imitation_loss), over the pairs i of a minibatch:
       1.94 cm.
   "mse": L = mean_i ||mu(s_i) - u_i||^2 in normalised action units u = (a - mean_a) / std_a, for
       any action (joint mode's 12 joint targets are not (x, z) pairs).
+  "bins" (the per_leg_bins actor): L = mean_i sum_legs [-sum_b q_b log p_b + z_weight |z_pi - z_E|
+      [cm]], the cross-entropy of the leg's x bins against models.distributions.soft_bin_targets
+      (one-hot on "keep" for a kept foot; a Gaussian of one bin over the step bins for a step) plus
+      the z error. Its minimiser is the expert's own distribution over the bins, whose mode is a
+      foothold the expert takes, never the average of two.
 Used alone (--algo bc), as GAIL's optional warm start on the same pairs, and as GAIL's BC
 regulariser (GAILConfig.bc_coef).
 """
@@ -24,7 +29,11 @@ import torch
 
 from gail_footstep.learning.models import ActorCritic
 
-BC_LOSSES = ("distance", "mse")
+BC_LOSSES = ("distance", "mse", "bins")
+
+Z_WEIGHT_PER_CM = 0.1
+"""The bins loss's weight of 1 cm of z error, in nats: z comes from the map wherever the map knows
+the cell, so the policy's own z matters only over unknown cells."""
 
 
 @dataclass(frozen=True)
@@ -40,8 +49,9 @@ class BCConfig:
     weight_decay: float = 0.0
     """Adam weight decay [-]."""
     loss: str = "distance"
-    """"distance" (mean per-leg foothold distance [cm]; actions of (x, z) pairs, footstep mode) or
-    "mse" (squared error in normalised units, any action), module docstring [-]."""
+    """"distance" (mean per-leg foothold distance [cm]; actions of (x, z) pairs, footstep mode),
+    "mse" (squared error in normalised units, any action) or "bins" (cross-entropy over the x bins
+    of the per_leg_bins actor), module docstring [-]."""
     keep_best: bool = True
     """End the BC phase with the actor of the epoch whose held-out open-loop error was lowest
     (early stopping on the held-out episodes; off without held-out pairs) [-]."""
@@ -58,9 +68,33 @@ class BCConfig:
         return asdict(self)
 
 
-def imitation_loss(actor_critic: ActorCritic, mu_u: torch.Tensor, actions: torch.Tensor, loss: str) -> torch.Tensor:
-    """The BC loss (module docstring) of the policy means mu_u (B, A) [normalised units] against
-    the expert actions (B, A) [env units]; a scalar."""
+def imitation_loss(actor_critic: ActorCritic, obs: dict, actions: torch.Tensor, loss: str) -> torch.Tensor:
+    """The BC loss (module docstring) of the policy on observations obs against the expert actions
+    (B, A) [env units]; a scalar."""
+    if loss == "bins":
+        return bins_loss(actor_critic, obs, actions)
+    return mean_loss(actor_critic, actor_critic.mean_u(obs), actions, loss)
+
+
+def bins_loss(actor_critic: ActorCritic, obs: dict, actions: torch.Tensor) -> torch.Tensor:
+    """The "bins" loss (module docstring) of a per_leg_bins actor; a scalar."""
+    from gail_footstep.learning.models.distributions import soft_bin_targets
+
+    if actor_critic.actor != "per_leg_bins":
+        raise ValueError(f"bc.loss 'bins': needs the per_leg_bins actor, got {actor_critic.actor!r}")
+    bins = actor_critic.bins
+    out = actor_critic.actor_out(obs).reshape(-1, 4, bins.n + 1)
+    logp = torch.log_softmax(out[..., :-1], dim=-1)
+    a = actions.reshape(-1, 4, 2)
+    ce = -(soft_bin_targets(a[..., 0], bins) * logp).sum(-1)  # (B, 4)
+    z_pi = out[..., -1] * actor_critic.act_norm.std[1::2] + actor_critic.act_norm.mean[1::2]
+    dz_cm = 100.0 * (z_pi - a[..., 1])
+    return (ce + Z_WEIGHT_PER_CM * (dz_cm.pow(2) + 1e-4).sqrt()).sum(-1).mean()
+
+
+def mean_loss(actor_critic: ActorCritic, mu_u: torch.Tensor, actions: torch.Tensor, loss: str) -> torch.Tensor:
+    """The "distance" or "mse" loss of policy means mu_u (B, A) [normalised units] against the
+    expert actions (B, A) [env units]; a scalar."""
     if loss == "mse":
         return ((mu_u - actor_critic.act_norm(actions)) ** 2).sum(-1).mean()
     if loss == "distance":
@@ -91,7 +125,7 @@ class BC:
         for i in range(0, n, self.config.batch_size):
             b = idx[i:i + self.config.batch_size]
             obs = {k: v[b] for k, v in demos.obs.items()}
-            loss = imitation_loss(self.ac, self.ac.mean_u(obs), demos.actions[b], self.config.loss)
+            loss = imitation_loss(self.ac, obs, demos.actions[b], self.config.loss)
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()

@@ -52,12 +52,6 @@ class PPOConfig:
         return asdict(self)
 
 
-def gaussian_kl(mu0, sigma0, mu1, sigma1) -> torch.Tensor:
-    """KL(N0 || N1) per row, diagonal Gaussians:
-    sum_i log(s1/s0) + (s0^2 + (m0 - m1)^2) / (2 s1^2) - 1/2."""
-    return torch.sum(torch.log(sigma1 / sigma0) + (sigma0**2 + (mu0 - mu1) ** 2) / (2.0 * sigma1**2) - 0.5, dim=-1)
-
-
 class PPO:
     def __init__(self, actor_critic: ActorCritic, config: PPOConfig = PPOConfig()):
         self.ac, self.config = actor_critic, config
@@ -74,11 +68,11 @@ class PPO:
         for _ in range(cfg.epochs):
             for b in storage.minibatches(cfg.num_minibatches, generator):
                 dist = self.ac.distribution(b.obs)
-                log_prob = dist.log_prob(b.actions_u).sum(-1)
-                entropy = dist.entropy().sum(-1).mean()
+                log_prob = dist.log_prob(b.actions_u)
+                entropy = dist.entropy().mean()
                 value = self.ac.value(b.obs)
                 with torch.no_grad():
-                    kl = gaussian_kl(b.old_mu_u, b.old_sigma_u, dist.mean, dist.stddev).mean()
+                    kl = dist.kl_from(b.old_dist_params).mean()
                     if cfg.desired_kl > 0.0:  # rsl_rl's adaptive schedule
                         if kl > 2.0 * cfg.desired_kl:
                             self.lr = max(1e-5, self.lr / 1.5)

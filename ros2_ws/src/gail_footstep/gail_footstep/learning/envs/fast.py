@@ -1,9 +1,10 @@
 """The fast footstep env: the same worlds, laser and elevation-map core as physics, no dynamics.
 
 "Two speeds of the same world" (shared/DESIGN.md). Per step (one set of four steps):
-1. action (8,) -> four targets (footholds.targets_from_action: x, z from the action, y from the
-   expert's steering rule);
-2. envs.feasibility.check_set: foothold on a tread and off the edges, step length, swing clearance,
+1. action (8,) -> four targets (footholds.decode_action: x from the action, y from the steering
+   rule, z from the map), optionally through the safety layer's verifier (FastEnvConfig.safety:
+   a refused set holds the feet, as in the policy node);
+2. envs.fast_check.check_set: foothold on a tread and off the edges, step length, swing clearance,
    support polygon, reach, fall-equivalent, leg by leg in crawl order; a failure terminates;
 3. the base is placed kinematically at each pre-swing pose the crawl would move it to (the same
    gait.crawl functions the step controller uses); the laser (sim_bridge.sensors.laser, with its
@@ -35,9 +36,9 @@ from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.gait.controller import ControllerConfig, survey_pose
 from gail_footstep.gait.crawl import CrawlConfig, base_pose_for_footholds
 from gail_footstep.learning.envs.base import FootstepEnv
-from gail_footstep.learning.envs.feasibility import FeasibilityConfig, check_set
-from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
-from gail_footstep.learning.stance_guard import StanceGuardConfig
+from gail_footstep.learning.envs.fast_check import FastCheckConfig, check_set
+from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
+from gail_footstep.learning.safety import SafetyLayer
 from gail_footstep.learning.observation import ACTION_DIM, FEET_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
@@ -66,16 +67,13 @@ class FastEnvConfig:
     """Sim time one swing adds to the map stamps [s]."""
     max_abs_action_m: float = 0.5
     """action_space bound per coordinate [m]."""
-    lift_to_map: bool = True
-    """Post-process each action's targets with footholds.refine_on_map (off the mapped edges,
-    workspace clamp, z from the map), exactly as FootstepPolicy / the policy node do [-]."""
-    edge_avoid: EdgeAvoidConfig = field(default_factory=EdgeAvoidConfig)
-    """The map edge refinement (footholds.EdgeAvoidConfig, shared with FootstepPolicy)."""
     target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
-    """The map lift's margins (footholds.TargetHeightConfig, shared with FootstepPolicy)."""
-    stance_guard: StanceGuardConfig = field(default_factory=StanceGuardConfig)
-    """The stance guard (learning.stance_guard.StanceGuardConfig, shared with FootstepPolicy)."""
-    feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
+    """How an action's z is taken from the map (footholds.TargetHeightConfig, shared with
+    FootstepPolicy) [-]."""
+    safety: str = "none"
+    """Each action's set through the safety layer (learning.safety: "verifier" checks it on the map
+    and holds the feet when it fails; "none": as decoded) [-]."""
+    check: FastCheckConfig = field(default_factory=FastCheckConfig)
     view: ViewConfig = field(default_factory=ViewConfig)
 
     def __post_init__(self) -> None:
@@ -126,6 +124,7 @@ class FastFootstepEnv(FootstepEnv):
         self._angles = laser.angles()
         self._p_nom = nominal_foot_positions(ANYMAL_B)
         self.world_name = ""
+        self.safety = SafetyLayer(config.safety)
 
     # ------------------------------------------------------------------ helpers
     def _world(self, name: str):
@@ -208,20 +207,21 @@ class FastFootstepEnv(FootstepEnv):
 
     def step(self, action):
         a = np.asarray(action, dtype=float).reshape(ACTION_DIM)
-        targets = targets_from_action(a, self.feet, self.yaw_rad, self.expert_config)
-        if self.config.lift_to_map:
-            targets = refine_on_map(targets, self.feet, self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m,
-                                    self.config.edge_avoid, self.config.target_height, guard=self.config.stance_guard)
+        res = self.map_config.resolution_m
+        targets = decode_action(a, self.feet, self.yaw_rad, self.map.elevation, self.map_centre_xy(), res,
+                                self.config.target_height)
+        if self.safety.mode != "none":
+            targets, _ = self.safety.choose([targets], self.feet, self.map.elevation, self.map_centre_xy(), res)
         return self.step_targets(targets)
 
     def step_targets(self, p_world_targets: np.ndarray):
         """step() from four foothold targets (4, 3) in `odom`, used as given (no action
         conversion, no map lift): for planners that produce targets (the expert, FootstepPolicy.act).
-        The checked set is kept in self.last_result (envs.feasibility.SetResult). A refused set
+        The checked set is kept in self.last_result (envs.fast_check.SetResult). A refused set
         (terminated) leaves the env as it was, so a caller may step again from the same state (DART
         and DAgger collection: learning.utils.expert_data)."""
         targets = np.asarray(p_world_targets, dtype=float).reshape(4, 3)
-        res = check_set(self.geometry, self.feet, targets, self.config.feasibility, self.crawl, self.controller)
+        res = check_set(self.geometry, self.feet, targets, self.config.check, self.crawl, self.controller)
         self.last_result = res
         if not res.ok:  # refused: nothing moved, and the set is not counted toward max_sets
             return self._obs(), 0.0, True, False, self._info(res.reason)

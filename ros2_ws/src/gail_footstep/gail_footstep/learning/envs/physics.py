@@ -5,8 +5,8 @@ runs), driven one set of steps per `step`; the laser (at its 40 Hz, with noise) 
 elevation_map.core.ElevationMap re-centred on the base after every scan, at the simulator's exact
 base pose (the ROS mapper interpolates /odom to the scan stamp: the same pose up to that
 interpolation). Per step:
-1. action (8,) -> targets (footholds.targets_from_action) -> footholds.refine_on_map (off the
-   mapped edges, workspace clamp, z from the map; as FootstepPolicy / the policy node);
+1. action (8,) -> targets (footholds.decode_action: x from the action, y from the steering rule,
+   z from the map; as FootstepPolicy / the policy node, with no safety layer);
 2. the controller executes the set in physics until the next set is due or the episode ends;
 3. observation = observation.policy_view of the map, base and measured feet at that moment.
 Reward: base progress along x [m]. terminated: a fall (evaluation.metrics rules). truncated: the
@@ -27,8 +27,7 @@ from gail_footstep.evaluation.inproc import EpisodeConfig, episode_ticks
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.fast import footstep_spaces
-from gail_footstep.learning.footholds import EdgeAvoidConfig, TargetHeightConfig, refine_on_map, targets_from_action
-from gail_footstep.learning.stance_guard import StanceGuardConfig
+from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
 from gail_footstep.learning.observation import ACTION_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.physics.simulator import SimConfig
 from sim_bridge.robot.model import ANYMAL_B
@@ -51,12 +50,9 @@ class PhysicsEnvConfig:
     """Standing time with the laser fused before the first observation [s]."""
     max_abs_action_m: float = 0.5
     """action_space bound per coordinate [m]."""
-    refine: bool = True
-    """Post-process each action's targets with footholds.refine_on_map (as the policy node) [-]."""
-    edge_avoid: EdgeAvoidConfig = field(default_factory=EdgeAvoidConfig)
     target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
-    stance_guard: StanceGuardConfig = field(default_factory=StanceGuardConfig)
-    """The stance guard (learning.stance_guard.StanceGuardConfig, shared with FootstepPolicy)."""
+    """How an action's z is taken from the map (footholds.TargetHeightConfig, shared with
+    FootstepPolicy) [-]."""
     view: ViewConfig = field(default_factory=ViewConfig)
 
     def __post_init__(self) -> None:
@@ -155,13 +151,8 @@ class PhysicsFootstepEnv(FootstepEnv):
     def targets(self, action) -> np.ndarray:
         """The targets (4, 3) one action becomes (module doc, step 1)."""
         a = np.asarray(action, dtype=float).reshape(ACTION_DIM)
-        feet = self.feet
-        t = targets_from_action(a, feet, self.yaw_rad, self.expert_config)
-        if self.config.refine:
-            t = refine_on_map(t, feet, self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m,
-                              self.config.edge_avoid, self.config.target_height,
-                              guard=self.config.stance_guard)
-        return t
+        return decode_action(a, self.feet, self.yaw_rad, self.map.elevation, self.map_centre_xy(),
+                             self.map_config.resolution_m, self.config.target_height)
 
     def step(self, action):
         return self.step_targets(self.targets(action))
@@ -193,20 +184,20 @@ class PhysicsFootstepEnv(FootstepEnv):
 
 def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConfig()) -> tuple[dict, object]:
     """(record, EpisodeMonitor) of a learned FootstepPolicy on one WorldSpec in physics, through
-    exactly the node's path (FootstepPolicy.act on the env's own map); `gail-footstep evaluate
-    --via inproc --policy PATH`."""
+    exactly the node's path (FootstepPolicy.act on the env's own map, with its safety layer);
+    `gail-footstep evaluate --via inproc --policy PATH`. The record's "safety" holds the layer's
+    counts (learning.safety.SafetyStats)."""
     env = PhysicsFootstepEnv(replace(config, max_sets=10**6), worlds=[world])
     env.reset(seed=0, options={"world": world.name})
-    stats = getattr(policy, "guard_stats", None)
-    if stats is not None:
-        stats.clear()
+    if hasattr(policy, "reset"):
+        policy.reset()
     try:
         while env._ticks is not None:
             t = policy.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
             env.step_targets(t)
         record = dict(env.record)
-        if stats:
-            record["stance_guard"] = dict(stats)  # sets: passed / moved / planned / relaxed / yielded / unguarded
+        if hasattr(policy, "stats"):
+            record["safety"] = policy.stats  # learning.safety.SafetyStats.to_dict
         return record, env.mon
     finally:
         env.close()

@@ -1,40 +1,43 @@
-"""Gaussian actor and value function over the policy's view (separate encoders, as rsl_rl's
-separate actor / critic MLPs). The actor is the CNN encoder + MLP head ("cnn") or PerLegActor
-("per_leg"); the critic is always the CNN encoder + MLP.
+"""Actor and value function over the policy's view (separate encoders, as rsl_rl's separate
+actor / critic MLPs). The actor is the CNN encoder + MLP head ("cnn"), PerLegActor ("per_leg"),
+both Gaussian, or PerLegActor with per-leg x bins ("per_leg_bins", models.distributions); the
+critic is always the CNN encoder + MLP.
 
 Actions live in normalised units u = (a - mean_a) / std_a (the action Normalizer, fitted on the
-demonstrations); the env action is a = mean_a + std_a u. pi(u | s) = N(mu(s), diag(exp(log_std))^2)
-with a state-independent log_std parameter.
+demonstrations); the env action is a = mean_a + std_a u. Gaussian actors: pi(u | s) =
+N(mu(s), diag(exp(log_std))^2) with a state-independent log_std parameter; "per_leg_bins": a
+categorical over FootstepBins per leg for x, N(mu_z(s), exp(log_std_z)^2) for z.
 """
 
 from __future__ import annotations
 
 import torch
 from torch import nn
-from torch.distributions import Normal
-
+from .distributions import FootstepBins, FootstepBinsDist, GaussianDist
 from .encoder import ObsEncoder
 from .normalizer import Normalizer
 from .per_leg import PerLegActor
 
-ACTORS = ("cnn", "per_leg")
-"""The actor networks: the CNN over the whole view (encoder.py), or one network shared by the legs
-over the terrain ahead of each foot (per_leg.py, footstep mode)."""
+ACTORS = ("cnn", "per_leg", "per_leg_bins")
+"""The actor networks: the CNN over the whole view (encoder.py), one network shared by the legs
+over the terrain ahead of each foot (per_leg.py, footstep mode), or that network choosing each
+leg's x among FootstepBins (distributions.py)."""
 
 
 class ActorCritic(nn.Module):
     def __init__(self, feet_dim: int, action_dim: int, map_shape, hidden: int = 128, init_log_std: float = -0.5,
-                 actor: str = "cnn", view: dict | None = None):
+                 actor: str = "cnn", view: dict | None = None, bins: dict | None = None):
         super().__init__()
         if actor not in ACTORS:
             raise ValueError(f"actor: must be one of {ACTORS}, got {actor!r}")
         self.actor = actor
         self.feet_norm = Normalizer(feet_dim)
         self.act_norm = Normalizer(action_dim)
-        if actor == "per_leg":  # footstep mode only: 8-D feet and actions, a map view
+        self.bins = FootstepBins(**bins) if bins else FootstepBins()
+        if actor in ("per_leg", "per_leg_bins"):  # footstep mode only: 8-D feet and actions, a map view
             if (feet_dim, action_dim) != (8, 8) or map_shape is None or view is None:
-                raise ValueError("actor 'per_leg': needs the footstep mode's 8-D feet and actions, a map and its view")
-            self.actor_enc = PerLegActor(view, hidden)
+                raise ValueError(f"actor {actor!r}: needs the footstep mode's 8-D feet and actions, a map and its view")
+            self.actor_enc = PerLegActor(view, hidden, out_per_leg=2 if actor == "per_leg" else self.bins.n + 1)
             self.actor_head = nn.Identity()
         else:
             self.actor_enc = ObsEncoder(feet_dim, map_shape, hidden=hidden)
@@ -46,17 +49,29 @@ class ActorCritic(nn.Module):
             nn.init.uniform_(self.actor_head[-1].weight, -1e-3, 1e-3)
             nn.init.zeros_(self.actor_head[-1].bias)
 
-    def mean_u(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """mu(s) (B, A) in normalised action units."""
+    def actor_out(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The actor network's raw output: mu (B, A), or per_leg_bins' (B, 4 (n_bins + 1))."""
         return self.actor_head(self.actor_enc(obs, self.feet_norm(obs["feet"])))
 
-    def distribution(self, obs: dict[str, torch.Tensor]) -> Normal:
-        return Normal(self.mean_u(obs), self.log_std.exp().expand(obs["feet"].shape[0], -1))
+    def distribution(self, obs: dict[str, torch.Tensor], out: torch.Tensor | None = None):
+        """pi(. | s): GaussianDist or FootstepBinsDist (models.distributions); `out` = actor_out(obs)
+        when the caller has it."""
+        out = self.actor_out(obs) if out is None else out
+        B = out.shape[0]
+        if self.actor != "per_leg_bins":
+            return GaussianDist(out, self.log_std.exp().expand(B, -1))
+        per_leg = out.reshape(B, 4, self.bins.n + 1)
+        sigma_z = self.log_std[1::2].exp().expand(B, -1)
+        return FootstepBinsDist(per_leg[..., :-1], per_leg[..., -1], sigma_z, self.bins, self.act_norm.mean, self.act_norm.std)
+
+    def mean_u(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The most likely action (B, A) in normalised units: mu(s), or each leg's likeliest bin."""
+        return self.distribution(obs).mode()
 
     def value(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         """V(s) (B,)."""
         return self.critic_head(self.critic_enc(obs, self.feet_norm(obs["feet"]))).squeeze(-1)
 
     def act_mean(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Deterministic action in env units [m] (B, A)."""
+        """Deterministic action (the mode) in env units [m] (B, A)."""
         return self.act_norm.inverse(self.mean_u(obs))

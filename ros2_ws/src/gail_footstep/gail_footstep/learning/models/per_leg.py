@@ -11,7 +11,8 @@ suite it does not. Here, per leg i (LF RF LH RH) the input is
     is h - z_base; the feet vector holds z_i = z_foot - z_base), 0 where unknown, plus the known
     mask;
   - the normalised feet vector (8,) and the leg's one-hot (4,);
-and one MLP (shared weights) gives the leg's (x, z) in normalised action units. Four times the
+and one MLP (shared weights) gives the leg's (x, z) in normalised action units, or (actor
+"per_leg_bins") the logits of its x bins and its z (models.distributions). Four times the
 pairs per weight, and a foot-centred view of the terrain: translation along the stairs does not
 have to be learned.
 
@@ -28,7 +29,7 @@ from sim_bridge.robot.kinematics import nominal_foot_positions
 
 
 class PerLegActor(nn.Module):
-    def __init__(self, view: dict, hidden: int = 128, behind_m: float = 0.2, ahead_m: float = 0.7):
+    def __init__(self, view: dict, hidden: int = 128, behind_m: float = 0.2, ahead_m: float = 0.7, out_per_leg: int = 2):
         super().__init__()
         self.x_min_m, self.res = float(view["x_min_m"]), float(view["resolution_m"])
         self.n_x, self.n_y = int(view["n_x"]), int(view["n_y"])
@@ -42,7 +43,9 @@ class PerLegActor(nn.Module):
         self.register_buffer("cols", torch.tensor(cols, dtype=torch.long))  # (4, 2)
         self.offsets = torch.arange(-int(round(behind_m / self.res)), int(round(ahead_m / self.res)))  # rows
         n_in = 2 * 2 * len(self.offsets) + 8 + 4
-        self.mlp = nn.Sequential(nn.Linear(n_in, hidden), nn.ELU(), nn.Linear(hidden, hidden), nn.ELU(), nn.Linear(hidden, 2))
+        self.mlp = nn.Sequential(nn.Linear(n_in, hidden), nn.ELU(), nn.Linear(hidden, hidden), nn.ELU(),
+                                 nn.Linear(hidden, out_per_leg))
+        self.out_per_leg = int(out_per_leg)
         nn.init.uniform_(self.mlp[-1].weight, -1e-3, 1e-3)  # the initial policy: the mean action
         nn.init.zeros_(self.mlp[-1].bias)
         self.register_buffer("one_hot", torch.eye(4))
@@ -74,10 +77,11 @@ class PerLegActor(nn.Module):
         return torch.stack([height, m], dim=2).permute(0, 1, 2, 4, 3)  # (B, 4, 2 ch, 2 cols, R)
 
     def forward(self, obs: dict[str, torch.Tensor], feet_normalised: torch.Tensor) -> torch.Tensor:
-        """mu (B, 8) in normalised action units, legs in order (x, z) each."""
+        """(B, 4 out_per_leg), legs in order: mu (x, z) in normalised action units each (out_per_leg
+        2), or the bins' logits then mu_z (FootstepBinsDist)."""
         prof = self.profiles(obs["map"], obs["feet"])  # (B, 4, 2, 2, R)
         B = prof.shape[0]
         legs = torch.cat([prof.reshape(B, 4, -1), feet_normalised[:, None, :].expand(B, 4, -1),
                           self.one_hot[None].expand(B, 4, 4)], dim=-1)
-        return self.mlp(legs).reshape(B, 8)
+        return self.mlp(legs).reshape(B, 4 * self.out_per_leg)
 

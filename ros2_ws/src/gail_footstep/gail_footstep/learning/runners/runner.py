@@ -115,6 +115,8 @@ class Runner:
         self.feet_dim, self.action_dim = obs0["feet"].shape[1], self.train_demos.actions.shape[1]
         self.ac = ActorCritic(self.feet_dim, self.action_dim, self.map_shape, config.hidden, config.init_log_std,
                               config.actor, self.extra_config.get("view"))
+        if config.actor == "per_leg_bins" and config.bc.loss != "bins":
+            raise ValueError(f"bc.loss: the per_leg_bins actor learns with the 'bins' loss, got {config.bc.loss!r}")
         self.ac.feet_norm.fit(self.train_demos.obs["feet"])
         self.ac.act_norm.fit(self.train_demos.actions)
         self.D = Discriminator(self.feet_dim, self.action_dim, self.map_shape, config.hidden)
@@ -167,7 +169,8 @@ class Runner:
             "format": POLICY_FORMAT, "version": FORMAT_VERSION, "algo": self.cfg.algo,
             "feet_dim": self.feet_dim, "action_dim": self.action_dim,
             "map_shape": list(self.map_shape) if self.map_shape else None, "hidden": self.cfg.hidden,
-            "view": self.extra_config.get("view"), "actor": self.cfg.actor, "actor_critic": self.ac.state_dict(),
+            "view": self.extra_config.get("view"), "actor": self.cfg.actor, "bins": self.ac.bins.to_dict(),
+            "actor_critic": self.ac.state_dict(),
         }
 
     # ------------------------------------------------------------------ loop
@@ -183,7 +186,7 @@ class Runner:
 
         def loss(n: int) -> torch.Tensor:
             obs, actions = self.train_demos.sample(n, self.gen)
-            return self.cfg.gail.bc_coef * imitation_loss(self.ac, self.ac.mean_u(obs), actions, self.cfg.bc.loss)
+            return self.cfg.gail.bc_coef * imitation_loss(self.ac, obs, actions, self.cfg.bc.loss)
 
         return loss
 
@@ -271,21 +274,25 @@ class Runner:
     def _gail_iteration(self, it: int) -> dict:
         cfg = self.cfg
         t0 = time.perf_counter()
-        storage = RolloutStorage(cfg.num_steps, {k: tuple(v.shape[1:]) for k, v in self.train_demos.obs.items()}, self.action_dim)
         obs, _ = self.env.reset(seed=iteration_seed(cfg.seed, it))
+        storage = None
         ep_len, ep_lens, ends = 0, [], {"success": 0, "failure": 0, "limit": 0}
         with torch.no_grad():
-            while not storage.full:
+            while storage is None or not storage.full:
                 o = _to_tensor_obs(obs)
                 dist = self.ac.distribution(o)
-                # u ~ N(mu, sigma^2) from the run's own generator (not torch's global RNG), so runs
-                # in one process do not disturb each other and a resumed run continues exactly.
-                u = dist.mean + dist.stddev * torch.randn(dist.mean.shape, generator=self.gen)
+                params = dist.params()[0]
+                if storage is None:
+                    storage = RolloutStorage(cfg.num_steps, {k: tuple(v.shape[1:]) for k, v in self.train_demos.obs.items()},
+                                             self.action_dim, param_dim=int(params.shape[0]))
+                # u ~ pi(. | s) from the run's own generator (not torch's global RNG), so runs in one
+                # process do not disturb each other and a resumed run continues exactly.
+                u = dist.sample(self.gen)
                 value = self.ac.value(o)[0]
                 a = self.ac.act_norm.inverse(u)[0].numpy()
                 nobs, r, term, trunc, info = self.env.step(a)
                 boot = float(self.ac.value(_to_tensor_obs(nobs))[0]) if trunc and not term else 0.0
-                storage.add(o, u[0], dist.log_prob(u).sum(-1)[0], value, dist.mean[0], dist.stddev[0], r, term, trunc, boot)
+                storage.add(o, u[0], dist.log_prob(u)[0], value, params, r, term, trunc, boot)
                 ep_len += 1
                 if term or trunc:
                     ends["failure" if term else ("success" if info.get("success") else "limit")] += 1

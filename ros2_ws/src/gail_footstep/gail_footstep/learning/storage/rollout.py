@@ -2,7 +2,7 @@
 
 Shapes (T = num_steps): obs[k] (T, *space[k].shape); actions_u (T, A) normalised action units;
 log_probs, values, env_rewards, rewards, terminated, truncated, bootstrap_values (T,);
-mu_u, sigma_u (T, A) the behaviour policy's Gaussian (for the KL).
+dist_params (T, P) the behaviour policy's distribution (models.distributions params(), for the KL).
 """
 
 from __future__ import annotations
@@ -21,8 +21,7 @@ class RolloutBatch(NamedTuple):
     old_values: torch.Tensor
     advantages: torch.Tensor
     returns: torch.Tensor
-    old_mu_u: torch.Tensor
-    old_sigma_u: torch.Tensor
+    old_dist_params: torch.Tensor
 
 
 def compute_gae(rewards, values, terminated, truncated, bootstrap_values, last_value, gamma: float, lam: float):
@@ -49,11 +48,12 @@ def compute_gae(rewards, values, terminated, truncated, bootstrap_values, last_v
 
 
 class RolloutStorage:
-    def __init__(self, num_steps: int, obs_shapes: dict[str, tuple], action_dim: int):
+    def __init__(self, num_steps: int, obs_shapes: dict[str, tuple], action_dim: int, param_dim: int | None = None):
+        """param_dim: the width of the policy's params() (default 2 action_dim, a Gaussian's mu and sigma)."""
         self.num_steps = num_steps
         self.obs = {k: torch.zeros(num_steps, *s) for k, s in obs_shapes.items()}
         z = lambda *s: torch.zeros(num_steps, *s)  # noqa: E731
-        self.actions_u, self.mu_u, self.sigma_u = z(action_dim), z(action_dim), z(action_dim)
+        self.actions_u, self.dist_params = z(action_dim), z(param_dim or 2 * action_dim)
         self.log_probs, self.values, self.env_rewards, self.rewards = z(), z(), z(), z()
         self.terminated, self.truncated, self.bootstrap_values = z(), z(), z()
         self.advantages, self.returns = z(), z()
@@ -66,13 +66,13 @@ class RolloutStorage:
     def full(self) -> bool:
         return self.step >= self.num_steps
 
-    def add(self, obs: dict, action_u, log_prob, value, mu_u, sigma_u, env_reward, terminated, truncated, bootstrap_value) -> None:
+    def add(self, obs: dict, action_u, log_prob, value, dist_params, env_reward, terminated, truncated, bootstrap_value) -> None:
         """Store transition `step` (tensors without a batch dimension, floats for the scalars)."""
         t = self.step
         for k in self.obs:
             self.obs[k][t] = torch.as_tensor(obs[k])
         self.actions_u[t], self.log_probs[t], self.values[t] = action_u, log_prob, value
-        self.mu_u[t], self.sigma_u[t] = mu_u, sigma_u
+        self.dist_params[t] = dist_params
         self.env_rewards[t], self.terminated[t], self.truncated[t] = env_reward, float(terminated), float(truncated)
         self.bootstrap_values[t] = bootstrap_value
         self.step += 1
@@ -91,5 +91,5 @@ class RolloutStorage:
             b = idx[i * size:(i + 1) * size]
             yield RolloutBatch(
                 {k: v[b] for k, v in self.obs.items()}, self.actions_u[b], self.log_probs[b], self.values[b],
-                adv[b], self.returns[b], self.mu_u[b], self.sigma_u[b],
+                adv[b], self.returns[b], self.dist_params[b],
             )

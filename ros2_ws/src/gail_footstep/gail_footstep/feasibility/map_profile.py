@@ -1,5 +1,5 @@
-"""Height profiles along x from the robot's elevation map, and the step edges in them (shared by the
-edge refinement in footholds and the stance guard's fitted staircase).
+"""Height profiles along x from the robot's elevation map, and the step edges in them (the fitted
+staircase of map_terrain.py).
 
 Arrays: the map (n, n) [m], NaN = unknown, rows along x and columns along y in `odom`, its centre
 (x, y) [m]; feet (4, 3) foot-sphere centres [m]."""

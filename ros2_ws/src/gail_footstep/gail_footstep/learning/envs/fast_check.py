@@ -18,7 +18,7 @@ with the stance S (earlier legs already at their footholds) and target t_k:
 6. fall-equivalent: that base pose's |pitch| and |roll| <= fall_max_tilt_rad and its height above
    the terrain below it >= fall_min_base_height_m (sim_bridge.robot.model).
 With controller_rules (off by default; see the field) each target first goes through the step controller's own refusal /
-shortening rules (FeasibilityConfig.controller_rules), so what physics would fix is fixed here too.
+shortening rules (FastCheckConfig.controller_rules), so what physics would fix is fixed here too.
 Units: metres, radians; `odom` = world.
 """
 
@@ -36,7 +36,7 @@ from sim_bridge.robot.transforms import matrix_to_rpy
 
 
 @dataclass(frozen=True)
-class FeasibilityConfig:
+class FastCheckConfig:
     """Thresholds of the fast env's feasibility check (the rest come from the gait configs)."""
 
     min_edge_distance_m: float = 0.04
@@ -72,7 +72,7 @@ class SetResult:
     base_poses: list
 
 
-def _landing(geometry, target: np.ndarray, ctrl: ControllerConfig, cfg: FeasibilityConfig, model: RobotModel):
+def _landing(geometry, target: np.ndarray, ctrl: ControllerConfig, cfg: FastCheckConfig, model: RobotModel):
     """(landed foot (3,), '') or (None, reason) for one target (check 1)."""
     x, y, z = (float(v) for v in target)
     r = model.foot_radius_m
@@ -100,7 +100,7 @@ def check_set(
     geometry,
     p_world_feet: np.ndarray,
     p_world_targets: np.ndarray,
-    config: FeasibilityConfig = FeasibilityConfig(),
+    config: FastCheckConfig = FastCheckConfig(),
     crawl: CrawlConfig = CrawlConfig(),
     controller: ControllerConfig = ControllerConfig(),
     model: RobotModel = ANYMAL_B,
