@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "dataset": ("dataset", "extract training pairs (footstep or joint mode) from bags into an .npz"),
     "null-policy": ("null_policy", "write the null control: a policy that sees nothing and steps the demonstrations' mean step"),
     "evaluate": ("evaluate", "run a footstep policy on every world of a suite and write metrics JSON (+ plots)"),
+    "learning-curve": ("learning_curve", "closed-loop success on a suite against the number of demonstration pairs"),
     "results": ("results", "regenerate the results table: every policy on a suite + open-loop error (make results)"),
     "params": ("params", "list every node's ROS parameters with defaults, units and meaning"),
     "_ros2": ("ros2_standin", "stand-in for `ros2 run` / `ros2 pkg` on the venv path"),

@@ -559,3 +559,27 @@ def test_dagger_command_aggregates_learner_states_and_writes_a_policy(tmp_path):
     assert r1["train_pairs"] == r0["train_pairs"] + len(agg)  # round 1 trained on the bags' pairs + the aggregate
     assert r0["heldout_pairs"] == r1["heldout_pairs"] == log["heldout_bag_pairs"]
     assert load_policy(str(out / "policy.pt"))["algo"] == "bc"
+
+
+def test_gail_trains_the_bins_actor_in_the_fast_env(tmp_path):
+    """`train --algo gail` with the default actor (per_leg_bins) on a fast-env expert fixture of
+    the smoke world: the BC warm start uses the bins loss, one GAIL iteration samples the
+    categorical policy in the fast env, and the policy file runs as a FootstepPolicy."""
+    from gail_footstep.cli import main as cli_main
+    from gail_footstep.learning.envs.fast import FastEnvConfig, FastFootstepEnv
+    from gail_footstep.learning.policy import FootstepPolicy
+    from gail_footstep.learning.utils import save_view_npz
+
+    env = FastFootstepEnv(FastEnvConfig(suite_path="worlds/smoke.yaml", max_sets=6))
+    bags = save_view_npz(str(tmp_path / "demos.npz"), collect_expert_pairs(env, 2, seed=3))
+    out = tmp_path / "run"
+    assert cli_main(["train", "--bags", bags, "--algo", "gail", "--bc-epochs", "2", "--iterations", "1",
+                     "--num-steps", "8", "--worlds", "worlds/smoke.yaml", "--out", str(out), "--no-tensorboard"]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["actor"] == "per_leg_bins" and cfg["bc"]["loss"] == "bins"
+    hist = json.loads((out / "metrics.json").read_text())
+    assert 0.0 <= hist["d_accuracy_expert"] <= 1.0
+    pol = FootstepPolicy.from_file(str(out / "policy.pt"), safety="none")
+    env.reset(seed=0)
+    t = pol.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
+    assert t.shape == (4, 3) and np.isfinite(t).all()

@@ -89,5 +89,7 @@ def test_every_shipped_policy_is_installed_and_loads_with_weights_only(name):
     assert policy_mode(payload) == ("joint" if name.endswith("-joint") else "footstep")
     assert payload["algo"] == name.split("-")[0]
     if name == "null":  # the null control: a policy whose output ignores its input
-        assert payload["actor"] == "per_leg_bins" and not payload["actor_critic"]["actor_enc.mlp.4.weight"].any()
+        sd = payload["actor_critic"]
+        assert payload["actor"] == "per_leg_bins" and not sd["actor_enc.mlp.4.weight"].any()
+        assert not sd["actor_enc.local.4.weight"].any() and not sd["actor_enc.local.4.bias"].any()
     torch.load(path, weights_only=True)  # what load_policy does, asserted directly

@@ -5,8 +5,8 @@
 The control a learned planner must beat (shared/reference/gail.md: "always compare against a
 no-demonstration control"). From the same demonstrations the learned policies train on it takes,
 per leg, the mean and standard deviation of the expert's x displacement, and writes a policy file
-of the per_leg_bins actor whose output ignores its input: every weight of its last layer is zero,
-so that for every state and leg
+of the per_leg_bins actor whose output ignores its input: every weight of its last layer (and of
+its terrain score's) is zero, so that for every state and leg
 
     p(bin b) ~ exp(-(c_b - mean_x)^2 / (2 std_x^2))   (c_b the bin's dx, models.distributions),
     z = the mean dz.
@@ -46,6 +46,8 @@ def null_payload(actions, view: dict) -> dict:
     with torch.no_grad():
         last.weight.zero_()
         last.bias.zero_()
+        ac.actor_enc.local[-1].weight.zero_()  # no terrain score either
+        ac.actor_enc.local[-1].bias.zero_()
         # one bias for all legs (the MLP is shared by the legs): the pooled mean and std of dx
         mean_x, std_x = float(a[:, 0::2].mean()), float(a[:, 0::2].std().clamp_min(bins.step_m))
         last.bias[:bins.n] = -0.5 * ((c - mean_x) / std_x) ** 2

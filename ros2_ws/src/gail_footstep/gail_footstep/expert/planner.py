@@ -255,8 +255,8 @@ class ExpertPlanner:
         half, slope, descent = self._terrain_ahead(x_ref)
         if relaxed:
             # The split cost is waived only before a drop: a front foot a tread down ahead of its
-            # partner is how the dead end at the top of a lower tread opens (train.yaml down07);
-            # on a climb the foot a tread up alone was not followed by its partner (test.yaml up03).
+            # partner is how the dead end at the top of a lower tread opens; on a climb a foot a
+            # tread up alone is not followed by its partner.
             self.config, self.replay = self._relaxed if descent else self._relaxed_climb
         stride = cfg.steep_stride_m if slope > 0.3 else cfg.stride_m
         x_next = min(x_ref + stride, self.goal_x + 0.5 * stride)
@@ -329,9 +329,9 @@ class ExpertPlanner:
         replay (_replay). Over the set: a depth-first search over each leg's first
         set_branching passing candidates and keeping the foot (always possible: the controller
         does not swing a foot that stays), minimising the summed cost. A greedy choice leg by leg
-        let the first hind step block every later leg of the set (a hind foot taken onto the next
-        tread pulls the pre-swing poses of the others out of their reach; train.yaml updown11,
-        down07), and the least-bad failing candidate it then sent was a fall. At most
+        lets the first hind step block every later leg of the set (a hind foot taken onto the next
+        tread pulls the pre-swing poses of the others out of their reach), and the least-bad
+        failing candidate it then sends can be a fall. At most
         max_set_replays replays; the best complete set found so far is taken."""
         cfg = self.config
         best: list = [np.inf, feet.copy()]
@@ -368,8 +368,8 @@ class ExpertPlanner:
         candidate with the largest replay score (smallest shank clearance at its pre-swing pose,
         -inf when a foot is out of reach) if that is at least fallback_min_clearance_m, else the
         foot stays. At the top edge of a descent the replay refuses every step that the crawl
-        walks (test.yaml down01 stalled without this); a hind foot taken to the next tread with
-        the other hind shank 8 cm in the riser ahead was a fall (train.yaml updown11)."""
+        walks, and without this fallback the expert stalls there; a hind foot taken to the next
+        tread with the other hind shank 8 cm in the riser ahead falls."""
         cfg = self.config
         stance = feet.copy()
         for leg in self.crawl.order:

@@ -108,8 +108,8 @@ def profile_levels(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -
     The known rows are taken in order; a row joins the current interval while its height is
     within step_threshold_m of the median of the interval's heights, else it starts a new one.
     Unlike profile_edges (a jump between two neighbouring known rows) this also cuts a riser
-    whose face the map smeared into a ramp of small steps (each < the threshold; worlds/test.yaml
-    up03 at the start: no edge found between the floor and the first tread). The cut between two
+    whose face the map smeared into a ramp of small steps (each < the threshold, so profile_edges
+    finds no edge, e.g. between the start floor and the first tread of a flight). The cut between two
     intervals lies where profile_edges puts an edge: before the first row of a higher interval,
     right after the last row of a lower one's predecessor (the unknown rows between them are the
     unscanned floor before a riser, or the laser's shadow beyond a downward edge). z[k] is the

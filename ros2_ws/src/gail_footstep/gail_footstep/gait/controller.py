@@ -97,12 +97,10 @@ class ControllerConfig:
     stance_search_speed_m_s: float = 0.05
     """A stance foot (not the leg the current shift or swing is for) that reads no contact is
     pressed down at this speed, up to stance_search_depth_m below where it is held, until it
-    reads contact again. On a steep climb (test.yaml up03_r200t304s7) the base rose 6 cm during a
-    pre-swing shift with the legs near full extension; the right feet lifted 1.5-2 cm off the
-    treads, the robot stood on the left front foot alone and rolled over when the left hind
-    lifted (with this search it traversed). Over test.yaml and train.yaml together the expert
-    traversed 43 of 48 worlds with and without it (other worlds flipped both ways). Reset to 0
-    when the foot is re-anchored at its measured position [m/s]."""
+    reads contact again. On a steep climb the base can rise several cm during a pre-swing shift
+    with the legs near full extension; feet held where they touched down then hang above their
+    treads, the robot stands on too few loaded feet and rolls over when the next leg lifts.
+    Reset to 0 when the foot is re-anchored at its measured position [m/s]."""
     stance_search_depth_m: float = 0.03
     """Most extra press of that search below the held stance position [m]."""
     settle_s: float = 0.15
@@ -114,46 +112,43 @@ class ControllerConfig:
     min_step_length_m: float = 0.02
     """Targets closer than this to the foot are not swung [m]. A foot the planner keeps is sent
     at its position when the set was planned; stance feet slide up to ~1.5 cm during a set, and
-    a "step" of that slip still ran the full pre-swing shift (a descent fall on train.yaml down07
-    with 0.005) [m]."""
+    a "step" of that slip would still run the full pre-swing shift, a needless shift that can
+    end in a fall on a descent."""
     riser_tolerance_m: float = 0.01
     """A target's sphere bottom this far below the terrain surface is "inside a riser" [m]."""
     stance_search_relative: bool = True
     """The stance search presses a foot only relative to the other stance feet (the least-pressed
-    one is at 0). Rocking on two diagonal feet unloads every foot in turn; each got pressed the
-    full stance_search_depth_m, which lifted the base 3 cm above its command with the legs near
-    full extension on steep climbs (train.yaml up12 and updown20 before their falls) [-]."""
+    one is at 0). Rocking on two diagonal feet unloads every foot in turn; pressing each the full
+    stance_search_depth_m lifts the base that much above its command, which on a steep climb,
+    with the legs near full extension, ends in a fall [-]."""
     reanchor_keeps_press: bool = True
     """Re-anchoring a stance foot that was being pressed moves the base command by the press, so
     the joint commands do not jump (see StepController._reanchor) [-]."""
     settle_contact_wait_s: float = 0.0
     """After settle_s the next leg waits up to this long for all four feet to read contact (0:
-    it does not wait). On test.yaml up03 (a jittered start) a hind foot landed hard, the robot
-    bounced onto one foot, and the next leg's shift was planned from (and re-anchored at) that one
-    loaded foot: the others had slipped 8 cm, the base was 0.21 rad off its commanded yaw, and it
-    rolled over during the following shift. Off by default: with 0.5 s (and reanchor_yaw) the
-    expert failed 3 of 8 episodes on test.yaml's steep worlds (down01, updown02, up03; --episodes
-    3) where it failed 1 of the same 8 without both [s]."""
+    it does not wait). It is meant for a hind foot that lands hard and bounces the robot onto one
+    foot: the next leg's shift is then planned from (and re-anchored at) that one loaded foot
+    while the others have slipped and the base is off its commanded yaw. Off by default: on steep
+    flights the expert falls more often with the wait (and reanchor_yaw) than without [s]."""
     reanchor_yaw: bool = False
     """Re-anchoring fits the horizontal slip of the loaded feet (two or more) as a rotation about
     z plus a translation (2-D Kabsch) and moves the desired base and the unloaded feet's held
     points by it, so a robot that yawed on slipping feet is not twisted back against its feet
-    (see StepController._reanchor). Off by default, not shown to help: on test.yaml's steep
-    worlds (down01, updown02, up03, updown11; --episodes 3) the expert traversed 10 of 12
-    episodes with it and without it. In the up03 fall it was aimed at, the re-anchor right after
-    the bounce saw one loaded foot, too few for the fit [-]."""
+    (see StepController._reanchor). Off by default, not shown to help on steep flights; in a
+    bounce onto one foot, the case it is aimed at, the re-anchor right after the bounce sees one
+    loaded foot, too few for the fit [-]."""
     end_set_on_refusal: bool = True
     """A set in which a step is refused (the foot kept, or the step shortened) ends after that
     leg: the planner replans from the feet as they stand. The legs after it were planned for a
-    stance that did not happen; on train.yaml updown35 the right hind step was refused (its shift
-    put LF out of reach), RF then went on to 0.85 m ahead of RH, and no later set could bring
-    RH up (a stall)."""
+    stance that did not happen: after a refused hind step (its shift would put a front foot out
+    of reach) the front foot on that side can go on far ahead of its hind foot, and no later set
+    brings the hind foot up (a stall)."""
     survey_pitch_rad: float = 0.25
     """Start-up survey: before the first set the trunk pitches nose-down by this much and back
     (feet held), so the fixed push-broom laser (pitched 0.8 rad down, its line ~0.4 m ahead of
     the front feet when standing) sweeps the ground between and ahead of the front feet. Without
-    it those cells are never scanned (the line only moves forward as the robot walks): on test
-    down04 the first downward edge lies 0.17 m ahead of LF, inside that band. 0.25 rad with
+    it those cells are never scanned (the line only moves forward as the robot walks), and a
+    downward edge just ahead of the start stance lies inside that band. 0.25 rad with
     survey_lower_m puts the line ~0.12 m ahead of the nominal front feet (survey_pose). 0 = no
     survey [rad]."""
     survey_lower_m: float = 0.05
@@ -456,8 +451,8 @@ class StepController:
         that the IK reaches from the current desired pose stays reachable at u = 1/samples,
         2/samples, ..., 1 of the shift to (p_to, R_to); else the legs that do not (e.g. 'RF,RH').
         A stance foot commanded past reach is clamped toward its nominal point: it pushes the base
-        or slides (a descent fall on train.yaml down07: RF 0.19 m from its hip at the pose for a
-        front-left step)."""
+        or slides (on a descent the pose for one front leg's step can leave the other front foot
+        far from its hip, and the robot falls)."""
         feet = self.p_world_stance
         legs = [
             i for i in range(NUM_LEGS)
@@ -641,9 +636,9 @@ class StepController:
         Leg i was commanded to c_i = h_i - d_i z (held point h_i, stance-search press d_i) and is
         held at h'_i = m_i - press z afterwards (m_i measured); its base-frame command is
         unchanged when p_des moves by h'_i - c_i = m_i - h_i - (press - d_i) z, averaged over the
-        legs. Without the d_i term a 3 cm press dropped out at once: the base fell 3 cm in one
-        tick and hopped, all four feet off the ground (train.yaml up12, updown20 fell on the
-        climb so, tipping backward over the hind feet)."""
+        legs. Without the d_i term (reanchor_keeps_press off) a 3 cm press drops out at once: the
+        base falls 3 cm in one tick and hops, all four feet off the ground, and on a climb the
+        robot tips backward over the hind feet."""
         legs = [i for i in range(NUM_LEGS) if contact[i]]
         if not legs:
             return
@@ -651,7 +646,7 @@ class StepController:
         new_held = p_world_feet[legs] - np.array([0.0, 0.0, self.config.stance_press_m])
         slip = new_held - held_cmd
         if not self.config.reanchor_keeps_press:
-            slip[:, 2] -= self.stance_search_m[legs]  # the old rule (press dropped at once)
+            slip[:, 2] -= self.stance_search_m[legs]  # reanchor_keeps_press off: the press is dropped at once
         if self.config.reanchor_yaw and len(legs) >= 2:
             # 2-D Kabsch: the yaw theta and translation that best map the commanded feet c_i onto
             # their new held points h'_i (xy): theta = atan2(sum(a x b), sum(a . b)) with a, b the

@@ -63,13 +63,13 @@ class CrawlConfig:
     """Added to the least-squares base height: negative crouches, leaving more reach [m]."""
     crouch_per_slope_m: float = 0.08
     """Further crouch per unit slope (tan) of the footholds on a climb (front feet higher):
-    -crouch * dz / dxy; gives the hind legs reach. 0.12 left a climbing hind foot no room to pass a
-    0.2 m nosing under its hip [m]."""
+    -crouch * dz / dxy; gives the hind legs reach. A deeper crouch (0.12) leaves a climbing hind
+    foot no room to pass a 0.2 m nosing under its hip [m]."""
     descent_crouch_per_slope_m: float = 0.0
-    """The same on a descent (front feet lower). 0: in a kinematic walk of test.yaml's descents
-    (planner replay) a crouch of 0.08-0.12 per slope, or a raise, left the front feet stuck at the
-    top edge: crouched, a front shank on the first tread down rests on the edge behind it once the
-    base shifts back for the next leg; raised, the front foot is out of reach [m]."""
+    """The same on a descent (front feet lower). 0: on a descent a crouch (0.08-0.12 per slope)
+    or a raise leaves the front feet stuck at the top edge: crouched, a front shank on the first
+    tread down rests on the edge behind it once the base shifts back for the next leg; raised, the
+    front foot is out of reach [m]."""
     max_leg_length_m: float = 0.51
     """The fitted base is lowered until no foot is farther than this from its HFE joint in the
     base's x-z plane (the IK reaches 0.55; the controller searches 2-8 cm below a target and the
@@ -113,9 +113,9 @@ class CrawlConfig:
 
 # ----------------------------------------------------------------------------- polygon math
 # The polygon and base-pose math runs on Python floats (points as (x, y) / (x, y, z) tuples, R as
-# three row tuples): on 2- and 3-vectors numpy's per-call overhead is most of the cost
-# (pre_swing_base_pose, called 5-13 times per policy step, took ~1.4 ms in array code). The public
-# functions take and return arrays as before.
+# three row tuples): on 2- and 3-vectors numpy's per-call overhead is most of the cost, and
+# pre_swing_base_pose runs 5-13 times per policy step. The public functions take and return
+# arrays.
 def _ccw(poly: list) -> list:
     """The polygon [(x, y), ...] with counter-clockwise vertex order: twice its signed area,
     sum_i (x_i y_{i+1} - x_{i+1} y_i), is >= 0."""
@@ -479,7 +479,7 @@ def _shift_base_into_support(p: list, R: tuple, stance_xy: list, config: CrawlCo
                              model: RobotModel) -> tuple[list, bool]:
     """shift_base_into_support on floats: p [x, y, z], R row tuples, stance [(x, y)] * 3, feet rows."""
     px, py, pz = p
-    # The shrunk triangle depends on the stance only: computed once (it was rebuilt per pass).
+    # The shrunk triangle depends on the stance only: computed once, not per pass.
     tri_t = _shrink_triangle(stance_xy, config.support_margin_m + config.com_inset_m)
     if feet is not None:  # whole-body CoM with the legs at these feet (fixed point, 2 passes)
         for _ in range(2):
@@ -556,7 +556,7 @@ def pre_swing_base_pose(
     # The shift moved the base horizontally: both rules again, and the swing leg's foot must stay
     # within reach where it stands until it lifts (it carries load through the shift): at the top
     # of a flight the pose fitted with a hind foot already on the top lifts the base 7 cm above
-    # what that foot, still a tread lower, can reach (a fall on train.yaml up00_r196t338s3).
+    # what that foot, still a tread lower, can reach, and the robot falls.
     p = _lower_for_reach(p, R, feet, config.max_leg_length_m, ANYMAL_B)
     p = _lower_for_reach(p, R, stance, config.max_lift_leg_length_m, ANYMAL_B)
     if height_fn is not None:

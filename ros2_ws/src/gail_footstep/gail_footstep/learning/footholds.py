@@ -66,18 +66,18 @@ class TargetHeightConfig:
     unreliable (below): z = z_policy + this, near the window's centre (+3.5 cm) [m]."""
     hold_behind_m: float = 0.4
     """Unknown cell: use the nearest known height behind it (map or stance foot) within this; 0 =
-    off. The start flat is never mapped and there the learned z was off by up to 12 cm for hind
+    off. The start flat is never mapped and there a learned z can be several cm off for hind
     feet next to the first riser; 'the floor continues' is right there [m]."""
     shadow_ahead_m: float = 0.3
     """Unknown cell with a lower known cell within this ahead of it (the laser's shadow beyond a
-    downward edge): z from that lower cell. 0 = off (the policy's z + unknown_bias there); with it
-    off the fast env refused most descents of worlds/test.yaml as "foothold above the surface by
-    0.08-0.17 m (beyond the touchdown search)" [m]."""
+    downward edge): z from that lower cell. 0 = off (the policy's z + unknown_bias there); off,
+    a target beyond a downward edge lies 0.08-0.17 m above the surface, beyond the touchdown
+    search, and the fast env refuses most descents as "foothold above the surface" [m]."""
     max_disagreement_m: float = float("inf")
     """A known cell whose surface (h_map + r) differs from z_policy by more than this is taken as
     unreliable and the policy's z used (cells next to a riser carry the riser face's returns). Off
-    (inf) by default: at 0.06 m the BC policies went fewer sets on worlds/test.yaml in the fast env
-    (mean 4.75 vs 6.1), the policy's z being the worse of the two where they disagree [m]."""
+    (inf) by default: where the two disagree the policy's z is the worse of the two, and with a
+    finite bound (0.06 m) the BC policies go fewer sets in the fast env [m]."""
 
     def __post_init__(self) -> None:
         for name in ("known_margin_m", "unknown_bias_m"):

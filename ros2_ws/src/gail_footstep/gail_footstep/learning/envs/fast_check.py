@@ -49,10 +49,9 @@ class FastCheckConfig:
     longer than max_step_length_m -> shortened; swing leg out of reach from its pre-swing pose ->
     shortened to the longest reachable fraction, on the surface), so the fast env accepts and
     refuses what physics does instead of ending the episode on a target the controller would fix.
-    Off (default): such targets are infeasible (a stricter signal). On, the scripted expert stalled
-    on every descent of worlds/test.yaml in the fast env (traversed 3/12 vs 6/12 off; physics: 8/12),
-    so the fast env's kinematic base poses do not match the controller's closely enough for its
-    rules yet [-]."""
+    Off (default): such targets are infeasible (a stricter signal). On, the scripted expert stalls
+    on descents in the fast env more often than off (and than in physics): the fast env's
+    kinematic base poses do not match the controller's closely enough for its rules [-]."""
 
     def __post_init__(self) -> None:
         if not self.min_edge_distance_m >= 0.0:

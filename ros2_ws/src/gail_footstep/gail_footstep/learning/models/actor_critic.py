@@ -16,7 +16,7 @@ from torch import nn
 from .distributions import FootstepBins, FootstepBinsDist, GaussianDist
 from .encoder import ObsEncoder
 from .normalizer import Normalizer
-from .per_leg import PerLegActor
+from .per_leg import PerLegActor, PerLegBinsActor
 
 ACTORS = ("cnn", "per_leg", "per_leg_bins")
 """The actor networks: the CNN over the whole view (encoder.py), one network shared by the legs
@@ -37,7 +37,7 @@ class ActorCritic(nn.Module):
         if actor in ("per_leg", "per_leg_bins"):  # footstep mode only: 8-D feet and actions, a map view
             if (feet_dim, action_dim) != (8, 8) or map_shape is None or view is None:
                 raise ValueError(f"actor {actor!r}: needs the footstep mode's 8-D feet and actions, a map and its view")
-            self.actor_enc = PerLegActor(view, hidden, out_per_leg=2 if actor == "per_leg" else self.bins.n + 1)
+            self.actor_enc = PerLegActor(view, hidden) if actor == "per_leg" else PerLegBinsActor(view, hidden, self.bins)
             self.actor_head = nn.Identity()
         else:
             self.actor_enc = ObsEncoder(feet_dim, map_shape, hidden=hidden)

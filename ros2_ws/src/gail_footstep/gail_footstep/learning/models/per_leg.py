@@ -85,3 +85,50 @@ class PerLegActor(nn.Module):
                           self.one_hot[None].expand(B, 4, 4)], dim=-1)
         return self.mlp(legs).reshape(B, 4 * self.out_per_leg)
 
+
+
+class PerLegBinsActor(PerLegActor):
+    """PerLegActor choosing each leg's x among FootstepBins (models.distributions), with a score of
+    the terrain at each candidate added to the MLP's logits:
+
+        logit_b = g_b(profile, feet, leg) + s(profile around x_foot + dx_b)   (b != keep)
+        logit_keep = g_keep(...)
+
+    g is PerLegActor's MLP (n_bins + 1 outputs: the logits and z); s is a small 1-D CNN over the
+    leg's profile rows (the same score for the same terrain wherever it lies ahead of the foot:
+    a tread's safe middle looks alike on every staircase), linearly interpolated at each bin's dx.
+    Keeping the foot is no place on the terrain, so it has no s term.
+
+        profile (4 ch: height and mask of 2 columns, R rows) -> conv 5 -> ELU -> conv 5 -> ELU
+            -> conv 1 -> s (R,)
+    """
+
+    def __init__(self, view: dict, hidden: int = 128, bins=None, behind_m: float = 0.2, ahead_m: float = 0.7,
+                 channels: int = 16):
+        from gail_footstep.learning.models.distributions import FootstepBins
+
+        bins = bins or FootstepBins()
+        super().__init__(view, hidden, behind_m, ahead_m, out_per_leg=bins.n + 1)
+        self.n_bins, self.keep = bins.n, bins.keep_index
+        self.local = nn.Sequential(nn.Conv1d(4, channels, 5, padding=2), nn.ELU(), nn.Conv1d(channels, channels, 5, padding=2),
+                                   nn.ELU(), nn.Conv1d(channels, 1, 1))
+        nn.init.zeros_(self.local[-1].weight)  # the initial policy: the MLP's (uniform) logits
+        nn.init.zeros_(self.local[-1].bias)
+        # each bin's fractional profile row: the profile's row k lies (offsets[0] + k) res from the foot
+        k = (bins.centres() / self.res - float(self.offsets[0])).clamp(0, len(self.offsets) - 1)
+        k0 = torch.floor(k).long().clamp(max=len(self.offsets) - 2)
+        self.register_buffer("k0", k0)
+        self.register_buffer("kw", k - k0.float())
+        self.register_buffer("not_keep", (torch.arange(bins.n) != bins.keep_index).float())
+
+    def forward(self, obs: dict[str, torch.Tensor], feet_normalised: torch.Tensor) -> torch.Tensor:
+        """(B, 4 (n_bins + 1)): per leg the bins' logits, then mu_z in normalised units."""
+        prof = self.profiles(obs["map"], obs["feet"])  # (B, 4, 2, 2, R)
+        B, R = prof.shape[0], prof.shape[-1]
+        legs = torch.cat([prof.reshape(B, 4, -1), feet_normalised[:, None, :].expand(B, 4, -1),
+                          self.one_hot[None].expand(B, 4, 4)], dim=-1)
+        g = self.mlp(legs)  # (B, 4, n + 1)
+        s = self.local(prof.reshape(B * 4, 4, R)).reshape(B, 4, R)
+        at = s[..., self.k0] * (1.0 - self.kw) + s[..., self.k0 + 1] * self.kw  # (B, 4, n)
+        logits = g[..., :self.n_bins] + at * self.not_keep
+        return torch.cat([logits, g[..., self.n_bins:]], dim=-1).reshape(B, -1)
