@@ -175,8 +175,8 @@ def test_set_search_keeps_a_pair_on_one_tread():
 
 def test_set_search_without_its_fallback_keeps_every_foot():
     """Stubbed options: no leg has a passing candidate, so the search's best set keeps every foot.
-    By default the fallback answers (here a stub that moves LH 0.1 m); with fallback=False (the
-    stance guard's call) the kept stance comes back."""
+    By default the fallback answers (here a stub that moves LH 0.1 m); with fallback=False the kept
+    stance comes back."""
     g = TerrainGeometry.from_spec(_world())
     feet = np.array([[1.9, 0.25, 0.031], [1.9, -0.25, 0.031], [1.4, 0.25, 0.031], [1.4, -0.25, 0.031]])
     planner = ExpertPlanner(g)

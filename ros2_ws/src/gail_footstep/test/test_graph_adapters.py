@@ -246,7 +246,7 @@ def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
     """footstep_policy_node (footstep mode, the shipped GAIL policy) on a flat map: a plan on the
     first idle status, none on the idle statuses that queued before it was published (no duplicate
     for the controller to refuse), a retry 2 s of sim after the first status received after it;
-    each published set is traced (its targets, map, feet, guard outcome, act() time)."""
+    each published set is traced (its targets, map, feet, the safety layer's outcome, act() time)."""
     from gail_footstep.nodes.footstep_policy_node import FootstepPolicyNode
 
     rclpy.init(args=["--ros-args", "-p", "policy:=gail", "-p", f"suite:={SMOKE}", "-p", f"trace_dir:={tmp_path / 'trace'}"])
@@ -276,8 +276,8 @@ def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
         np.testing.assert_allclose(tr["targets"], p, atol=1e-9)
         np.testing.assert_allclose(tr["p_feet"], feet_in_odom(node.p_base, np.eye(3), fk_all(q, ANYMAL_B)), atol=1e-12)
         assert tr["map_elevation"].shape == (200, 200) and float(tr["t"]) == 10.0 and float(tr["act_s"]) > 0.0
-        assert set(tr["guard"].tolist()) <= {"passed", "moved", "planned", "relaxed", "shifted", "yielded", "unguarded"}
-        assert len(tr["guard"]) == 1  # one outcome per set
+        assert set(tr["safety"].tolist()) <= {"passed", "chosen", "held", "unverified"}
+        assert len(tr["safety"]) == 1  # one outcome per set
         # A trace directory that cannot be written: logged, tracing stops, the node plans on.
         node.trace_dir = str(tmp_path / "not_a_dir.txt")
         (tmp_path / "not_a_dir.txt").write_text("x")

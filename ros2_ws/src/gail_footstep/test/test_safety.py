@@ -97,6 +97,14 @@ def test_layer_sends_the_first_passing_proposal_and_counts_what_it_changed():
     assert outcome == "passed" and np.array_equal(sent, bad)
     with pytest.raises(ValueError, match="safety"):
         SafetyLayer("guard")
+    # max_holds holds in a row: no more samples until a set passes
+    tight = SafetyLayer("verifier", VerifierConfig(max_holds=2))
+    assert tight.samples == 16
+    for _ in range(2):
+        tight.choose([bad], feet, E, (1.5, 0.0))
+    assert tight.holds == 2 and tight.samples == 0
+    tight.choose([good], feet, E, (1.5, 0.0))
+    assert tight.holds == 0 and tight.samples == 16
     with pytest.raises(ValueError, match="samples"):
         VerifierConfig(samples=-1)
 

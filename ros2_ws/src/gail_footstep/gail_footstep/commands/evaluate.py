@@ -34,7 +34,7 @@ summary adds "safety_sets", "footholds_changed_fraction" and "foothold_move_medi
 
 --log-dir DIR (--via ros) keeps every node's log (DIR/<world>/<executable>_*.log); --trace-dir DIR
 (--via ros, a footstep policy) has footstep_policy_node write each set's map, feet, targets and
-stance-guard outcome to DIR/<world>/set_NNNNN.npz (PolicyNodeConfig.trace_dir), to replay the
+safety layer's outcome to DIR/<world>/set_NNNNN.npz (PolicyNodeConfig.trace_dir), to replay the
 graph's decisions offline with FootstepPolicy.act.
 """
 

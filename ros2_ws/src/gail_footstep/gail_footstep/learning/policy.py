@@ -49,9 +49,7 @@ class FootstepPolicy:
 
     def reset(self) -> None:
         """A new episode: the safety layer's counts cleared, the sampling generator reseeded."""
-        from gail_footstep.learning.safety import SafetyStats
-
-        self.safety.stats = SafetyStats()
+        self.safety.reset()
         self.gen = torch.Generator().manual_seed(self.seed)
 
     @property

@@ -13,7 +13,10 @@ log-likelihood; learning.policy.FootstepPolicy) and, with mode "verifier":
    staircase;
 3. sends the first proposal that passes ("passed" when it is the most likely one, "chosen" when a
    later one), or, when none does, holds every foot ("held": the controller executes an empty set
-   and the policy is asked again, from a new map and new samples).
+   and the policy is asked again, from a new map and new samples). After max_holds holds in a row
+   only the most likely set is checked until one passes: a hold is asked again at once (the
+   controller has nothing to execute), and resampling at the control rate would turn the layer
+   into a random search of its own.
 
 Mode "none" sends the most likely set as it is. Every outcome is counted (SafetyStats), with how
 many footholds the layer changed against the most likely set and how far, so that an evaluation
@@ -61,10 +64,15 @@ class VerifierConfig:
     same_foot_m: float = 0.005
     """A target within this of its foot keeps the foot; a sent foothold this close to the most
     likely one is unchanged [m]."""
+    max_holds: int = 5
+    """Holds in a row after which the layer stops sampling: only the most likely set is checked
+    until one passes (module doc) [-]."""
 
     def __post_init__(self) -> None:
         if int(self.samples) < 0:
             raise ValueError(f"samples: must be >= 0, got {self.samples}")
+        if int(self.max_holds) < 1:
+            raise ValueError(f"max_holds: must be >= 1, got {self.max_holds}")
         if not (np.isfinite(self.edge_margin_m) and self.edge_margin_m >= 0.05):
             raise ValueError(f"edge_margin_m: must be >= 0.05 m, got {self.edge_margin_m}")
         if not self.same_foot_m > 0.0:
@@ -150,13 +158,21 @@ class SafetyLayer:
         self.mode, self.config, self.model, self.crawl = mode, config, model, crawl
         self.rules = replace(config.rules, edge_margin_m=config.edge_margin_m)
         self.stats = SafetyStats()
+        self.holds = 0
+        """Holds in a row (VerifierConfig.max_holds)."""
         self.last: SetCheck | None = None
         """The check of the most likely set in the last choose() (None: not checked)."""
 
+    def reset(self) -> None:
+        """A new episode: counts cleared."""
+        self.stats, self.holds, self.last = SafetyStats(), 0, None
+
     @property
     def samples(self) -> int:
-        """How many sampled sets the layer wants besides the most likely one."""
-        return int(self.config.samples) if self.mode == "verifier" else 0
+        """How many sampled sets the layer wants besides the most likely one now."""
+        if self.mode != "verifier" or self.holds >= self.config.max_holds:
+            return 0
+        return int(self.config.samples)
 
     def choose(self, proposals: list[np.ndarray], p_odom_feet: np.ndarray, map_elevation: np.ndarray,
                map_centre_xy, resolution_m: float = 0.02) -> tuple[np.ndarray, str]:
@@ -182,4 +198,5 @@ class SafetyLayer:
 
     def _done(self, outcome: str, first: np.ndarray, sent: np.ndarray) -> tuple[np.ndarray, str]:
         self.stats.add(outcome, first, sent, self.config.same_foot_m)
+        self.holds = self.holds + 1 if outcome == "held" else 0
         return sent, outcome

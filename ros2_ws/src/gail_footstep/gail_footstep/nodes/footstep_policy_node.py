@@ -164,7 +164,7 @@ class FootstepPolicyNode(Node):
             sets_before = dict(self.policy.safety.stats.sets)
             try:
                 targets = self.policy.act(self.map[0], self.map[1], self.p_base, yaw_from_quat(self.q_base), p_feet)
-            except Exception as exc:  # a fault in the refinement or the guard must not end the node: hold
+            except Exception as exc:  # a fault in the policy or its safety layer must not end the node: hold
                 self.counts["policy_error"] += 1
                 self.get_logger().error(f"set {self.trigger.sent + 1}: the policy failed ({exc!r}); holding the feet "
                                         f"[{self.counts['policy_error']} sets]", throttle_duration_sec=1.0)
