@@ -53,11 +53,26 @@ def _args(**kw):
     return parser.parse_args(argv)
 
 
-def test_episodes_need_inproc_or_fast_and_a_positive_count():
-    with pytest.raises(SystemExit, match="needs --via inproc or fast"):
-        evaluate.run(_args(episodes=3, via="ros"))
+def test_episodes_need_a_positive_count():
     with pytest.raises(SystemExit, match=">= 1"):
         evaluate.run(_args(episodes=0))
+
+
+def test_a_jittered_episode_goes_to_the_graph_as_a_one_world_suite(tmp_path):
+    """--via ros --episodes N: the nodes read their world from a suite file, so an episode with a
+    jittered start gets a one-world copy of the suite with that start; episode 0 the suite itself."""
+    from gail_footstep.commands.evaluate import one_world_suite
+    from gail_footstep.evaluation.episodes import episode_world
+    from sim_bridge.worlds.spec import load_suite
+
+    suite = load_suite(SUITE)
+    w0 = suite.world("up00_r160t277s3")
+    assert one_world_suite(SUITE, w0, str(tmp_path)) == SUITE
+    w1 = episode_world(w0, 1, 0, seed=0)
+    path = one_world_suite(SUITE, w1, str(tmp_path))
+    copy = load_suite(path)
+    assert list(copy.names) == ["up00_r160t277s3"] and copy.world("up00_r160t277s3").start == w1.start != w0.start
+    assert copy.world("up00_r160t277s3").segments == w0.segments
 
 
 def test_jobs_need_a_positive_count_and_no_ros_graph():

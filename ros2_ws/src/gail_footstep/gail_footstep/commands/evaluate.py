@@ -17,9 +17,10 @@ expert or a policy file; --via inproc with a policy file runs it with an in-proc
 summary have the same keys and definitions. JSON: {"suite", "policy",
 "via", "worlds": [per-world records], "summary": {...}} (gail_footstep.evaluation.metrics).
 
---episodes N (--via inproc or fast) runs each world N times, episode 0 from the suite's start pose and
-episodes 1..N-1 from start poses jittered by up to 5 cm and 0.05 rad (evaluation/episodes.py,
-seeded by --seed): one episode per world is a single draw of a chaotic system. Each record then
+--episodes N runs each world N times, episode 0 from the suite's start pose and episodes 1..N-1
+from start poses jittered by up to 5 cm and 0.05 rad (evaluation/episodes.py, seeded by --seed):
+one episode per world is a single draw of a chaotic system. Through the graph (--via ros) a
+jittered episode's nodes read a one-world copy of the suite with that start. Each record then
 carries "episode" and "start" ([x, y, yaw]); the summary's rates are over all N x worlds
 episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 
@@ -62,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="--via ros: sim_node's pacing (0 = as fast as possible; default: RosEpisodeConfig's, see ros_runner)",
     )
     parser.add_argument("--episodes", type=int, default=1,
-                        help="--via inproc or fast: episodes per world (episode 0: the suite's start; others jittered)")
+                        help="episodes per world (episode 0: the suite's start; others jittered)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
     parser.add_argument("--jobs", type=int, default=1,
                         help="--via inproc or fast: episodes run at once, one process each (records keep their order)")
@@ -116,9 +117,33 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
             cfg = replace(cfg, log_dir=os.path.join(args.log_dir, world.name))
         if args.trace_dir:
             spec = replace(spec, params={**spec.params, "trace_dir": os.path.abspath(os.path.join(args.trace_dir, world.name))})
-        return run_episode_ros(suite_path, world.name, cfg, planner=spec, log=tqdm_write)
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            # every node reads its world from a suite file: a jittered start goes in a one-world copy
+            path = one_world_suite(suite_path, world, tmp)
+            return run_episode_ros(path, world.name, cfg, planner=spec, log=tqdm_write)
 
     return run
+
+
+def one_world_suite(suite_path: str, world, folder: str) -> str:
+    """suite_path itself when `world` has the start the suite gives it, else a suite file in
+    `folder` holding that one world of the suite with world's start (an episode's jittered start)."""
+    import yaml
+
+    from sim_bridge.worlds.spec import load_suite
+
+    if load_suite(suite_path).world(world.name).start == world.start:
+        return suite_path
+    with open(suite_path) as f:
+        raw = yaml.safe_load(f)
+    w = next(dict(w) for w in raw["worlds"] if w["name"] == world.name)
+    w["start"] = {"x": float(world.start.x), "y": float(world.start.y), "yaw": float(world.start.yaw)}
+    out = os.path.join(folder, "episode.yaml")
+    with open(out, "w") as f:
+        yaml.safe_dump({"suite": raw["suite"], "worlds": [w]}, f, sort_keys=False)
+    return out
 
 
 def _fast_runner(args: argparse.Namespace):
@@ -223,9 +248,6 @@ def run(args: argparse.Namespace) -> int:
             raise SystemExit(f"evaluate: --worlds: {exc.args[0] if exc.args else n}") from None
     if args.episodes < 1:
         raise SystemExit(f"evaluate: --episodes must be >= 1, got {args.episodes}")
-    if args.episodes > 1 and args.via == "ros":
-        raise SystemExit(f"evaluate: --episodes {args.episodes} needs --via inproc or fast (the ROS graph loads "
-                         "each world's start pose from the suite file)")
     if args.jobs < 1:
         raise SystemExit(f"evaluate: --jobs must be >= 1, got {args.jobs}")
     if (args.log_dir or args.trace_dir) and args.via != "ros":
