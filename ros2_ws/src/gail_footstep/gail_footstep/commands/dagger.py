@@ -2,6 +2,7 @@
 
     gail-footstep dagger --bags BAGS... --out RUN [--rounds 3] [--episodes 36] [--worlds worlds/train.yaml]
 
+The fast-env counterpart of DAgger in physics (`gail-footstep collect --policy ... --beta`).
 Behaviour cloning on the bags' pairs alone sees only the states the expert visits; a learner that
 is a few centimetres off drifts into stances the expert never showed (feet at edges, a hind foot
 left a tread behind) and there its errors compound (Ross, Gordon & Bagnell 2011). Per round k:
@@ -40,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the learner's episodes run on")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--bc-epochs", type=int, default=100, help="BC epochs of every round")
-    parser.add_argument("--actor", choices=("cnn", "per_leg"), default="per_leg")
+    parser.add_argument("--actor", choices=("cnn", "per_leg", "per_leg_bins"), default="per_leg_bins")
     parser.add_argument("--beta", type=float, default=0.0,
                         help="probability that the expert executes a set (labels are always the expert's)")
 
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     for k in range(args.rounds + 1):
         demos = base_train if agg is None else merge_demos([base_train, load_demos(agg_path, view)], merge_args)
         cfg = TrainConfig(algo="bc", seed=args.seed, actor=args.actor)
-        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs))
+        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs, loss="bins" if args.actor == "per_leg_bins" else cfg.bc.loss))
         run_dir = os.path.join(args.out, f"round{k}")
         runner = Runner(cfg, demos, None, run_dir, tensorboard=False, heldout=heldout,
                         extra_config={"view": view.to_dict(), "bags": list(args.bags), "dagger_round": k, "action": "footstep"})

@@ -30,10 +30,11 @@ directly. The foothold rule, per set of steps:
    stuck_* fields (smaller reach margins and shank clearance, more span slack; before a drop no
    pair split cost) until a set progresses again.
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
-
-The search looks one set ahead. The steepest flights (rise near 0.20 m on short treads) hold dead
-ends of the leg-by-leg crawl that no single set undoes (a hind foot left on the floor while the
-other three climbed); docs/EXPERIMENTS.md lists the measured cases. The replay does not check the
+7. Lookahead (lookahead): the set chosen by 3-4 is replanned from, as if executed; when that next
+   set would be stuck, the cheapest other complete set of the search whose next set progresses is
+   taken instead. The steepest flights (rise near 0.20 m on short treads) hold dead ends of the
+   leg-by-leg crawl that no single set undoes (a hind foot left on the floor while the other three
+   climbed); a planner that sees only one set walks into them. The replay does not check the
 controller's own shift-reach test along the shift from the current desired pose, so the controller
 still refuses some steps the replay passed (it then ends the set and the planner replans from the
 feet as they stand).
@@ -112,6 +113,15 @@ class ExpertConfig:
     (by the slope from the feet's centroid to there) [m]."""
     goal_into_final_flat_m: float = 0.7
     """The expert stops when the base is this far into the final flat (traversed needs 0.5) [m]."""
+    lookahead: bool = True
+    """Look one set ahead (ExpertPlanner._look_ahead): when the next set after the chosen one
+    would be stuck, take instead the cheapest of the search's other complete sets whose own next
+    set progresses. A dead end of the crawl (a hind foot left on the floor below a riser while the
+    other three climbed) is made one set before it shows [-]."""
+    lookahead_min_slope: float = 0.55
+    """The lookahead runs only where the terrain under and ahead of the stance is steeper than
+    this (rise over tread; ExpertPlanner._terrain_ahead): the dead ends are those of the steepest
+    flights, and the replanning doubles a set's planning time [-]."""
     stuck_escalate_calls: int = 3
     """After this many consecutive stuck plans (min_progress_m, after the hind-lead retry) the
     next plans use the stuck_* values below in place of their fields (the crawl's dead ends, see
@@ -193,6 +203,8 @@ class ExpertPlanner:
         self.config, self.replay = self._base
         self.stuck_calls = 0  # consecutive stuck plans
         self.relaxed_plans = 0  # plans made with the relaxed config (a statistic)
+        self.lookahead_changes = 0  # sets the lookahead chose over the search's best (a statistic)
+        self.alternatives: list = []  # the chosen search's complete sets, cheapest first
 
     @property
     def rules(self) -> FeasibilityConfig:
@@ -237,11 +249,44 @@ class ExpertPlanner:
             self.relaxed_plans += 1
         try:
             targets = self._plan(feet, yaw_rad, relaxed)
+            if cfg.lookahead:
+                targets = self._look_ahead(feet, yaw_rad, targets, relaxed)
         finally:
             self.config, self.replay = self._base
         stuck = float(np.mean(targets[:, 0] - feet[:, 0])) < cfg.min_progress_m
         self.stuck_calls = self.stuck_calls + 1 if stuck else 0
         self._kept = feet.copy() if np.allclose(targets, feet) and not relaxed else None
+        return targets
+
+    def _progress(self, feet: np.ndarray, targets: np.ndarray) -> float:
+        """How far a set moves the feet's centroid along x [m]."""
+        return float(np.mean(targets[:, 0] - feet[:, 0]))
+
+    def _look_ahead(self, feet: np.ndarray, yaw_rad: float, targets: np.ndarray, relaxed: bool) -> np.ndarray:
+        """`targets`, or, when the set planned from them (as if executed) would be stuck, the
+        cheapest other complete set of the same search that progresses and whose next set
+        progresses too (ExpertConfig.lookahead); `targets` when there is none."""
+        cfg = self.config
+        if self._terrain_ahead(float(np.mean(feet[:, 0])))[1] <= cfg.lookahead_min_slope:
+            return targets
+        alternatives = list(getattr(self, "alternatives", []))
+        _, yaw_next = steering_reference(feet, yaw_rad, self.steering)
+
+        def next_progresses(stance: np.ndarray) -> bool:
+            mode = self.config, self.replay
+            try:
+                return self._progress(stance, self._plan(stance, yaw_next, relaxed)) >= cfg.min_progress_m
+            finally:
+                self.config, self.replay = mode
+
+        if self._progress(feet, targets) < cfg.min_progress_m or next_progresses(targets):
+            return targets
+        for alt in alternatives:
+            if np.array_equal(alt, targets) or self._progress(feet, alt) < cfg.min_progress_m:
+                continue
+            if next_progresses(alt):
+                self.lookahead_changes += 1
+                return alt
         return targets
 
     def _plan(self, feet: np.ndarray, yaw_rad: float, relaxed: bool = False) -> np.ndarray:
@@ -268,6 +313,7 @@ class ExpertPlanner:
         desired = np.array([x_next, y_next]) + nom @ np.array([[c, s], [-s, c]])
         half_w = 0.5 * float(self.geometry.width) - cfg.side_margin_m
         targets = self._choose(feet, desired, half_x, half_w)
+        self.alternatives = list(self._found)
         # Stuck (the set moves the feet's centroid less than min_progress_m: the front pair at the
         # last safe spot before a drop it cannot reach yet, or the hind pair before a riser): the
         # hind pair leads -- its desired x a stride ahead of where it stands, the front pair's
@@ -279,6 +325,7 @@ class ExpertPlanner:
             alt = self._choose(feet, lead, half_x, half_w)
             if float(np.mean(alt[:, 0])) > float(np.mean(targets[:, 0])):
                 targets = alt
+                self.alternatives = list(self._found)
         return targets
 
     def _terrain_ahead(self, x_ref: float) -> tuple[float, float, bool]:
@@ -336,6 +383,7 @@ class ExpertPlanner:
         cfg = self.config
         best: list = [np.inf, feet.copy()]
         self._replays = 0
+        found: list = []  # every complete set that was the best so far when found: (cost, stance)
 
         def search(i: int, stance: np.ndarray, cost: float) -> None:
             if cost >= best[0] or (self._replays >= cfg.max_set_replays and np.isfinite(best[0])):
@@ -344,6 +392,7 @@ class ExpertPlanner:
                 cost += cfg.pair_split_cost_m * self._splits(stance)
                 if cost < best[0]:
                     best[0], best[1] = cost, stance.copy()
+                    found.append((cost, best[1]))
                 return
             leg = self.crawl.order[i]
             options, keep_cost = self._leg_options(stance, leg, desired, half_x, half_w)
@@ -353,6 +402,7 @@ class ExpertPlanner:
                 search(i + 1, nxt, cost + c)
 
         search(0, feet.copy(), 0.0)
+        self._found = [st for _, st in sorted(found, key=lambda cs: cs[0])]
         if fallback and np.allclose(best[1], feet):
             return self._fallback(feet, desired, half_x, half_w)
         return best[1]

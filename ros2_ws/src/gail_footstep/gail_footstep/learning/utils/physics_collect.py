@@ -21,7 +21,8 @@ Arrays per episode (the dataset format of data/dataset.py, which learning.storag
 reads): map_elevation (N, 200, 200) float32 NaN = unknown, map_centre_xy (N, 2), base_pose (N, 7)
 position + quaternion xyzw, feet (N, 8) x, z per leg re the base, action (N, 8) the expert's
 displacement (x, z per leg), plus p_feet (N, 4, 3), targets (N, 4, 3) the expert's footholds,
-executed (N,) 0 expert, 1 perturbed expert, 2 learner, t (N,) sim time [s]. No ROS.
+sent (N, 4, 3) the footholds executed, executed (N,) 0 expert, 1 perturbed expert, 2 learner,
+t (N,) sim time [s]. No ROS.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ def collect_episode(world, seed: int, config: CollectConfig = CollectConfig(),
     env = PhysicsFootstepEnv(replace(PhysicsEnvConfig(), max_sets=10**6, max_sim_time_s=config.max_sim_time_s),
                              worlds=[world])
     rows: dict[str, list] = {k: [] for k in ("map_elevation", "map_centre_xy", "base_pose", "feet", "action", "p_feet",
-                                            "targets", "executed", "t")}
+                                            "targets", "sent", "executed", "t")}
     stats = {"world": world.name, "seed": int(seed), "sets": 0, "by_expert": 0, "perturbed": 0, "by_learner": 0,
              "takeovers": 0}
     try:
@@ -132,6 +133,7 @@ def collect_episode(world, seed: int, config: CollectConfig = CollectConfig(),
             rows["action"].append(action_from_targets(label, feet))
             rows["p_feet"].append(feet.copy())
             rows["targets"].append(np.asarray(label, dtype=float))
+            rows["sent"].append(np.asarray(executed, dtype=float).copy())
             rows["executed"].append(how)
             rows["t"].append(float(env.sim.time_s))
             stats["sets"] += 1
@@ -150,7 +152,7 @@ def collect_episode(world, seed: int, config: CollectConfig = CollectConfig(),
     if not rows["action"]:
         arrays = {k: np.zeros((0,) + s) for k, s in (("map_elevation", (200, 200)), ("map_centre_xy", (2,)),
                                                       ("base_pose", (7,)), ("feet", (8,)), ("action", (8,)),
-                                                      ("p_feet", (4, 3)), ("targets", (4, 3)), ("executed", ()),
+                                                      ("p_feet", (4, 3)), ("targets", (4, 3)), ("sent", (4, 3)), ("executed", ()),
                                                       ("t", ()))}
     arrays["map_elevation"] = arrays["map_elevation"].astype(np.float32)
     arrays["executed"] = arrays["executed"].astype(np.int8)
