@@ -446,7 +446,7 @@ class ExpertPlanner:
         # z_c: the foot centre's height at each candidate (tread + foot radius).
         z_c = np.asarray(self.geometry.height_at(grid, np.full(grid.shape, desired[leg, 1])), dtype=float)
         z_c = z_c + self.model.foot_radius_m
-        ok = in_intervals(grid, self.intervals) & rules_mask(stance, leg, grid, z_c, self.rules)
+        ok = in_intervals(grid, self.intervals) & rules_mask(stance, leg, grid, z_c, self.rules, self.geometry)
         xs = grid[ok]  # the allowed candidates
         d = xs - desired[leg, 0]
         # Desired x inside an edge's unsafe band (no safe point within 1 cm), or the safe point

@@ -8,8 +8,9 @@ when (rules_mask, step_range):
   front foot, and min_same_side_gap_climb_m behind it when it ends more than TREAD_CHANGE_M below
   it (a climb: its shank would meet the riser the front foot stands above);
 - the two feet of a pair (LF-RF, LH-RH) end at most max_pair_rise_m apart in height (one riser);
-- a front foot that climbs ends at most max_front_over_hind_m above the lower hind foot (the
-  stance must still let that hind foot follow);
+- a front foot that climbs ends at most max_front_over_hind_m above the lower hind foot, and at
+  most max_front_treads_over_hind treads above the lower hind foot's tread (the stance must still
+  let that hind foot follow: on low risers three treads stay under the height limit);
 - it is on a tread, at least edge_margin_m from every step edge (safe_intervals).
 Units: metres; frame `odom`; leg order LF RF LH RH; footholds are foot-sphere centres.
 """
@@ -56,6 +57,11 @@ class FeasibilityConfig:
     """A front foothold that climbs (more than TREAD_CHANGE_M above its foot) is at most this above
     the lower hind foot (inf: off): three risers above a hind foot that has not climbed leave that
     foot a step it cannot take. Two risers of the steepest stairs (0.40 m) stay below it [m]."""
+    max_front_treads_over_hind: int = 2
+    """A front foothold that climbs ends at most this many treads above the tread of the lower hind
+    foot (0: off). Three risers of 0.15 m (0.45 m) pass max_front_over_hind_m, and a hind foot left
+    on the floor below them cannot follow: its step's base shift takes the other legs out of reach
+    [treads]."""
     min_shank_clearance_m: float = 0.03
     """The swinging leg's shank must clear the terrain by this much at its pre-swing base pose
     (CrawlReplay) [m]."""
@@ -77,6 +83,8 @@ class FeasibilityConfig:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not self.max_front_over_hind_m > 0.0:
             raise ValueError(f"max_front_over_hind_m: must be > 0 (inf: off), got {self.max_front_over_hind_m}")
+        if int(self.max_front_treads_over_hind) < 0:
+            raise ValueError(f"max_front_treads_over_hind: must be >= 0 (0: off), got {self.max_front_treads_over_hind}")
 
 
 def step_range(stance: np.ndarray, leg: int, half_x: float, cfg: FeasibilityConfig) -> tuple[float, float]:
@@ -94,14 +102,26 @@ def step_range(stance: np.ndarray, leg: int, half_x: float, cfg: FeasibilityConf
     return lo, hi
 
 
-def rules_mask(stance: np.ndarray, leg: int, xs: np.ndarray, z_c: np.ndarray, cfg: FeasibilityConfig) -> np.ndarray:
+def tread_index(terrain, xs: np.ndarray) -> np.ndarray:
+    """The index of the tread of `terrain` (treads, in x order) each x lies on or after (K,)."""
+    starts = np.array([tr.x_start for tr in terrain.treads], dtype=float)
+    return np.searchsorted(starts, np.asarray(xs, dtype=float), side="right") - 1
+
+
+def rules_mask(stance: np.ndarray, leg: int, xs: np.ndarray, z_c: np.ndarray, cfg: FeasibilityConfig,
+               terrain=None) -> np.ndarray:
     """Which candidates (xs (K,), foot-centre heights z_c (K,)) of `leg` keep the pair rise, the
-    front-over-hind and the climb gap rules against `stance` (4, 3) (module doc)."""
+    front-over-hind and the climb gap rules against `stance` (4, 3) (module doc); the tread count
+    of front over hind needs the terrain (its treads), else it is not checked."""
     xs, z_c = np.asarray(xs, dtype=float), np.asarray(z_c, dtype=float)
     ok = np.abs(z_c - stance[leg ^ 1, 2]) <= cfg.max_pair_rise_m
     if leg < 2 and np.isfinite(cfg.max_front_over_hind_m):
         climbs = z_c > float(stance[leg, 2]) + TREAD_CHANGE_M
-        ok &= ~climbs | (z_c - float(np.min(stance[2:, 2])) <= cfg.max_front_over_hind_m)
+        low = int(np.argmin(stance[2:, 2])) + 2  # the lower hind foot
+        ok &= ~climbs | (z_c - float(stance[low, 2]) <= cfg.max_front_over_hind_m)
+        if cfg.max_front_treads_over_hind > 0 and terrain is not None:
+            above = tread_index(terrain, xs) - int(tread_index(terrain, np.array([stance[low, 0]]))[0])
+            ok &= ~climbs | (above <= cfg.max_front_treads_over_hind)
     if leg >= 2 and cfg.min_same_side_gap_climb_m > cfg.min_same_side_gap_m:
         front = stance[leg - 2]
         below = z_c < front[2] - TREAD_CHANGE_M

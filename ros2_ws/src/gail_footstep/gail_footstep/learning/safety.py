@@ -110,7 +110,7 @@ def verify_set(targets: np.ndarray, p_odom_feet: np.ndarray, terrain, rules: Fea
         if not in_intervals(np.array([x]), intervals)[0]:
             return SetCheck(False, leg, f"edge: x {x:.3f} off a tread or within {rules.edge_margin_m:.3f} m of an edge")
         cand = np.array([x, y, float(terrain.height_at(x, y)) + model.foot_radius_m])
-        if not rules_mask(stance, leg, np.array([x]), np.array([cand[2]]), rules)[0]:
+        if not rules_mask(stance, leg, np.array([x]), np.array([cand[2]]), rules, terrain)[0]:
             return SetCheck(False, leg, "stance rules (pair rise, front over hind or climb gap)")
         passed, score = replay.step(stance, leg, cand)
         if not passed:
