@@ -98,9 +98,10 @@ def test_gaussian_dist_matches_torch_normal_and_kl():
 
 
 def test_bins_bc_loss_is_lowest_at_the_experts_bin_and_fits_a_two_mode_label():
-    """One state whose expert keeps the foot twice and steps it 0.3 m once: the bins loss's
-    minimiser puts 2/3 on keep and 1/3 around 0.3 m; its mode is keep, a label the expert gave (a
-    Gaussian mean would sit at 0.1 m, on neither)."""
+    """One state whose expert keeps the feet twice and steps them 0.3 m once: the bins loss's
+    minimiser puts 2/3 on keep and 1/3 around 0.3 m for LH, the first leg of the crawl; its mode is
+    keep, a label the expert gave (a Gaussian mean would sit at 0.1 m, on neither). LF, which sees
+    LH's foothold, keeps its foot with LH's."""
     from gail_footstep.learning.algorithms.bc import bins_loss
     from gail_footstep.learning.models import ActorCritic
     from gail_footstep.learning.observation import ViewConfig
@@ -118,7 +119,9 @@ def test_bins_bc_loss_is_lowest_at_the_experts_bin_and_fits_a_two_mode_label():
         opt.step()
     with torch.no_grad():
         d = ac.distribution(obs)
-        p = d.logits.exp()[0, 0]
+        d.mode()
+        p = d.cond.logits.exp()[0, 2]  # LH's (unconditioned)
+        p_lf = d.cond.logits.exp()[0, 0]  # LF's, given LH kept
     bins = ac.bins
     assert float(p[bins.keep_index]) == pytest.approx(2 / 3, abs=0.05)
     near = (bins.centres() - 0.3).abs() <= 0.025
@@ -126,3 +129,36 @@ def test_bins_bc_loss_is_lowest_at_the_experts_bin_and_fits_a_two_mode_label():
     with torch.no_grad():
         mode = ac.act_mean(obs)[0]
     np.testing.assert_allclose(mode[0::2].numpy(), 0.0, atol=1e-6)
+    assert float(p_lf[bins.keep_index]) > 0.9
+
+
+def test_sequential_legs_see_the_footholds_of_the_legs_before_them():
+    """The per_leg_bins policy decides LH, LF, RH, RF in turn: a sampled set's conditionals (as
+    decided) equal the teacher-forced ones of log_prob on that set, and a leg's logits change with
+    the footholds of the legs before it, not with those after it."""
+    from gail_footstep.learning.models import ActorCritic
+    from gail_footstep.learning.observation import ViewConfig
+
+    torch.manual_seed(0)
+    view = ViewConfig()
+    ac = ActorCritic(8, 8, view.map_shape, 32, actor="per_leg_bins", view=view.to_dict())
+    for p in ac.actor_enc.parameters():  # random weights everywhere (the last layers start at 0)
+        torch.nn.init.normal_(p, 0.0, 0.3)
+    obs = {"map": torch.randn(5, *view.map_shape), "feet": torch.randn(5, 8) * 0.3}
+    with torch.no_grad():
+        d = ac.distribution(obs)
+        u = d.sample(torch.Generator().manual_seed(1))
+        decided = d.params().clone()
+        d.log_prob(u)
+        np.testing.assert_allclose(d.params().numpy(), decided.numpy(), atol=1e-5)
+        a = ac.act_norm.inverse(u)
+        ones = torch.ones(5, 4)
+        base = ac.bins_out(obs, a, ones)
+        moved_lh = a.clone()
+        moved_lh[:, 4] += 0.1  # LH (leg 2) swings first: LF, RH and RF see it
+        after = ac.bins_out(obs, moved_lh, ones)
+        assert torch.allclose(after[:, 2], base[:, 2])
+        assert all(not torch.allclose(after[:, j], base[:, j]) for j in (0, 1, 3))
+        moved_rf = a.clone()
+        moved_rf[:, 2] += 0.1  # RF (leg 1) swings last: nobody sees it
+        assert torch.allclose(ac.bins_out(obs, moved_rf, ones), base)

@@ -68,11 +68,10 @@ class FootstepPolicy:
         """Actions (8,) [m]: the most likely one, then `samples` draws from pi(. | view) ranked by
         log pi, duplicates (the same action to 1 mm) dropped."""
         obs = {k: torch.as_tensor(v, dtype=torch.float32).unsqueeze(0) for k, v in view.items()}
-        out = self.ac.actor_out(obs)
-        u = [self.ac.distribution(obs, out).mode()]
+        u = [self.ac.distribution(obs).mode()]
         if samples > 0:
             big = {k: v.expand(samples, *v.shape[1:]) for k, v in obs.items()}
-            dist = self.ac.distribution(big, out.expand(samples, -1))
+            dist = self.ac.distribution(big)
             drawn = dist.sample(self.gen)
             logp = dist.log_prob(drawn)
             u.extend(drawn[i:i + 1] for i in torch.argsort(logp, descending=True).tolist())

@@ -83,7 +83,8 @@ def bins_loss(actor_critic: ActorCritic, obs: dict, actions: torch.Tensor) -> to
     if actor_critic.actor != "per_leg_bins":
         raise ValueError(f"bc.loss 'bins': needs the per_leg_bins actor, got {actor_critic.actor!r}")
     bins = actor_critic.bins
-    out = actor_critic.actor_out(obs).reshape(-1, 4, bins.n + 1)
+    # teacher forcing: each leg's conditional given the expert's footholds of the legs before it
+    out = actor_critic.bins_out(obs, actions, torch.ones(actions.shape[0], 4))
     logp = torch.log_softmax(out[..., :-1], dim=-1)
     a = actions.reshape(-1, 4, 2)
     ce = -(soft_bin_targets(a[..., 0], bins) * logp).sum(-1)  # (B, 4)

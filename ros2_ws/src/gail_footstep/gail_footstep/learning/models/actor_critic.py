@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import torch
 from torch import nn
-from .distributions import FootstepBins, FootstepBinsDist, GaussianDist
+from .distributions import FootstepBins, GaussianDist, SequentialBinsDist
 from .encoder import ObsEncoder
 from .normalizer import Normalizer
 from .per_leg import PerLegActor, PerLegBinsActor
@@ -34,6 +34,14 @@ class ActorCritic(nn.Module):
         self.feet_norm = Normalizer(feet_dim)
         self.act_norm = Normalizer(action_dim)
         self.bins = FootstepBins(**bins) if bins else FootstepBins()
+        from gail_footstep.gait.crawl import CrawlConfig
+
+        order = CrawlConfig().order
+        rank = {leg: i for i, leg in enumerate(order)}
+        self.crawl_order = tuple(order)
+        # before[j, i] = 1 when leg i swings before leg j in a set
+        self.register_buffer("before", torch.tensor([[float(rank[i] < rank[j]) for i in range(4)] for j in range(4)]),
+                             persistent=False)
         if actor in ("per_leg", "per_leg_bins"):  # footstep mode only: 8-D feet and actions, a map view
             if (feet_dim, action_dim) != (8, 8) or map_shape is None or view is None:
                 raise ValueError(f"actor {actor!r}: needs the footstep mode's 8-D feet and actions, a map and its view")
@@ -50,19 +58,31 @@ class ActorCritic(nn.Module):
             nn.init.zeros_(self.actor_head[-1].bias)
 
     def actor_out(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """The actor network's raw output: mu (B, A), or per_leg_bins' (B, 4 (n_bins + 1))."""
+        """The Gaussian actors' mu (B, A) in normalised units."""
+        if self.actor == "per_leg_bins":
+            raise ValueError("actor_out: the per_leg_bins actor decides leg after leg (bins_out)")
         return self.actor_head(self.actor_enc(obs, self.feet_norm(obs["feet"])))
 
-    def distribution(self, obs: dict[str, torch.Tensor], out: torch.Tensor | None = None):
-        """pi(. | s): GaussianDist or FootstepBinsDist (models.distributions); `out` = actor_out(obs)
-        when the caller has it."""
-        out = self.actor_out(obs) if out is None else out
-        B = out.shape[0]
+    def bins_out(self, obs: dict[str, torch.Tensor], actions_m: torch.Tensor, decided: torch.Tensor,
+                 terrain=None) -> torch.Tensor:
+        """per_leg_bins: each leg's (logits, mu_z) (B, 4, n_bins + 1) given the footholds of the
+        legs already decided: actions_m (B, 8) [m] (x, z per leg), decided (B, 4) 0/1. Leg j sees
+        the feet with the decided legs that swing before it in the crawl (CrawlConfig.order) moved
+        by their actions (PerLegBinsActor); all decided = the teacher-forced conditionals of a
+        whole set. terrain: PerLegBinsActor.terrain(obs) when the caller has it."""
+        feet = obs["feet"]
+        B = feet.shape[0]
+        moved = self.before[None] * decided[:, None, :]  # (B, j, i): leg i moved before leg j swings
+        stance = feet.view(B, 1, 4, 2) + moved[..., None] * actions_m.view(B, 1, 4, 2)
+        stance_n = self.feet_norm(stance.reshape(B, 4, 8))
+        return self.actor_enc.head(terrain if terrain is not None else self.actor_enc.terrain(obs), stance_n, moved)
+
+    def distribution(self, obs: dict[str, torch.Tensor]):
+        """pi(. | s): GaussianDist or SequentialBinsDist (models.distributions)."""
         if self.actor != "per_leg_bins":
-            return GaussianDist(out, self.log_std.exp().expand(B, -1))
-        per_leg = out.reshape(B, 4, self.bins.n + 1)
-        sigma_z = self.log_std[1::2].exp().expand(B, -1)
-        return FootstepBinsDist(per_leg[..., :-1], per_leg[..., -1], sigma_z, self.bins, self.act_norm.mean, self.act_norm.std)
+            out = self.actor_out(obs)
+            return GaussianDist(out, self.log_std.exp().expand(out.shape[0], -1))
+        return SequentialBinsDist(self, obs)
 
     def mean_u(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         """The most likely action (B, A) in normalised units: mu(s), or each leg's likeliest bin."""

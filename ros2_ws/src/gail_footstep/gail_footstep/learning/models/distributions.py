@@ -12,7 +12,8 @@ over the x displacements of FootstepBins (1 cm apart; the bin at 0 keeps the foo
 over z. Where the expert keeps a foot in one state and steps it 0.3 m in a nearly equal one, a
 Gaussian mean lands between the two, on the riser; the categorical puts its mass on the two
 modes, and its mode is one of them. log p(u) = sum_legs [log softmax(l)_b(x) + log N(z; mu_z,
-sigma_z)], with b(x) the bin nearest the action's x.
+sigma_z)], with b(x) the bin nearest the action's x. Its most likely action (mode) decides keep or
+step first (p(keep) against 1 - p(keep)), then where.
 """
 
 from __future__ import annotations
@@ -126,7 +127,21 @@ class FootstepBinsDist:
         return self._u_from(idx, z_u)
 
     def mode(self) -> torch.Tensor:
-        return self._u_from(self.logits.argmax(dim=-1), self.z.mean)
+        """The most likely action: per leg, keep the foot when p(keep) >= 1/2, else the step bin
+        where the step probability, smoothed over the neighbouring bins (1/4, 1/2, 1/4), is
+        largest. Keeping is one bin while a step's probability spreads over several (the label's
+        own spread and the model's): a plain argmax over the bins keeps a foot that is more
+        likely to step than not."""
+        p = self.logits.exp()
+        k = self.bins.keep_index
+        step = p.clone()
+        step[..., k] = 0.0
+        smooth = 0.5 * step
+        smooth[..., 1:] += 0.25 * step[..., :-1]
+        smooth[..., :-1] += 0.25 * step[..., 1:]
+        smooth[..., k] = -1.0
+        idx = torch.where(p[..., k] >= 0.5, torch.full_like(p[..., k], k, dtype=torch.long), smooth.argmax(dim=-1))
+        return self._u_from(idx, self.z.mean)
 
     def log_prob(self, u: torch.Tensor) -> torch.Tensor:
         idx = self.bin_of(u)
@@ -167,3 +182,70 @@ def soft_bin_targets(dx_m: torch.Tensor, bins: FootstepBins, sigma_bins: float =
     one_hot[..., k] = 1.0
     return torch.where(keep, one_hot, w)
 
+
+
+class SequentialBinsDist:
+    """The per_leg_bins policy: FootstepBinsDist's per-leg categorical x and Gaussian z, each leg
+    conditioned on the legs that swing before it in the crawl (ActorCritic.bins_out):
+
+        pi(a | s) = prod_{j in crawl order} pi_j(a_j | s, a_<j).
+
+    sample() and mode() decide leg after leg (four passes of the head over one terrain pass);
+    log_prob(u) is one teacher-forced pass. entropy(), params() and kl_from() are those of the
+    conditionals along the actions of the last log_prob(), or else of the last sample() or mode()
+    (the rollout's actions, as PPO evaluates an autoregressive policy)."""
+
+    def __init__(self, ac, obs: dict):
+        self.ac, self.obs = ac, obs
+        self.bins = ac.bins
+        self.terrain = ac.actor_enc.terrain(obs)
+        self.B = obs["feet"].shape[0]
+        self.cond: FootstepBinsDist | None = None
+
+    def _dist(self, per_leg: torch.Tensor) -> FootstepBinsDist:
+        sigma_z = self.ac.log_std[1::2].exp().expand(per_leg.shape[0], -1)
+        return FootstepBinsDist(per_leg[..., :-1], per_leg[..., -1], sigma_z, self.bins, self.ac.act_norm.mean,
+                                self.ac.act_norm.std)
+
+    def _decide(self, pick) -> torch.Tensor:
+        """Leg after leg in crawl order: pick(FootstepBinsDist of the legs' conditionals) -> u
+        (B, 8); keeps each leg's conditional for params()."""
+        act_m = torch.zeros(self.B, 8)
+        decided = torch.zeros(self.B, 4)
+        u = torch.zeros(self.B, 8)
+        rows = torch.zeros(self.B, 4, self.bins.n + 1)
+        for j in self.ac.crawl_order:
+            per_leg = self.ac.bins_out(self.obs, act_m, decided, self.terrain)
+            rows[:, j] = per_leg[:, j]
+            uj = pick(self._dist(per_leg))
+            u[:, 2 * j:2 * j + 2] = uj[:, 2 * j:2 * j + 2]
+            act_m = self.ac.act_norm.inverse(u) * torch.repeat_interleave(decided + torch.eye(4)[j], 2, dim=-1)
+            decided = decided.clone()
+            decided[:, j] = 1.0
+        self.cond = self._dist(rows)
+        return u
+
+    def sample(self, generator: torch.Generator | None = None) -> torch.Tensor:
+        return self._decide(lambda d: d.sample(generator))
+
+    def mode(self) -> torch.Tensor:
+        return self._decide(lambda d: d.mode())
+
+    def log_prob(self, u: torch.Tensor) -> torch.Tensor:
+        act_m = self.ac.act_norm.inverse(u)
+        self.cond = self._dist(self.ac.bins_out(self.obs, act_m, torch.ones(self.B, 4), self.terrain))
+        return self.cond.log_prob(u)
+
+    def _need(self) -> FootstepBinsDist:
+        if self.cond is None:
+            self.mode()
+        return self.cond
+
+    def entropy(self) -> torch.Tensor:
+        return self._need().entropy()
+
+    def params(self) -> torch.Tensor:
+        return self._need().params()
+
+    def kl_from(self, old_params: torch.Tensor) -> torch.Tensor:
+        return self._need().kl_from(old_params)

@@ -29,7 +29,8 @@ from sim_bridge.robot.kinematics import nominal_foot_positions
 
 
 class PerLegActor(nn.Module):
-    def __init__(self, view: dict, hidden: int = 128, behind_m: float = 0.2, ahead_m: float = 0.7, out_per_leg: int = 2):
+    def __init__(self, view: dict, hidden: int = 128, behind_m: float = 0.2, ahead_m: float = 0.7, out_per_leg: int = 2,
+                 extra_in: int = 0):
         super().__init__()
         self.x_min_m, self.res = float(view["x_min_m"]), float(view["resolution_m"])
         self.n_x, self.n_y = int(view["n_x"]), int(view["n_y"])
@@ -42,7 +43,7 @@ class PerLegActor(nn.Module):
             cols.append([min(max(b - 1, 0), self.n_y - 1), min(max(b, 0), self.n_y - 1)])
         self.register_buffer("cols", torch.tensor(cols, dtype=torch.long))  # (4, 2)
         self.offsets = torch.arange(-int(round(behind_m / self.res)), int(round(ahead_m / self.res)))  # rows
-        n_in = 2 * 2 * len(self.offsets) + 8 + 4
+        n_in = 2 * 2 * len(self.offsets) + 8 + 4 + int(extra_in)
         self.mlp = nn.Sequential(nn.Linear(n_in, hidden), nn.ELU(), nn.Linear(hidden, hidden), nn.ELU(),
                                  nn.Linear(hidden, out_per_leg))
         self.out_per_leg = int(out_per_leg)
@@ -88,16 +89,21 @@ class PerLegActor(nn.Module):
 
 
 class PerLegBinsActor(PerLegActor):
-    """PerLegActor choosing each leg's x among FootstepBins (models.distributions), with a score of
-    the terrain at each candidate added to the MLP's logits:
+    """PerLegActor choosing each leg's x among FootstepBins (models.distributions), one leg after
+    the other in the crawl's order, with a score of the terrain at each candidate added to the
+    MLP's logits:
 
-        logit_b = g_b(profile, feet, leg) + s(profile around x_foot + dx_b)   (b != keep)
+        logit_b = g_b(profile, stance, leg, moved) + s(profile around x_foot + dx_b)   (b != keep)
         logit_keep = g_keep(...)
 
-    g is PerLegActor's MLP (n_bins + 1 outputs: the logits and z); s is a small 1-D CNN over the
-    leg's profile rows (the same score for the same terrain wherever it lies ahead of the foot:
-    a tread's safe middle looks alike on every staircase), linearly interpolated at each bin's dx.
-    Keeping the foot is no place on the terrain, so it has no s term.
+    g is PerLegActor's MLP (n_bins + 1 outputs: the logits and z). Its feet input is the stance
+    the leg swings from: the current feet with the legs that swing before it in the crawl already
+    at their chosen footholds, and `moved` (4,) says which those are. So the set is decided as the
+    crawl executes it, and one hind foot can climb while the other waits (independent legs cannot
+    say "exactly one of the two"). s is a small 1-D CNN over the leg's profile rows (the same score
+    for the same terrain wherever it lies ahead of the foot: a tread's safe middle looks alike on
+    every staircase), linearly interpolated at each bin's dx; keeping the foot is no place on the
+    terrain, so it has no s term.
 
         profile (4 ch: height and mask of 2 columns, R rows) -> conv 5 -> ELU -> conv 5 -> ELU
             -> conv 1 -> s (R,)
@@ -108,7 +114,7 @@ class PerLegBinsActor(PerLegActor):
         from gail_footstep.learning.models.distributions import FootstepBins
 
         bins = bins or FootstepBins()
-        super().__init__(view, hidden, behind_m, ahead_m, out_per_leg=bins.n + 1)
+        super().__init__(view, hidden, behind_m, ahead_m, out_per_leg=bins.n + 1, extra_in=4)
         self.n_bins, self.keep = bins.n, bins.keep_index
         self.local = nn.Sequential(nn.Conv1d(4, channels, 5, padding=2), nn.ELU(), nn.Conv1d(channels, channels, 5, padding=2),
                                    nn.ELU(), nn.Conv1d(channels, 1, 1))
@@ -121,14 +127,19 @@ class PerLegBinsActor(PerLegActor):
         self.register_buffer("kw", k - k0.float())
         self.register_buffer("not_keep", (torch.arange(bins.n) != bins.keep_index).float())
 
-    def forward(self, obs: dict[str, torch.Tensor], feet_normalised: torch.Tensor) -> torch.Tensor:
-        """(B, 4 (n_bins + 1)): per leg the bins' logits, then mu_z in normalised units."""
+    def terrain(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """(profiles flattened (B, 4, P), the terrain score at each bin (B, 4, n)): what a set's
+        legs share, computed once per state."""
         prof = self.profiles(obs["map"], obs["feet"])  # (B, 4, 2, 2, R)
         B, R = prof.shape[0], prof.shape[-1]
-        legs = torch.cat([prof.reshape(B, 4, -1), feet_normalised[:, None, :].expand(B, 4, -1),
-                          self.one_hot[None].expand(B, 4, 4)], dim=-1)
-        g = self.mlp(legs)  # (B, 4, n + 1)
         s = self.local(prof.reshape(B * 4, 4, R)).reshape(B, 4, R)
-        at = s[..., self.k0] * (1.0 - self.kw) + s[..., self.k0 + 1] * self.kw  # (B, 4, n)
-        logits = g[..., :self.n_bins] + at * self.not_keep
-        return torch.cat([logits, g[..., self.n_bins:]], dim=-1).reshape(B, -1)
+        at = s[..., self.k0] * (1.0 - self.kw) + s[..., self.k0 + 1] * self.kw
+        return prof.reshape(B, 4, -1), at
+
+    def head(self, terrain: tuple[torch.Tensor, torch.Tensor], stance_n: torch.Tensor, moved: torch.Tensor) -> torch.Tensor:
+        """(B, 4, n_bins + 1): per leg the bins' logits, then mu_z in normalised units, from
+        terrain(obs), each leg's normalised stance feet (B, 4, 8) and moved (B, 4, 4)."""
+        prof, at = terrain
+        B = prof.shape[0]
+        g = self.mlp(torch.cat([prof, stance_n, self.one_hot[None].expand(B, 4, 4), moved], dim=-1))
+        return torch.cat([g[..., :self.n_bins] + at * self.not_keep, g[..., self.n_bins:]], dim=-1)
