@@ -374,7 +374,8 @@ def test_a_front_foot_climbs_at_most_max_front_over_hind_above_the_lower_hind_fo
     (LH + 0.9 + 0.03) past the upper tread."""
     g = TerrainGeometry.from_spec(_world())
     feet = np.array([[2.0, 0.25, 0.331], [2.0, -0.25, 0.331], [lh[0], 0.25, lh[1]], [1.65, -0.25, 0.181]])
-    planner = ExpertPlanner(g, rules=FeasibilityConfig(max_front_over_hind_m=limit))
+    # The tread-count rule (max_front_treads_over_hind) is off here: this test is the height rule's.
+    planner = ExpertPlanner(g, rules=FeasibilityConfig(max_front_over_hind_m=limit, max_front_treads_over_hind=0))
     desired = np.array([[2.25, 0.25], [2.25, -0.25], [1.7, 0.25], [1.7, -0.25]])
     options, _ = planner._leg_options(feet, 0, desired, 0.45, 0.6, scored=True)
     xs = np.array([c[0] for c, _, _ in options])
@@ -384,3 +385,25 @@ def test_a_front_foot_climbs_at_most_max_front_over_hind_above_the_lower_hind_fo
         assert np.all((xs[xs > 2.1] >= 2.175 - 1e-9) & (xs[xs > 2.1] <= 2.325 + 1e-9))
     with pytest.raises(ValueError, match="max_front_over_hind_m"):
         FeasibilityConfig(max_front_over_hind_m=0.0)
+
+
+@pytest.mark.parametrize("treads, lh, upper_tread", [
+    (2, (1.45, 0.031), False),  # LH on the floor (tread 0): the 0.45 tread is tread 3, 3 - 0 > 2
+    (3, (1.45, 0.031), True),  # 3 - 0 <= 3
+    (2, (1.65, 0.181), True),  # both hind feet on tread 1: 3 - 1 <= 2
+    (0, (1.45, 0.031), True),  # off
+])
+def test_a_front_foot_climbs_at_most_max_front_treads_over_hind_above_the_lower_hind_tread(treads, lh, upper_tread):
+    """The stance of the test above, the height rule off (inf): the tread-count rule alone decides
+    whether LF may go to the 0.45 tread (tread 3 of _world(), the floor is tread 0)."""
+    g = TerrainGeometry.from_spec(_world())
+    feet = np.array([[2.0, 0.25, 0.331], [2.0, -0.25, 0.331], [lh[0], 0.25, lh[1]], [1.65, -0.25, 0.181]])
+    planner = ExpertPlanner(g, rules=FeasibilityConfig(max_front_over_hind_m=float("inf"),
+                                                       max_front_treads_over_hind=treads))
+    desired = np.array([[2.25, 0.25], [2.25, -0.25], [1.7, 0.25], [1.7, -0.25]])
+    options, _ = planner._leg_options(feet, 0, desired, 0.45, 0.6, scored=True)
+    xs = np.array([c[0] for c, _, _ in options])
+    assert np.any((xs >= 1.875 - 1e-9) & (xs <= 2.025 + 1e-9))  # the 0.30 tread: never masked
+    assert bool(np.any(xs > 2.1)) == upper_tread
+    with pytest.raises(ValueError, match="max_front_treads_over_hind"):
+        FeasibilityConfig(max_front_treads_over_hind=-1)

@@ -115,10 +115,11 @@ def rules_mask(stance: np.ndarray, leg: int, xs: np.ndarray, z_c: np.ndarray, cf
     of front over hind needs the terrain (its treads), else it is not checked."""
     xs, z_c = np.asarray(xs, dtype=float), np.asarray(z_c, dtype=float)
     ok = np.abs(z_c - stance[leg ^ 1, 2]) <= cfg.max_pair_rise_m
-    if leg < 2 and np.isfinite(cfg.max_front_over_hind_m):
+    if leg < 2:
         climbs = z_c > float(stance[leg, 2]) + TREAD_CHANGE_M
         low = int(np.argmin(stance[2:, 2])) + 2  # the lower hind foot
-        ok &= ~climbs | (z_c - float(stance[low, 2]) <= cfg.max_front_over_hind_m)
+        if np.isfinite(cfg.max_front_over_hind_m):
+            ok &= ~climbs | (z_c - float(stance[low, 2]) <= cfg.max_front_over_hind_m)
         if cfg.max_front_treads_over_hind > 0 and terrain is not None:
             above = tread_index(terrain, xs) - int(tread_index(terrain, np.array([stance[low, 0]]))[0])
             ok &= ~climbs | (above <= cfg.max_front_treads_over_hind)
