@@ -1,14 +1,16 @@
 """`gail-footstep learning-curve`: closed-loop success against the number of demonstration pairs.
 
     gail-footstep learning-curve --bags COLLECT_DIR... --out DIR [--sizes 500 2000 5000 ...]
-                                 [--suite worlds/val.yaml] [--algo bc] [--episodes 1] [--jobs 2]
+                                 [--suite worlds/val.yaml] [--algo bc] [--episodes 1] [--jobs 2] [--via inproc|fast]
                                  [--train-args "..."] [--figure docs/learning_curve.png]
 
 The report's open question ("a significantly bigger training set is necessary") as a number. For
 each size N, whole demonstration episodes are drawn (a seeded permutation of the episode files of
 the `collect` folders, taken in order until they hold >= N pairs), a policy is trained on them
 (`gail-footstep train --algo ALGO`, the same command as the shipped policies, --train-args added),
-and evaluated in physics on --suite with no safety layer (`evaluate --safety none`). Larger sizes
+and evaluated on --suite with no safety layer (`evaluate --safety none`): in physics (--via inproc,
+the default) or in the fast kinematic env (--via fast: ~50x cheaper, the same worlds and decoding,
+no dynamics, so its rates are an upper bound of the physics ones). Larger sizes
 hold every episode of the smaller ones. Writes DIR/size_<N>/ (the run, its evaluation and logs),
 DIR/curve.json ({size: pairs, traversed rate, fall rate, stall rate}) and DIR/curve.png (or
 --figure). A size whose run and evaluation exist is not run again.
@@ -35,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algo", choices=("bc", "gail"), default="bc")
     parser.add_argument("--episodes", type=int, default=1, help="evaluation episodes per world")
     parser.add_argument("--jobs", type=int, default=2, help="evaluation episodes at once")
+    parser.add_argument("--via", choices=("inproc", "fast"), default="inproc",
+                        help="evaluate in physics (inproc) or in the fast kinematic env")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode draw and of training")
     parser.add_argument("--train-args", default="--bc-epochs 100", help="further `train` arguments (one string)")
     parser.add_argument("--figure", help="write the plot here too")
@@ -67,7 +71,7 @@ def draw(files: list[str], pairs: list[int], sizes: list[int], seed: int) -> dic
     return out
 
 
-def plot(curve: list[dict], path: str, suite: str, algo: str) -> None:
+def plot(curve: list[dict], path: str, suite: str, algo: str, via: str = "inproc") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,7 +86,8 @@ def plot(curve: list[dict], path: str, suite: str, algo: str) -> None:
     ax.set_ylim(0, 1.02)
     ax.set_xlabel("demonstration pairs (sets of steps)")
     ax.set_ylabel("fraction of episodes")
-    ax.set_title(f"{algo.upper()}, no safety layer, physics, {suite}", fontsize=9)
+    where = "physics" if via == "inproc" else "fast env"
+    ax.set_title(f"{algo.upper()}, no safety layer, {where}, {suite}", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -121,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
                     raise SystemExit(f"learning-curve: training failed; see {os.path.join(d, 'train.log')}")
         if not os.path.isfile(ev):
             cmd = [sys.executable, "-m", "gail_footstep.cli", "evaluate", "--suite", args.suite, "--policy", policy,
-                   "--safety", "none", "--json", ev, "--episodes", str(args.episodes), "--jobs", str(args.jobs)]
+                   "--safety", "none", "--via", args.via, "--json", ev, "--episodes", str(args.episodes), "--jobs", str(args.jobs)]
             with open(os.path.join(d, "evaluate.log"), "w") as log:
                 if subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode != 0:
                     raise SystemExit(f"learning-curve: evaluation failed; see {os.path.join(d, 'evaluate.log')}")
@@ -132,11 +137,11 @@ def run(args: argparse.Namespace) -> int:
                  "stall_rate": float(np.mean([bool(r.get("stalled")) for r in recs])), "evaluated": len(recs)}
         curve.append(point)
         print(f"[learning-curve] {point} ({time.perf_counter() - t0:.0f} s)", flush=True)
-    out = {"suite": args.suite, "algo": args.algo, "train_args": args.train_args, "seed": args.seed, "curve": curve}
+    out = {"suite": args.suite, "via": args.via, "algo": args.algo, "train_args": args.train_args, "seed": args.seed, "curve": curve}
     with open(os.path.join(args.out, "curve.json"), "w") as f:
         json.dump(out, f, indent=2)
-    plot(curve, os.path.join(args.out, "curve.png"), args.suite, args.algo)
+    plot(curve, os.path.join(args.out, "curve.png"), args.suite, args.algo, args.via)
     if args.figure:
-        plot(curve, args.figure, args.suite, args.algo)
+        plot(curve, args.figure, args.suite, args.algo, args.via)
     print(f"[learning-curve] wrote {os.path.join(args.out, 'curve.json')}")
     return 0
