@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
+from gail_footstep.commands import results
 from gail_footstep.commands.results import BEGIN, END, rewrite_block, table
 from gail_footstep.learning.policy import SHIPPED_POLICIES, resolve_policy_path
+
+
+ROOT = Path(__file__).resolve().parents[4]
 
 
 def _rec(traversed, ascended, descended, fell, stalled=False):
@@ -93,3 +98,25 @@ def test_every_shipped_policy_is_installed_and_loads_with_weights_only(name):
         assert payload["actor"] == "per_leg_bins" and not sd["actor_enc.mlp.4.weight"].any()
         assert not sd["actor_enc.local.4.weight"].any() and not sd["actor_enc.local.4.bias"].any()
     torch.load(path, weights_only=True)  # what load_policy does, asserted directly
+
+
+def test_the_table_names_each_policy_file_by_its_sha256(tmp_path):
+    f = tmp_path / "p.pt"
+    f.write_bytes(b"abc")
+    # sha256("abc") = ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad
+    assert results.fingerprint_line({"gail": str(f)}) == "Policy files: `gail` sha256 ba7816bf8f01."
+
+
+def test_the_readme_results_block_measured_the_shipped_policy_files():
+    """The README's table is regenerated (`make results`) whenever a shipped footstep policy changes:
+    its fingerprint line names the SHA-256 of each file it measured."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    block = text.split(results.BEGIN, 1)[1].split(results.END, 1)[0]
+    found = dict(re.findall(r"`([\w-]+)` sha256 ([0-9a-f]{12})", block))
+    for name in ("gail", "bc", "null"):
+        assert name in found, f"README.md results block: no fingerprint of {name}.pt (run `make results`)"
+        path = ROOT / "ros2_ws/src/gail_footstep/policies" / f"{name}.pt"
+        assert found[name] == results.fingerprint(str(path)), \
+            f"README.md results block measured another {name}.pt than the shipped one (run `make results`)"

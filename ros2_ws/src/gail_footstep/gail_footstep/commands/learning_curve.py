@@ -10,7 +10,8 @@ the `collect` folders, taken in order until they hold >= N pairs), a policy is t
 (`gail-footstep train --algo ALGO`, the same command as the shipped policies, --train-args added),
 and evaluated on --suite with no safety layer (`evaluate --safety none`): in physics (--via inproc,
 the default) or in the fast kinematic env (--via fast: ~50x cheaper, the same worlds and decoding,
-no dynamics, so its rates are an upper bound of the physics ones). Larger sizes
+no dynamics; a set that fails its feasibility checks ends the episode, so its rates are not those
+of physics and serve only to compare sizes with each other). Larger sizes
 hold every episode of the smaller ones. Writes DIR/size_<N>/ (the run, its evaluation and logs),
 DIR/curve.json ({size: pairs, traversed rate, fall rate, stall rate}) and DIR/curve.png (or
 --figure). A size whose run and evaluation exist is not run again.

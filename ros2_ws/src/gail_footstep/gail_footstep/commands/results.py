@@ -167,8 +167,23 @@ def _count(records: list[dict], key: str) -> str:
 LAYER = {"-": "-", "none": "none", "verifier": "verifier (veto only)"}
 
 
-def table(evals: dict, errors: dict, suite: str, via: str, episodes: int) -> str:
-    """The Markdown table: the report first, then each run in the order asked for."""
+def fingerprint(path: str) -> str:
+    """The first 12 hex digits of the file's SHA-256: which policy file a table measured."""
+    import hashlib
+
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()[:12]
+
+
+def fingerprint_line(files: dict) -> str:
+    """'Policy files: `gail` sha256 <12 hex>, ...' for {name: path} (a test compares the README's
+    line with the shipped files, so a table older than its policies fails)."""
+    return "Policy files: " + ", ".join(f"`{n}` sha256 {fingerprint(p)}" for n, p in files.items()) + "."
+
+
+def table(evals: dict, errors: dict, suite: str, via: str, episodes: int, files: dict | None = None) -> str:
+    """The Markdown table: the report first, then each run in the order asked for; `files`
+    ({name: policy file}) adds the fingerprint line under it."""
     head = ("| planner | safety layer | traversed | falls | stalls | ascended | descended | footholds the layer changed "
             "(median move) | edge distance p01 | open-loop error (held-out expert states) |\n"
             "|---|---|---|---|---|---|---|---|---|---|\n")
@@ -194,8 +209,9 @@ def table(evals: dict, errors: dict, suite: str, via: str, episodes: int) -> str
                     f"{p01} | {err} |")
     eps = f"{episodes} episodes per world (episode 0 from the suite's start, the others jittered)" if episodes > 1 \
         else "one episode per world"
+    tail = f"\n{fingerprint_line(files)}\n" if files else ""
     return (f"On {suite}, `--via {via}`, {eps}, the policy's most likely set "
-            f"(`make results`, {time.strftime('%Y-%m-%d')}):\n\n" + head + "\n".join(rows) + "\n")
+            f"(`make results`, {time.strftime('%Y-%m-%d')}):\n\n" + head + "\n".join(rows) + "\n" + tail)
 
 
 def plot(evals: dict, path: Path) -> None:
@@ -245,7 +261,10 @@ def run(args: argparse.Namespace) -> int:
     evals = _evaluate_all(args, out)
     evals = {r: evals[r] for r in runs}  # the order asked for
     errors = open_loop_errors(learned, heldout, out) if learned else {}
-    md = table(evals, errors, args.suite, args.via, args.episodes if args.via == "inproc" else 1)
+    from gail_footstep.learning.policy import resolve_policy_path
+
+    files = {_label(p): resolve_policy_path(p) for p in dict.fromkeys(p for p, _ in runs) if p != "expert"}
+    md = table(evals, errors, args.suite, args.via, args.episodes if args.via == "inproc" else 1, files)
     (out / "results.md").write_text(md)
     (out / "results.json").write_text(json.dumps({"suite": args.suite, "via": args.via, "open_loop": errors,
                                                   "summaries": {_label(p, s): e["summary"] for (p, s), e in evals.items()}},
