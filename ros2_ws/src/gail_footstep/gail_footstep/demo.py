@@ -61,7 +61,8 @@ def run_demo(args) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     (out / "logs").mkdir()
-    planner = expert_planner() if args.policy == "expert" else policy_planner(args.policy)
+    safety = getattr(args, "safety", "none")
+    planner = expert_planner() if args.policy == "expert" else policy_planner(args.policy, safety=safety)
     print(f"[demo] world '{world.name}' of {suite_path}: {len(geometry.risers)} steps, "
           f"{geometry.x_end:.1f} m long, planner {args.policy}; nodes as processes, logs in {out / 'logs'}")
     goal_x = round(float(geometry.final_flat.x_start) + 0.5, 1)  # "traversed": 0.5 m into the final flat
@@ -84,7 +85,8 @@ def run_demo(args) -> int:
     )
     bar.close()
     summary = summarize([record], [t["edge_distance_m"] for t in mon.touchdowns])
-    evaluation = {"suite": suite.name, "policy": args.policy, "via": "ros", "worlds": [record], "summary": summary}
+    evaluation = {"suite": suite.name, "policy": args.policy, "via": "ros", "worlds": [record], "summary": summary,
+                  "safety": safety if args.policy != "expert" else "-"}
     (out / "evaluation.json").write_text(json.dumps(evaluation, indent=2))
     status = "traversed" if record["traversed"] else ("fell" if record["fell"] else "did not traverse")
     reference = None
