@@ -61,7 +61,7 @@ def run_demo(args) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     (out / "logs").mkdir()
-    safety = getattr(args, "safety", "none")
+    safety = args.safety
     planner = expert_planner() if args.policy == "expert" else policy_planner(args.policy, safety=safety)
     print(f"[demo] world '{world.name}' of {suite_path}: {len(geometry.risers)} steps, "
           f"{geometry.x_end:.1f} m long, planner {args.policy}; nodes as processes, logs in {out / 'logs'}")

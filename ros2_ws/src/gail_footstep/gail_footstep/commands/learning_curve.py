@@ -127,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
                     raise SystemExit(f"learning-curve: training failed; see {os.path.join(d, 'train.log')}")
         if not os.path.isfile(ev):
             cmd = [sys.executable, "-m", "gail_footstep.cli", "evaluate", "--suite", args.suite, "--policy", policy,
-                   "--safety", "none", "--via", args.via, "--json", ev, "--episodes", str(args.episodes), "--jobs", str(args.jobs)]
+                   "--safety", "none", "--via", args.via, "--json", ev,
+                   "--episodes", str(args.episodes), "--jobs", str(args.jobs)]
             with open(os.path.join(d, "evaluate.log"), "w") as log:
                 if subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode != 0:
                     raise SystemExit(f"learning-curve: evaluation failed; see {os.path.join(d, 'evaluate.log')}")
@@ -138,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
                  "stall_rate": float(np.mean([bool(r.get("stalled")) for r in recs])), "evaluated": len(recs)}
         curve.append(point)
         print(f"[learning-curve] {point} ({time.perf_counter() - t0:.0f} s)", flush=True)
-    out = {"suite": args.suite, "via": args.via, "algo": args.algo, "train_args": args.train_args, "seed": args.seed, "curve": curve}
+    out = {"suite": args.suite, "via": args.via, "algo": args.algo, "train_args": args.train_args, "seed": args.seed,
+           "curve": curve}
     with open(os.path.join(args.out, "curve.json"), "w") as f:
         json.dump(out, f, indent=2)
     plot(curve, os.path.join(args.out, "curve.png"), args.suite, args.algo, args.via)
