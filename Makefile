@@ -16,11 +16,12 @@ WS := ros2_ws
 ROS := source $(WS)/install/setup.bash &&
 PYTEST_ARGS ?=
 
-.PHONY: setup build test demo bench docs results reproduce clean help
+.PHONY: setup build test lint demo bench docs results reproduce clean help
 
 help:
 	@echo "make setup  - venv (.venv) with pinned deps + colcon build into ros2_ws/install (idempotent)"
 	@echo "make test   - setup, then the whole test suite (unit + system tests starting real nodes)"
+	@echo "make lint   - ruff check over the repository (part of make test)"
 	@echo "make demo   - setup, then the main job (writes outputs/demo/)"
 	@echo "make bench  - setup, then gail-footstep bench --json outputs/bench.json"
 	@echo "make docs   - regenerate docs/PARAMETERS.md from the nodes' config dataclasses"
@@ -45,8 +46,12 @@ build: $(STAMP)
 
 setup: build
 
-test: setup
+test: setup lint
 	$(ROS) $(VPY) -m pytest $(PYTEST_ARGS)
+
+# ruff (ruff.toml): pycodestyle and pyflakes at 120 characters a line, over every Python file.
+lint: setup
+	$(VPY) -m ruff check .
 
 demo: setup
 	$(ROS) gail-footstep demo --out outputs/demo

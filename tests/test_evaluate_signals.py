@@ -38,8 +38,22 @@ def _alive(pid: int) -> bool:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_evaluate_and_its_nodes(sig, tmp_path):
     proc = subprocess.Popen(
-        ["gail-footstep", "evaluate", "--suite", "smoke", "--policy", "expert", "--via", "ros", "--json", str(tmp_path / "e.json")],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy(),
+        [
+            "gail-footstep",
+            "evaluate",
+            "--suite",
+            "smoke",
+            "--policy",
+            "expert",
+            "--via",
+            "ros",
+            "--json",
+            str(tmp_path / "e.json"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=os.environ.copy(),
     )
     nodes: list[int] = []
     try:
@@ -56,7 +70,9 @@ def test_a_signal_stops_evaluate_and_its_nodes(sig, tmp_path):
         t_end = time.monotonic() + 10
         while time.monotonic() < t_end and any(_alive(p) for p in nodes):
             time.sleep(0.2)
-        assert not any(_alive(p) for p in nodes), f"node processes left after {sig.name}: {[p for p in nodes if _alive(p)]}"
+        assert not any(_alive(p) for p in nodes), (
+            f"node processes left after {sig.name}: {[p for p in nodes if _alive(p)]}"
+        )
     finally:
         if proc.poll() is None:
             proc.kill()

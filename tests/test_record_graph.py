@@ -4,7 +4,8 @@ expert_planner_node, demo_recorder as processes), and `gail-footstep dataset` tu
 
 A 2-step up world, capped at 24 s of sim time after the controller is ready (a few sets of steps;
 the episode does not traverse, so it is marked failed and the dataset needs --include-failed).
-Checks (with --scan): the manifest; every default topic of demo_recorder in the bag; the bag starts at the first physics step and
+Checks (with --scan): the manifest; every default topic of demo_recorder in the bag; the bag starts at the
+first physics step and
 the simulator's streams are gapless (sim_node stamps every output on a fixed schedule, so a count
 equal to last stamp / period means nothing it published was lost); every touchdown and completed
 set the controller reported on /gait_status is in the bag; one /footstep_plan per set started (or
@@ -65,7 +66,12 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     suite.write_text(SUITE)
     out = tmp_path / "demos"
     wall0 = time.perf_counter()
-    assert cli_main(["record", "--suite", str(suite), "--out", str(out), "--seed", str(SEED), "--max-sim-time", "24", "--scan"]) == 0
+    assert (
+        cli_main(
+            ["record", "--suite", str(suite), "--out", str(out), "--seed", str(SEED), "--max-sim-time", "24", "--scan"]
+        )
+        == 0
+    )
     wall_record = time.perf_counter() - wall0
 
     manifest = json.loads((out / "manifest.json").read_text())
@@ -130,10 +136,16 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     with np.load(npz) as d:
         assert d["bag_set_rule"].tolist() == ["gait_status"]
         t_pairs = d["t_s"]
-    t_bounds = sorted([e["t"] for e in events if e["event"] == "survey_done"] + [e["t"] for e in events if e["event"] == "set_complete"])
+    t_bounds = sorted(
+        [e["t"] for e in events if e["event"] == "survey_done"]
+        + [e["t"] for e in events if e["event"] == "set_complete"]
+    )
     assert len(t_bounds) == last["completed_sets"] + 1
     expected = [t for t in t_bounds[:-1] if t >= t_map[0] - 1e-6]
     np.testing.assert_allclose(t_pairs, expected, atol=1e-6)
     assert n_pairs == len(expected) >= last["completed_sets"] - 1, (n_pairs, t_bounds, t_map[0])
-    print(f"record {wall_record:.1f} s wall for {outcome['sim_time_s']} s of sim (from ready), {ep['bytes'] / 1e6:.2f} MB; "
-          f"{n_pairs} pairs, counts {counts}")
+    print(
+        f"record {wall_record:.1f} s wall for {outcome['sim_time_s']} s of sim (from ready), "
+        f"{ep['bytes'] / 1e6:.2f} MB; "
+        f"{n_pairs} pairs, counts {counts}"
+    )

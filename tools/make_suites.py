@@ -81,8 +81,14 @@ def make_worlds(n: int, rng_seed: int, world_seed0: int, forbid: dict | None = N
             rise = RISE_RANGE_M[0] + rj + u_r * (RISE_RANGE_M[1] - RISE_RANGE_M[0] - 2 * rj)
             tread = TREAD_RANGE_M[0] + tj + u_t * (TREAD_RANGE_M[1] - TREAD_RANGE_M[0] - 2 * tj)
             rise_mm, tread_mm = int(round(rise * 1000)), int(round(tread * 1000))
-            ok_r = rise_mm not in forbid["rise_mm"] and RISE_RANGE_M[0] * 1000 + rj * 1000 <= rise_mm <= (RISE_RANGE_M[1] - rj) * 1000
-            ok_t = tread_mm not in forbid["tread_mm"] and TREAD_RANGE_M[0] * 1000 + tj * 1000 <= tread_mm <= (TREAD_RANGE_M[1] - tj) * 1000
+            ok_r = (
+                rise_mm not in forbid["rise_mm"]
+                and RISE_RANGE_M[0] * 1000 + rj * 1000 <= rise_mm <= (RISE_RANGE_M[1] - rj) * 1000
+            )
+            ok_t = (
+                tread_mm not in forbid["tread_mm"]
+                and TREAD_RANGE_M[0] * 1000 + tj * 1000 <= tread_mm <= (TREAD_RANGE_M[1] - tj) * 1000
+            )
             if ok_r and ok_t:
                 break
             if not ok_r:
@@ -150,7 +156,13 @@ def smoke_worlds() -> list[dict]:
             "name": "smoke_updown",
             "width": 1.5,
             "seed": 0,
-            "segments": [("flat", 1.6), ("stairs", flight), ("flat", 1.2), ("stairs", dict(flight, rise=-0.15)), ("flat", 1.5)],
+            "segments": [
+                ("flat", 1.6),
+                ("stairs", flight),
+                ("flat", 1.2),
+                ("stairs", dict(flight, rise=-0.15)),
+                ("flat", 1.5),
+            ],
             "start": {"x": 0.9, "y": 0.0, "yaw": 0.0},
         }
     ]

@@ -34,7 +34,9 @@ def messages(i: int):
     scan = LaserScan(ranges=[1.0] * 1081, angle_min=-2.35, angle_max=2.35)
     scan.header.stamp = js.header.stamp
     cloud = PointCloud2(height=20, width=20, point_step=16, row_step=320, is_dense=False, data=bytes(6400))
-    cloud.fields = [PointField(name=n, offset=4 * k, datatype=7, count=1) for k, n in enumerate(("x", "y", "z", "variance"))]
+    cloud.fields = [
+        PointField(name=n, offset=4 * k, datatype=7, count=1) for k, n in enumerate(("x", "y", "z", "variance"))
+    ]
     clk = Clock()
     clk.clock = js.header.stamp
     return {

@@ -15,8 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from sim_bridge.conversions import stamp as s_to_stamp  # noqa: F401  seconds -> Time, re-exported: the project's one copy
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
-from sim_bridge.conversions import stamp as s_to_stamp  # seconds -> Time: the project's one copy
 
 MAP_FIELDS: tuple[str, ...] = ("x", "y", "z", "variance")
 _CLOUD_DTYPE = np.dtype({"names": list(MAP_FIELDS), "formats": ["<f4"] * 4, "offsets": [0, 4, 8, 12], "itemsize": 16})
@@ -62,7 +62,10 @@ def map_to_pointcloud2(
     cloud["variance"] = variance_m2
     if msg is None:
         msg = PointCloud2()
-        msg.fields = [PointField(name=name, offset=4 * i, datatype=PointField.FLOAT32, count=1) for i, name in enumerate(MAP_FIELDS)]
+        msg.fields = [
+            PointField(name=name, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+            for i, name in enumerate(MAP_FIELDS)
+        ]
         msg.is_bigendian = False
         msg.point_step = _CLOUD_DTYPE.itemsize
     msg.header.stamp = stamp
@@ -85,19 +88,33 @@ def pointcloud2_to_map(msg: PointCloud2) -> MapArrays:
     for f in msg.fields:
         if f.name in MAP_FIELDS:
             if f.datatype != PointField.FLOAT32 or f.count != 1:
-                raise ValueError(f"PointCloud2 field '{f.name}': expected one FLOAT32, got datatype {f.datatype} x {f.count}")
+                raise ValueError(
+                    f"PointCloud2 field '{f.name}': expected one FLOAT32, got datatype {f.datatype} x {f.count}"
+                )
             offsets[f.name] = f.offset
     missing = [name for name in MAP_FIELDS if name not in offsets]
     if missing:
         raise ValueError(f"PointCloud2: missing fields {missing} (has {[f.name for f in msg.fields]})")
     if msg.is_bigendian:
         raise ValueError("PointCloud2: big-endian data is not supported")
-    if msg.height < 1 or msg.width < 1 or len(msg.data) != msg.height * msg.row_step or msg.row_step < msg.width * msg.point_step:
+    if (
+        msg.height < 1
+        or msg.width < 1
+        or len(msg.data) != msg.height * msg.row_step
+        or msg.row_step < msg.width * msg.point_step
+    ):
         raise ValueError(
             f"PointCloud2: {len(msg.data)} bytes do not match height {msg.height} x row_step {msg.row_step} "
             f"(width {msg.width}, point_step {msg.point_step})"
         )
-    dtype = np.dtype({"names": list(MAP_FIELDS), "formats": ["<f4"] * 4, "offsets": [offsets[k] for k in MAP_FIELDS], "itemsize": msg.point_step})
+    dtype = np.dtype(
+        {
+            "names": list(MAP_FIELDS),
+            "formats": ["<f4"] * 4,
+            "offsets": [offsets[k] for k in MAP_FIELDS],
+            "itemsize": msg.point_step,
+        }
+    )
     raw = np.frombuffer(memoryview(msg.data), dtype=np.uint8).reshape(msg.height, msg.row_step)
     cloud = raw[:, : msg.width * msg.point_step].copy().view(dtype).reshape(msg.height, msg.width)
     x, y = cloud["x"].copy(), cloud["y"].copy()
@@ -125,7 +142,11 @@ def laser_scan_to_arrays(msg: LaserScan) -> tuple[np.ndarray, np.ndarray]:
     Angles follow the message: angle_min + i * angle_increment for i < len(ranges). Whether that
     agrees with angle_max is the caller's check (scan_angles_mismatch).
     """
-    ranges = np.frombuffer(memoryview(msg.ranges), dtype=np.float32) if isinstance(msg.ranges, array.array) else np.asarray(msg.ranges, dtype=np.float32)
+    ranges = (
+        np.frombuffer(memoryview(msg.ranges), dtype=np.float32)
+        if isinstance(msg.ranges, array.array)
+        else np.asarray(msg.ranges, dtype=np.float32)
+    )
     angles = msg.angle_min + msg.angle_increment * np.arange(ranges.shape[0], dtype=np.float64)
     return ranges, angles
 

@@ -52,7 +52,9 @@ def test_pointcloud2_round_trip():
     assert (back.frame_id, back.stamp_s) == ("odom", 1.5)
     # Refilling the same message gives the same bytes.
     msg2 = cv.map_to_pointcloud2(m.elevation, m.variance, m.x_min, m.y_min, m.resolution_m, cv.s_to_stamp(1.5), msg=msg)
-    assert msg2 is msg and bytes(msg2.data) == bytes(cv.map_to_pointcloud2(m.elevation, m.variance, m.x_min, m.y_min, 0.02, cv.s_to_stamp(1.5)).data)
+    assert msg2 is msg and bytes(msg2.data) == bytes(
+        cv.map_to_pointcloud2(m.elevation, m.variance, m.x_min, m.y_min, 0.02, cv.s_to_stamp(1.5)).data
+    )
 
 
 def test_pointcloud2_of_another_layout_is_refused():

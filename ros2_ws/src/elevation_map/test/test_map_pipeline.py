@@ -154,6 +154,10 @@ def test_publish_rate_in_scan_time():
 
 
 def test_node_config_validation():
-    for kwargs, name in [({"publish_rate_hz": -1.0}, "publish_rate_hz"), ({"pose_buffer_s": 0.0}, "pose_buffer_s"), ({"map_frame": ""}, "map_frame")]:
+    for kwargs, name in [
+        ({"publish_rate_hz": -1.0}, "publish_rate_hz"),
+        ({"pose_buffer_s": 0.0}, "pose_buffer_s"),
+        ({"map_frame": ""}, "map_frame"),
+    ]:
         with pytest.raises(ValueError, match=name):
             MapperNodeConfig(**kwargs)

@@ -25,7 +25,13 @@ BASE_HEIGHT_M = 0.45
 WORLD = WorldSpec(
     name="map_test_stairs",
     width=1.5,
-    segments=(FlatSpec(1.6), StairsSpec(steps=4, rise=0.15, tread=0.3), FlatSpec(1.2), StairsSpec(steps=4, rise=-0.15, tread=0.3), FlatSpec(1.5)),
+    segments=(
+        FlatSpec(1.6),
+        StairsSpec(steps=4, rise=0.15, tread=0.3),
+        FlatSpec(1.2),
+        StairsSpec(steps=4, rise=-0.15, tread=0.3),
+        FlatSpec(1.5),
+    ),
     start=StartPose(x=0.9),
 )
 FLAT = WorldSpec(name="map_test_flat", width=1.5, segments=(FlatSpec(8.0),), start=StartPose(x=0.9))
@@ -52,7 +58,9 @@ def walk(m: ElevationMap, geometry, x0: float, x1: float, t0: float = 0.0, speed
         if record_hits is not None:
             ok = np.isfinite(ranges)
             u = angles[ok]
-            p = T_laser[:3, 3] + ranges[ok][:, None] * (np.outer(np.cos(u), T_laser[:3, 0]) + np.outer(np.sin(u), T_laser[:3, 1]))
+            p = T_laser[:3, 3] + ranges[ok][:, None] * (
+                np.outer(np.cos(u), T_laser[:3, 0]) + np.outer(np.sin(u), T_laser[:3, 1])
+            )
             record_hits.append(np.floor(p[:, :2] / m.resolution_m).astype(int))
     return t0 + (n - 1) / cfg.rate_hz
 

@@ -18,10 +18,16 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
     "record": ("record", "record expert demonstrations to rosbag2 bags, one per episode, plus a manifest"),
     "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),
-    "collect": ("collect", "expert-labelled physics states in bulk: demonstrations, DART noise, DAgger (npz per episode)"),
+    "collect": (
+        "collect",
+        "expert-labelled physics states in bulk: demonstrations, DART noise, DAgger (npz per episode)",
+    ),
     "dagger": ("dagger", "aggregate expert labels on the states a BC policy visits in the fast env (DAgger rounds)"),
     "dataset": ("dataset", "extract training pairs (footstep or joint mode) from bags into an .npz"),
-    "null-policy": ("null_policy", "write the null control: a policy that sees nothing and steps the demonstrations' mean step"),
+    "null-policy": (
+        "null_policy",
+        "write the null control: a policy that sees nothing and steps the demonstrations' mean step",
+    ),
     "evaluate": ("evaluate", "run a footstep policy on every world of a suite and write metrics JSON (+ plots)"),
     "learning-curve": ("learning_curve", "closed-loop success on a suite against the number of demonstration pairs"),
     "results": ("results", "regenerate the results table: every policy on a suite + open-loop error (make results)"),

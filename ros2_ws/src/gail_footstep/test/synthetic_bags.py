@@ -35,7 +35,9 @@ def cloud(t_s: float, centre_xy, z_value: float, var_value: float, nan_rows: int
     pts[..., 3] = var_value
     pts[:nan_rows, :, 2] = np.nan
     pts[:nan_rows, :, 3] = np.nan
-    fields = [{"name": n, "offset": 4 * i, "datatype": 7, "count": 1} for i, n in enumerate(("x", "y", "z", "variance"))]
+    fields = [
+        {"name": n, "offset": 4 * i, "datatype": 7, "count": 1} for i, n in enumerate(("x", "y", "z", "variance"))
+    ]
     return {
         "header": {"stamp": stamp(t_s), "frame_id": "odom"},
         "height": H,
@@ -65,11 +67,26 @@ class SyntheticBag:
         })
 
     def odom(self, t_s: float, p, q_xyzw=(0.0, 0.0, 0.0, 1.0)) -> None:
-        self.add(t_s, "/odom", "nav_msgs/msg/Odometry", {
-            "header": {"stamp": stamp(t_s), "frame_id": "odom"}, "child_frame_id": "base",
-            "pose": {"pose": {"position": dict(zip("xyz", map(float, p))), "orientation": dict(zip("xyzw", map(float, q_xyzw)))}, "covariance": [0.0] * 36},
-            "twist": {"twist": {"linear": {"x": 0.0, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": 0.0}}, "covariance": [0.0] * 36},
-        })
+        self.add(
+            t_s,
+            "/odom",
+            "nav_msgs/msg/Odometry",
+            {
+                "header": {"stamp": stamp(t_s), "frame_id": "odom"},
+                "child_frame_id": "base",
+                "pose": {
+                    "pose": {
+                        "position": dict(zip("xyz", map(float, p))),
+                        "orientation": dict(zip("xyzw", map(float, q_xyzw))),
+                    },
+                    "covariance": [0.0] * 36,
+                },
+                "twist": {
+                    "twist": {"linear": {"x": 0.0, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": 0.0}},
+                    "covariance": [0.0] * 36,
+                },
+            },
+        )
 
     def contact(self, t_s: float, leg: str, fz: float) -> None:
         self.add(t_s, f"/contact_forces/{leg}", "geometry_msgs/msg/WrenchStamped", {

@@ -46,11 +46,41 @@ def sample_messages(i: int) -> dict[str, bytes]:
     tw = m["geometry_msgs/msg/Twist"](linear=v(0, 0, 0), angular=v(0, 0, 0))
     fields = [m["sensor_msgs/msg/PointField"](name=n, offset=4 * k, datatype=7, count=1) for k, n in enumerate("xyz")]
     msgs = {
-        "/joint_states": m["sensor_msgs/msg/JointState"](header=hdr, name=["a", "b"], position=np.array([i, 2.0 * i]), velocity=np.zeros(2), effort=np.zeros(0)),
-        "/contact_forces/LF": m["geometry_msgs/msg/WrenchStamped"](header=hdr, wrench=m["geometry_msgs/msg/Wrench"](force=v(0, 0, float(i)), torque=v(0, 0, 0))),
-        "/scan": m["sensor_msgs/msg/LaserScan"](header=hdr, angle_min=-2.0, angle_max=2.0, angle_increment=0.5, time_increment=0.0, scan_time=0.025, range_min=0.1, range_max=30.0, ranges=np.full(9, float(i), np.float32), intensities=np.zeros(0, np.float32)),
-        "/odom": m["nav_msgs/msg/Odometry"](header=hdr, child_frame_id="base", pose=m["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov), twist=m["geometry_msgs/msg/TwistWithCovariance"](twist=tw, covariance=cov)),
-        "/elevation_map": m["sensor_msgs/msg/PointCloud2"](header=hdr, height=2, width=2, fields=fields, is_bigendian=False, point_step=12, row_step=24, data=np.arange(48, dtype=np.uint8) + i, is_dense=True),
+        "/joint_states": m["sensor_msgs/msg/JointState"](
+            header=hdr, name=["a", "b"], position=np.array([i, 2.0 * i]), velocity=np.zeros(2), effort=np.zeros(0)
+        ),
+        "/contact_forces/LF": m["geometry_msgs/msg/WrenchStamped"](
+            header=hdr, wrench=m["geometry_msgs/msg/Wrench"](force=v(0, 0, float(i)), torque=v(0, 0, 0))
+        ),
+        "/scan": m["sensor_msgs/msg/LaserScan"](
+            header=hdr,
+            angle_min=-2.0,
+            angle_max=2.0,
+            angle_increment=0.5,
+            time_increment=0.0,
+            scan_time=0.025,
+            range_min=0.1,
+            range_max=30.0,
+            ranges=np.full(9, float(i), np.float32),
+            intensities=np.zeros(0, np.float32),
+        ),
+        "/odom": m["nav_msgs/msg/Odometry"](
+            header=hdr,
+            child_frame_id="base",
+            pose=m["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov),
+            twist=m["geometry_msgs/msg/TwistWithCovariance"](twist=tw, covariance=cov),
+        ),
+        "/elevation_map": m["sensor_msgs/msg/PointCloud2"](
+            header=hdr,
+            height=2,
+            width=2,
+            fields=fields,
+            is_bigendian=False,
+            point_step=12,
+            row_step=24,
+            data=np.arange(48, dtype=np.uint8) + i,
+            is_dense=True,
+        ),
         "/footstep_plan": m["geometry_msgs/msg/PoseArray"](header=hdr, poses=[pose, pose]),
         "/gait_status": m["std_msgs/msg/String"](data=f"set {i}"),
         "/clock": m["rosgraph_msgs/msg/Clock"](clock=T),
@@ -76,7 +106,9 @@ def test_every_type_round_trips_and_independent_reader_decodes(tmp_path, compres
     # The independent reader (mcap + mcap-ros2-support) decodes every recorded type.
     seen = {}
     with open(next(bag.glob("*.mcap")), "rb") as f:
-        for schema, channel, message, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for schema, channel, message, decoded in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             seen.setdefault(channel.topic, []).append(decoded)
             assert schema.name == TYPES[channel.topic]
     assert {t: len(v) for t, v in seen.items()} == {t: 5 for t in TYPES}

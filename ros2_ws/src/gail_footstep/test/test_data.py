@@ -163,7 +163,12 @@ def test_joint_pairs_hand_computed(tmp_path):
 def _rewrite_with_recorder(src, dst, storage):
     """Same messages, our recorder (rosbags Writer) into a rosbag2 directory."""
     with Reader(src) as r:
-        rec = BagRecorder(dst, {c.topic: c.msgtype for c in r.connections}, {"suite": "s.yaml", "world": "w1", "seed": 7}, RecorderConfig(storage=storage))
+        rec = BagRecorder(
+            dst,
+            {c.topic: c.msgtype for c in r.connections},
+            {"suite": "s.yaml", "world": "w1", "seed": 7},
+            RecorderConfig(storage=storage),
+        )
         for conn, t, raw in r.messages():
             rec.write(conn.topic, t, raw)
         rec.close()
@@ -195,12 +200,18 @@ def test_cache_second_load_skips_reading(footstep_mcap, tmp_path, monkeypatch):
     # Other content (or other rules) -> another key.
     other = tmp_path / "other.mcap"
     sb.footstep_bag(other, Q, first_map_s=3.0)
-    assert ds.cache_key(other, "footstep", ds.ExtractConfig()) != ds.cache_key(footstep_mcap, "footstep", ds.ExtractConfig())
-    assert ds.cache_key(footstep_mcap, "joint", ds.ExtractConfig()) != ds.cache_key(footstep_mcap, "footstep", ds.ExtractConfig())
+    assert ds.cache_key(other, "footstep", ds.ExtractConfig()) != ds.cache_key(
+        footstep_mcap, "footstep", ds.ExtractConfig()
+    )
+    assert ds.cache_key(footstep_mcap, "joint", ds.ExtractConfig()) != ds.cache_key(
+        footstep_mcap, "footstep", ds.ExtractConfig()
+    )
 
 
 def _run_cmd(bags, out, mode="footstep"):
-    args = argparse.Namespace(bags=[str(b) for b in bags], out=str(out), action=mode, cache_dir=None, no_cache=True, include_failed=False)
+    args = argparse.Namespace(
+        bags=[str(b) for b in bags], out=str(out), action=mode, cache_dir=None, no_cache=True, include_failed=False
+    )
     return dataset_cmd.run(args)
 
 
@@ -230,7 +241,12 @@ def _wrong_type(path):
         for leg in ("LF", "RF", "LH", "RH"):
             bag.contact(t, leg, 80.0)
         pose = {"position": {"x": 0.0, "y": 0.0, "z": 0.5}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
-        bag.add(t, "/odom", "geometry_msgs/msg/PoseStamped", {"header": {"stamp": sb.stamp(t), "frame_id": "odom"}, "pose": pose})
+        bag.add(
+            t,
+            "/odom",
+            "geometry_msgs/msg/PoseStamped",
+            {"header": {"stamp": sb.stamp(t), "frame_id": "odom"}, "pose": pose},
+        )
     bag.map(0.25, (0.0, 0.0), 0.0, 0.001)
     bag.write(path)
     return path

@@ -16,7 +16,7 @@ from gail_footstep.learning.joint_space import (
     JointExecutor, JointModeConfig, JointStack, clamp_to_workspace, interpolate_targets,
 )
 from gail_footstep.learning.observation import ViewConfig
-from sim_bridge.robot.kinematics import fk_all, fk_leg, ik_leg, is_reachable, nominal_foot_positions
+from sim_bridge.robot.kinematics import fk_all, fk_leg, is_reachable, nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
 
 torch.set_num_threads(1)
@@ -42,7 +42,12 @@ def _joint_odom_bag(path):
 
 
 def test_stacking_and_delta_q_from_a_hand_built_bag(tmp_path):
-    from gail_footstep.learning.storage.joint_demos import concat_episodes, joint_demo_arrays, load_joint_demos, view_arrays
+    from gail_footstep.learning.storage.joint_demos import (
+        concat_episodes,
+        joint_demo_arrays,
+        load_joint_demos,
+        view_arrays,
+    )
 
     path = tmp_path / "j.mcap"
     _joint_odom_bag(path)
@@ -105,7 +110,9 @@ def test_executed_output_is_the_fk_of_each_leg():
     # A reachable Delta q round-trips: FK -> IK gives q + dq, and the feet are the robot model's FK.
     np.testing.assert_allclose(q_t, Q + dq, atol=1e-6)
     for leg in range(4):
-        np.testing.assert_allclose(ex.last_p_base_feet[leg], fk_leg((Q + dq)[3 * leg:3 * leg + 3], leg, ANYMAL_B), atol=1e-9)
+        np.testing.assert_allclose(
+            ex.last_p_base_feet[leg], fk_leg((Q + dq)[3 * leg : 3 * leg + 3], leg, ANYMAL_B), atol=1e-9
+        )
     np.testing.assert_allclose(fk_all(q_t, ANYMAL_B), ex.last_p_base_feet, atol=1e-6)
     # A leg stretched out of reach is pulled toward the nominal foot onto the workspace, within limits.
     q_far = Q.copy()
@@ -234,9 +241,34 @@ def test_tiny_joint_mode_training_run(tmp_path):
     a = pol.action({"map": np.zeros((2, 100, 10), np.float32), "feet": np.tile(Q, 4).astype(np.float32)})
     assert a.shape == (12,) and np.isfinite(a).all()
     # --resume after the end: nothing left to do, same policy.
-    assert main(["train", "--bags", str(tmp_path / "demos.npz"), "--action", "joint", "--algo", "gail", "--out", str(out),
-                 "--iterations", "1", "--num-steps", "6", "--bc-epochs", "2", "--worlds", SMOKE, "--no-tensorboard",
-                 "--joint-smoothing", "0.3", "--resume"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--bags",
+                str(tmp_path / "demos.npz"),
+                "--action",
+                "joint",
+                "--algo",
+                "gail",
+                "--out",
+                str(out),
+                "--iterations",
+                "1",
+                "--num-steps",
+                "6",
+                "--bc-epochs",
+                "2",
+                "--worlds",
+                SMOKE,
+                "--no-tensorboard",
+                "--joint-smoothing",
+                "0.3",
+                "--resume",
+            ]
+        )
+        == 0
+    )
 
 
 def test_joint_commander_decides_at_10_hz_and_interpolates():
@@ -258,14 +290,18 @@ def test_joint_commander_decides_at_10_hz_and_interpolates():
     np.testing.assert_allclose(cmds[19], Q + 0.01, atol=1e-6)  # target reached after 100 ms
     # No map: no decision, the command is held.
     c2 = JointCommander(_Const())
-    assert all(np.allclose(c2.update(k / 100.0, Q, None, None, np.zeros(3)), Q) for k in range(15)) and c2.decisions == 0
+    assert (
+        all(np.allclose(c2.update(k / 100.0, Q, None, None, np.zeros(3)), Q) for k in range(15)) and c2.decisions == 0
+    )
 
 
 def test_better_stack_env_passes_the_checker():
     from gail_footstep.learning.envs.checker import check_env
     from gail_footstep.learning.envs.joint_physics import JointEnvConfig, JointPhysicsEnv
 
-    env = JointPhysicsEnv(JointEnvConfig(suite_path=SMOKE, max_decisions=2, joint=JointModeConfig(stack="q+contact+attitude")))
+    env = JointPhysicsEnv(
+        JointEnvConfig(suite_path=SMOKE, max_decisions=2, joint=JointModeConfig(stack="q+contact+attitude"))
+    )
     try:
         check_env(env, n_steps=2)
         obs, _ = env.reset(seed=0)

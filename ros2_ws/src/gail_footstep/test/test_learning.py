@@ -15,7 +15,14 @@ from gail_footstep.learning.models.distributions import gaussian_kl
 from gail_footstep.learning.envs.checker import check_env
 from gail_footstep.learning.envs.toy import EXPERT_A, EXPERT_B, LinearExpertEnv
 from gail_footstep.learning.observation import ViewConfig, policy_view
-from gail_footstep.learning.runners import CheckpointError, Runner, TrainConfig, load_checkpoint, load_policy, save_atomic
+from gail_footstep.learning.runners import (
+    CheckpointError,
+    Runner,
+    TrainConfig,
+    load_checkpoint,
+    load_policy,
+    save_atomic,
+)
 from gail_footstep.learning.algorithms import GAILConfig, PPOConfig, BCConfig
 from gail_footstep.learning.storage import DemoSet, compute_gae
 from gail_footstep.learning.utils import collect_expert_pairs
@@ -321,13 +328,17 @@ def test_same_seed_same_result(tmp_path):
     b = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), str(tmp_path / "b"), tensorboard=False, progress=False)
     a.train(), b.train()
     assert torch.equal(_params(a), _params(b))
-    c = Runner(_toy_cfg(seed=1), _toy_demos(), LinearExpertEnv(), str(tmp_path / "c"), tensorboard=False, progress=False)
+    c = Runner(
+        _toy_cfg(seed=1), _toy_demos(), LinearExpertEnv(), str(tmp_path / "c"), tensorboard=False, progress=False
+    )
     c.train()
     assert not torch.equal(_params(a), _params(c))
 
 
 def test_resume_after_kill_equals_uninterrupted_run(tmp_path):
-    full = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), str(tmp_path / "full"), tensorboard=False, progress=False)
+    full = Runner(
+        _toy_cfg(), _toy_demos(), LinearExpertEnv(), str(tmp_path / "full"), tensorboard=False, progress=False
+    )
     full.train()
     out = str(tmp_path / "killed")
     first = Runner(_toy_cfg(), _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
@@ -370,7 +381,9 @@ def test_gail_recovers_the_expert_and_the_no_demo_control_does_not(tmp_path):
         cfg = _toy_cfg(iterations=30, num_steps=256, bc_warm_start=False, hidden=32, holdout_fraction=0.0,
                        checkpoint_every=1000, ppo=PPOConfig(gamma=0.5, learning_rate=1e-3, entropy_coef=0.0),
                        gail=GAILConfig(grad_penalty=1.0, d_epochs=2, instance_noise=0.0))
-        r = Runner(cfg, _toy_demos(control), LinearExpertEnv(), str(tmp_path / str(control)), tensorboard=False, progress=False)
+        r = Runner(
+            cfg, _toy_demos(control), LinearExpertEnv(), str(tmp_path / str(control)), tensorboard=False, progress=False
+        )
         e0 = _expert_error(r)
         r.train()
         errs[control] = (e0, _expert_error(r))
@@ -382,7 +395,9 @@ def test_gail_recovers_the_expert_and_the_no_demo_control_does_not(tmp_path):
 def test_bc_keep_best_ends_on_the_epoch_with_the_lowest_heldout_error(tmp_path):
     finals = {}
     for keep in (True, False):
-        cfg = _toy_cfg(algo="bc", holdout_fraction=0.25, bc=BCConfig(epochs=8, batch_size=16, learning_rate=0.1, keep_best=keep))
+        cfg = _toy_cfg(
+            algo="bc", holdout_fraction=0.25, bc=BCConfig(epochs=8, batch_size=16, learning_rate=0.1, keep_best=keep)
+        )
         r = Runner(cfg, _toy_demos(), None, str(tmp_path / str(keep)), tensorboard=False, progress=False)
         metrics = r.train()
         curve = [h["charts/foothold_error_median_cm"] for h in r.history]
@@ -500,7 +515,9 @@ def test_dagger_the_expert_takes_over_a_stalling_learner(fast_env):
     # The start state is the expert's own, with its label; the learner's sets keep the feet (the
     # base shifts with the crawl's weight shifts: the feet vector is base-relative); the expert's
     # sets walk the robot on.
-    assert np.array_equal(pairs["action"][0], expert["action"][0]) and np.array_equal(pairs["view_feet"][0], expert["view_feet"][0])
+    assert np.array_equal(pairs["action"][0], expert["action"][0]) and np.array_equal(
+        pairs["view_feet"][0], expert["view_feet"][0]
+    )
     rel = pairs["view_feet"].reshape(8, 4, 2)
     assert np.allclose(np.diff(rel[:4, :, 0], axis=1), np.diff(rel[0, :, 0])[None], atol=1e-6)  # feet kept x0..x3
     x_start = fast_env.geometry.start_pose.x

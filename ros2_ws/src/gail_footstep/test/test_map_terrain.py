@@ -75,7 +75,9 @@ def test_band_profile_takes_the_median_across_the_band_and_the_feet_contacts():
 def test_map_terrain_height_and_treads_hand_values():
     t = MapTerrain(np.array([0.0, 1.0, 1.04, 2.0]), np.array([0.0, 0.1, 0.2]), footable=np.array([True, False, True]))
     # piecewise constant, the higher side at a break, the end levels continuing beyond the ends
-    np.testing.assert_allclose(t.height_at(np.array([-1.0, 0.5, 1.0, 1.02, 1.04, 3.0]), 0.0), [0, 0, 0.1, 0.1, 0.2, 0.2])
+    np.testing.assert_allclose(
+        t.height_at(np.array([-1.0, 0.5, 1.0, 1.02, 1.04, 3.0]), 0.0), [0, 0, 0.1, 0.1, 0.2, 0.2]
+    )
     assert [(tr.x_start, tr.x_end, tr.z) for tr in t.treads] == [(0.0, 1.0, 0.0), (1.04, 2.0, 0.2)]
     np.testing.assert_allclose(t.step_edges_x, [1.0, 1.04])
     for bad in ((np.array([0.0, 1.0]), np.array([0.0, 0.1])), (np.array([1.0, 0.0]), np.array([0.0])),

@@ -17,7 +17,29 @@ def test_record_two_short_episodes_manifest_and_dataset(tmp_path):
     out = tmp_path / "demos"
     suite = str(resolve_suite_path("smoke.yaml"))
     # 3 s of sim time: far too short to traverse, so both episodes are failures.
-    assert cli_main(["record", "--suite", suite, "--out", str(out), "--episodes", "2", "--seed", "10", "--max-sim-time", "3", "--map-rate", "2", "--via", "inproc", "--scan"]) == 0
+    assert (
+        cli_main(
+            [
+                "record",
+                "--suite",
+                suite,
+                "--out",
+                str(out),
+                "--episodes",
+                "2",
+                "--seed",
+                "10",
+                "--max-sim-time",
+                "3",
+                "--map-rate",
+                "2",
+                "--via",
+                "inproc",
+                "--scan",
+            ]
+        )
+        == 0
+    )
     manifest = json.loads((out / "manifest.json").read_text())
     eps = manifest["episodes"]
     assert [e["seed"] for e in eps] == [10, 11] and len({e["bag"] for e in eps}) == 2
@@ -26,7 +48,9 @@ def test_record_two_short_episodes_manifest_and_dataset(tmp_path):
         with Reader(out / e["bag"]) as r:
             counts = {t: i.msgcount for t, i in r.topics.items()}
         assert counts == e["message_counts"]
-        assert counts["/joint_states"] == 300 and counts["/elevation_map"] == 7 and counts["/scan"] == 121  # t = 0.01 .. 3.0 s: maps at 0, 0.5, .. 3.0; scans every 25 ms
+        assert (
+            counts["/joint_states"] == 300 and counts["/elevation_map"] == 7 and counts["/scan"] == 121
+        )  # t = 0.01 .. 3.0 s: maps at 0, 0.5, .. 3.0; scans every 25 ms
     with pytest.raises(ds.BagError, match="no bags to read"):
         ds.build_dataset([out], cache_dir=None)
     assert len(ds.expand_inputs([out], include_failed=True)) == 2
@@ -64,7 +88,24 @@ def test_recorded_sets_are_the_experts_plans(tmp_path):
 
     out = tmp_path / "demos"
     suite = str(resolve_suite_path("smoke.yaml"))
-    assert cli_main(["record", "--suite", suite, "--out", str(out), "--max-sim-time", "30", "--map-rate", "1", "--via", "inproc"]) == 0
+    assert (
+        cli_main(
+            [
+                "record",
+                "--suite",
+                suite,
+                "--out",
+                str(out),
+                "--max-sim-time",
+                "30",
+                "--map-rate",
+                "1",
+                "--via",
+                "inproc",
+            ]
+        )
+        == 0
+    )
     arrays, summary = ds.build_dataset([out], cache_dir=None, include_failed=True)
     assert summary.set_rules == {"gait_status": 1} and summary.pairs >= 3, summary.line("footstep")
     planner = ExpertPlanner(TerrainGeometry.from_spec(load_suite(suite).worlds[0]))
@@ -81,5 +122,7 @@ def test_recorded_sets_are_the_experts_plans(tmp_path):
 
     err = replan_error(arrays)
     assert np.median(err) < 0.003 and np.mean(err < 0.01) >= 0.9, np.round(err, 4)
-    by_td, _ = ds.build_dataset([out], "footstep", ExtractConfig(sets_from="touchdowns"), cache_dir=None, include_failed=True)
+    by_td, _ = ds.build_dataset(
+        [out], "footstep", ExtractConfig(sets_from="touchdowns"), cache_dir=None, include_failed=True
+    )
     assert np.median(replan_error(by_td)) > 0.005

@@ -17,7 +17,9 @@ def test_gif_has_one_frame_per_period_and_the_robot_moves(tmp_path):
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1))
     q = np.tile(ANYMAL_B.nominal_joint_positions(), (3, 1))
     out = tmp_path / "ep.gif"
-    n = render_episode_gif(world, t, p, quat, t, q, out, VideoConfig(frame_period_s=1.0, width_px=64, height_px=48), progress=False)
+    n = render_episode_gif(
+        world, t, p, quat, t, q, out, VideoConfig(frame_period_s=1.0, width_px=64, height_px=48), progress=False
+    )
     assert n == 3
     frames = imageio.mimread(out)
     assert len(frames) == 3 and frames[0].shape[:2] == (48, 64)

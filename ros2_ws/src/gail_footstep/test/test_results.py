@@ -40,7 +40,9 @@ def test_table_puts_the_report_first_and_counts_the_layers_changes():
     assert rows[1] == "| gail | none | **1/2** | 1/2 | 0/2 | 2/2 | 0/1 | 0 % (none) | 3.1 cm | 2.3 cm (median) |"
     assert rows[2] == ("| gail | verifier (veto only) | **1/2** | 0/2 | 1/2 | 1/2 | 1/1 | 12 % (3.4 cm) | 6.0 cm "
                        "| 2.3 cm (median) |")
-    assert rows[3].startswith("| null control (constant mean step, sees nothing) | verifier (veto only) | **0/2** | 1/2 | 1/2")
+    assert rows[3].startswith(
+        "| null control (constant mean step, sees nothing) | verifier (veto only) | **0/2** | 1/2 | 1/2"
+    )
     assert rows[3].endswith("| 50 % (10.0 cm) | - | - |")
     assert rows[4] == "| scripted expert (privileged geometry) | - | **2/2** | 0/2 | 0/2 | 2/2 | 1/1 | - | 7.5 cm | - |"
     assert "3 episodes per world" in md

@@ -135,9 +135,13 @@ def test_proposals_start_with_the_mode_and_follow_the_likelihood():
     bias[bins.index(torch.tensor(0.20))] = 1.5
     pol = FootstepPolicy(_bins_payload(bias), safety="verifier")
     feet = start_feet(0.8)
-    view = policy_view(perfect_map(staircase()), (1.5, 0.0), feet.mean(0) + [0, 0, 0.5], feet_vector(feet, feet.mean(0)))
+    view = policy_view(
+        perfect_map(staircase()), (1.5, 0.0), feet.mean(0) + [0, 0, 0.5], feet_vector(feet, feet.mean(0))
+    )
     props = pol.proposals(view, 16)
-    np.testing.assert_allclose(props[0][0::2], 0.10, atol=1e-6)  # x of each leg (the normaliser: mean 0, std 1e-3 floor)
+    np.testing.assert_allclose(
+        props[0][0::2], 0.10, atol=1e-6
+    )  # x of each leg (the normaliser: mean 0, std 1e-3 floor)
     with torch.no_grad():
         dist = pol.ac.distribution({k: torch.as_tensor(v)[None] for k, v in view.items()})
         logp = [float(dist.log_prob(pol.ac.act_norm(torch.as_tensor(a, dtype=torch.float32)[None]))) for a in props[1:]]

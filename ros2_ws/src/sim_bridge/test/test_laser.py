@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pybullet as p
@@ -247,8 +246,14 @@ def bullet_worlds():
     from test_worlds import WORLDS_DIR
 
     train = load_suite(WORLDS_DIR / "train.yaml")
-    nosed = next(w for w in train if any(getattr(s, "nosing", 0) > 0 and getattr(s, "rise_jitter", 0) > 0 for s in w.segments))
-    worlds = [small_world(seed=5, rise_jitter=0.01, tread_jitter=0.01), nosed, load_suite(WORLDS_DIR / "smoke.yaml").worlds[0]]
+    nosed = next(
+        w for w in train if any(getattr(s, "nosing", 0) > 0 and getattr(s, "rise_jitter", 0) > 0 for s in w.segments)
+    )
+    worlds = [
+        small_world(seed=5, rise_jitter=0.01, tread_jitter=0.01),
+        nosed,
+        load_suite(WORLDS_DIR / "smoke.yaml").worlds[0],
+    ]
     out = []
     for w in worlds:
         g = TerrainGeometry.from_spec(w)
@@ -291,7 +296,9 @@ def test_matches_raytestbatch(bullet_worlds):
             assert _surface_distance(g, our_pts).max() <= 1e-9
             assert _surface_distance(g, ref_pts[fin]).max() <= BULLET_TOL_M
             other = err > 0.01
-            grazing = _near_box_edge(g, our_pts[other], BULLET_TOL_M) | _near_box_edge(g, ref_pts[fin][other], BULLET_TOL_M)
+            grazing = _near_box_edge(g, our_pts[other], BULLET_TOL_M) | _near_box_edge(
+                g, ref_pts[fin][other], BULLET_TOL_M
+            )
             assert grazing.all(), (our_pts[other][~grazing], ref_pts[fin][other][~grazing])
             checked += 1
     assert checked == 15

@@ -61,7 +61,10 @@ def test_start_gate_topics_parse_and_bad_entries_are_named():
     from sim_bridge.physics.runner import SimNodeConfig, gate_topics
 
     assert gate_topics("") == []
-    assert gate_topics(" /controller_ready, /mapper_ready,,/controller_ready ") == ["/controller_ready", "/mapper_ready"]
+    assert gate_topics(" /controller_ready, /mapper_ready,,/controller_ready ") == [
+        "/controller_ready",
+        "/mapper_ready",
+    ]
     with pytest.raises(ValueError, match="'mapper_ready' is not an absolute topic name"):
         SimNodeConfig(start_gate_topic="/controller_ready,mapper_ready")
     with pytest.raises(ValueError, match="start_gate_topic"):
@@ -124,7 +127,9 @@ def test_soft_feet_sink_by_their_load_over_the_stiffness(world, stiffness):
     """Standing on flat ground, each foot sphere sinks by its normal force / stiffness: with the
     default 20 kN/m and a quarter of the weight (ANYmal-B-like, m g / 4 ~ 74 N) ~3.7 mm, with
     10 kN/m twice that; Bullet's rigid contact (0) ~0 (its penetration slop, < 1 mm)."""
-    sim = Simulator(world, SimConfig(laser_enabled=False, foot_contact_stiffness_n_m=stiffness, foot_contact_damping_n_s_m=1000.0))
+    sim = Simulator(
+        world, SimConfig(laser_enabled=False, foot_contact_stiffness_n_m=stiffness, foot_contact_damping_n_s_m=1000.0)
+    )
     try:
         sim.step(800)
         f = sim.foot_contact_forces()
@@ -167,7 +172,7 @@ def test_base_twist_matches_finite_difference(sim):
     sim.step(20)
     p0, _ = sim.base_pose()
     sim.step(1)
-    (p1, _), (v, w) = sim.base_pose(), sim.base_twist()
+    (p1, _), (v, _w) = sim.base_pose(), sim.base_twist()
     # Bullet integrates semi-implicitly: p1 = p0 + v1 dt with the velocity after the step.
     v_fd = (p1 - p0) / sim.config.time_step_s
     assert np.linalg.norm(v) > 0.05

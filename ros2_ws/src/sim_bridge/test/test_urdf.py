@@ -28,7 +28,9 @@ def _P(d: np.ndarray) -> np.ndarray:
 def _inertial(link: ET.Element) -> tuple[float, np.ndarray, np.ndarray]:
     el = link.find("inertial")
     i = el.find("inertia").attrib
-    I = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]], float)
+    I = np.array(
+        [[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]], float
+    )
     return float(el.find("mass").attrib["value"]), _floats(el.find("origin").attrib["xyz"]), I
 
 

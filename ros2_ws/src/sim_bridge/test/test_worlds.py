@@ -146,7 +146,9 @@ def test_descent_without_nosing():
     assert g.floor_z == pytest.approx(-1.45)
     assert g.final_flat.x_start == pytest.approx(1.75) and g.x_end == pytest.approx(2.75)
     assert g.num_boxes == 5  # no nosing slabs
-    np.testing.assert_allclose(g.profile([0.9, 1.0, 1.1, 1.3, 1.6, 2.0, 3.0]), [0, 0, -0.15, -0.3, -0.45, -0.45, -1.45], atol=1e-12)
+    np.testing.assert_allclose(
+        g.profile([0.9, 1.0, 1.1, 1.3, 1.6, 2.0, 3.0]), [0, 0, -0.15, -0.3, -0.45, -0.45, -1.45], atol=1e-12
+    )
     # A start past the end of the first flat is rejected.
     with pytest.raises(ValueError, match="'start'"):
         WorldSpec("down", 1.2, w.segments, StartPose(1.1))

@@ -149,6 +149,8 @@ class MapperNodeConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MapperNodeConfig.{name}: must be a finite number > 0, got {value!r}")
         if not (isinstance(self.ready_topic, str) and (self.ready_topic == "" or self.ready_topic.startswith("/"))):
-            raise ValueError(f"MapperNodeConfig.ready_topic: must be \"\" or an absolute topic name, got {self.ready_topic!r}")
+            raise ValueError(
+                f"MapperNodeConfig.ready_topic: must be \"\" or an absolute topic name, got {self.ready_topic!r}"
+            )
         if not (isinstance(self.map_frame, str) and self.map_frame):
             raise ValueError(f"MapperNodeConfig.map_frame: must be a non-empty string, got {self.map_frame!r}")

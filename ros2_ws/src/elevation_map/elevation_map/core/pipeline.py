@@ -59,7 +59,12 @@ class MappingPipeline:
         if newest_s is not None and stamp_s < newest_s:
             self.counters["time_backwards"] += 1
             self.reset()
-            return [("time_backwards", f"{what} stamp {stamp_s:.3f} s is before {newest_s:.3f} s: time went back, map cleared")]
+            return [
+                (
+                    "time_backwards",
+                    f"{what} stamp {stamp_s:.3f} s is before {newest_s:.3f} s: time went back, map cleared",
+                )
+            ]
         return []
 
     def add_pose(self, stamp_s: float, p_odom_base: np.ndarray, q_odom_base: np.ndarray) -> list[Problem]:
@@ -86,8 +91,12 @@ class MappingPipeline:
         if len(self._pending) == self._pending.maxlen:
             self.counters["scan_pose_timeout"] += 1
             problems.append(("scan_pose_timeout", "/scan: too many scans waiting for a pose, oldest dropped"))
-        r_min = max(self.config.range_min_m, float(range_min_m)) if np.isfinite(range_min_m) else self.config.range_min_m
-        r_max = min(self.config.range_max_m, float(range_max_m)) if np.isfinite(range_max_m) else self.config.range_max_m
+        r_min = (
+            max(self.config.range_min_m, float(range_min_m)) if np.isfinite(range_min_m) else self.config.range_min_m
+        )
+        r_max = (
+            min(self.config.range_max_m, float(range_max_m)) if np.isfinite(range_max_m) else self.config.range_max_m
+        )
         self._pending.append((float(stamp_s), ranges_m, angles_rad, r_min, r_max))
         return problems + self._drain()
 
@@ -98,10 +107,19 @@ class MappingPipeline:
             status, p, q = self.poses.lookup(stamp_s)
             if status is PoseLookup.TOO_NEW:
                 newest = self.poses.newest_s
-                if self._last_scan_s is not None and newest is not None and self._last_scan_s - newest <= self.node_config.max_pose_wait_s:
+                if (
+                    self._last_scan_s is not None
+                    and newest is not None
+                    and self._last_scan_s - newest <= self.node_config.max_pose_wait_s
+                ):
                     break  # the next pose will cover it
                 self.counters["scan_pose_timeout"] += 1
-                problems.append(("scan_pose_timeout", f"/scan at {stamp_s:.3f} s: no pose after {newest} s arrived in time, dropped"))
+                problems.append(
+                    (
+                        "scan_pose_timeout",
+                        f"/scan at {stamp_s:.3f} s: no pose after {newest} s arrived in time, dropped",
+                    )
+                )
                 self._pending.popleft()
                 continue
             self._pending.popleft()
@@ -110,7 +128,12 @@ class MappingPipeline:
                 problems.append(("scan_before_pose", f"/scan at {stamp_s:.3f} s: no /odom pose received yet, dropped"))
             elif status is PoseLookup.TOO_OLD:
                 self.counters["scan_too_old"] += 1
-                problems.append(("scan_too_old", f"/scan at {stamp_s:.3f} s: older than the pose buffer (from {self.poses.oldest_s} s), dropped"))
+                problems.append(
+                    (
+                        "scan_too_old",
+                        f"/scan at {stamp_s:.3f} s: older than the pose buffer (from {self.poses.oldest_s} s), dropped",
+                    )
+                )
             else:
                 problems += self._fuse(stamp_s, ranges, angles, r_min, r_max, p, q)
         return problems
@@ -129,7 +152,10 @@ class MappingPipeline:
         if res.n_out_of_range:
             self.counters["range_out_of_range"] += res.n_out_of_range
             problems.append(
-                ("range_out_of_range", f"/scan at {stamp_s:.3f} s: {res.n_out_of_range} ranges outside [{r_min}, {r_max}] m dropped")
+                (
+                    "range_out_of_range",
+                    f"/scan at {stamp_s:.3f} s: {res.n_out_of_range} ranges outside [{r_min}, {r_max}] m dropped",
+                )
             )
         return problems
 

@@ -124,8 +124,10 @@ def run(args: argparse.Namespace) -> int:
             path = os.path.join(ep_dir, f"{name}_s{seed}.npz")
             if not os.path.isfile(path):
                 jobs.append((path, name, seed))
-    print(f"[collect] {len(jobs)} episodes to run into {ep_dir} ({len(names) * args.episodes - len(jobs)} there already)",
-          flush=True)
+    print(
+        f"[collect] {len(jobs)} episodes to run into {ep_dir} ({len(names) * args.episodes - len(jobs)} there already)",
+        flush=True,
+    )
 
     def save() -> None:
         tmp = marker + ".tmp"
@@ -157,6 +159,9 @@ def run(args: argparse.Namespace) -> int:
         progress.close()
         if pool is not None:
             pool.terminate()
-    print(f"[collect] {pairs} labelled states in {len(jobs)} episodes; {sum(e['sets'] for e in log['episodes'].values())} "
-          f"in {len(log['episodes'])} episodes in {args.out}")
+    print(
+        f"[collect] {pairs} labelled states in {len(jobs)} episodes; "
+        f"{sum(e['sets'] for e in log['episodes'].values())} "
+        f"in {len(log['episodes'])} episodes in {args.out}"
+    )
     return 0

@@ -34,8 +34,12 @@ from dataclasses import replace
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--bags", nargs="+", required=True, metavar="PATH", help="bag dirs, .mcap files or dataset .npz files")
-    parser.add_argument("--out", required=True, metavar="RUN", help="run folder (round<k>/, dagger.npz, dagger.json, policy.pt)")
+    parser.add_argument(
+        "--bags", nargs="+", required=True, metavar="PATH", help="bag dirs, .mcap files or dataset .npz files"
+    )
+    parser.add_argument(
+        "--out", required=True, metavar="RUN", help="run folder (round<k>/, dagger.npz, dagger.json, policy.pt)"
+    )
     parser.add_argument("--rounds", type=int, default=3, help="aggregation rounds (BC runs: rounds + 1)")
     parser.add_argument("--episodes", type=int, default=36, help="fast-env episodes per round (worlds cycled)")
     parser.add_argument("--worlds", default="worlds/train.yaml", help="suite the learner's episodes run on")
@@ -61,7 +65,10 @@ def run(args: argparse.Namespace) -> int:
     from sim_bridge.worlds.spec import load_suite
 
     if args.rounds < 0 or args.episodes < 1 or args.bc_epochs < 1 or not 0.0 <= args.beta <= 1.0:
-        print("dagger: --rounds >= 0, --episodes >= 1, --bc-epochs >= 1 and --beta in [0, 1] are required", file=sys.stderr)
+        print(
+            "dagger: --rounds >= 0, --episodes >= 1, --bc-epochs >= 1 and --beta in [0, 1] are required",
+            file=sys.stderr,
+        )
         return 2
     torch.set_num_threads(1)
     os.makedirs(args.out, exist_ok=True)
@@ -80,10 +87,19 @@ def run(args: argparse.Namespace) -> int:
     for k in range(args.rounds + 1):
         demos = base_train if agg is None else merge_demos([base_train, load_demos(agg_path, view)], merge_args)
         cfg = TrainConfig(algo="bc", seed=args.seed, actor=args.actor)
-        cfg = replace(cfg, bc=replace(cfg.bc, epochs=args.bc_epochs, loss="bins" if args.actor == "per_leg_bins" else cfg.bc.loss))
+        cfg = replace(
+            cfg, bc=replace(cfg.bc, epochs=args.bc_epochs, loss="bins" if args.actor == "per_leg_bins" else cfg.bc.loss)
+        )
         run_dir = os.path.join(args.out, f"round{k}")
-        runner = Runner(cfg, demos, None, run_dir, tensorboard=False, heldout=heldout,
-                        extra_config={"view": view.to_dict(), "bags": list(args.bags), "dagger_round": k, "action": "footstep"})
+        runner = Runner(
+            cfg,
+            demos,
+            None,
+            run_dir,
+            tensorboard=False,
+            heldout=heldout,
+            extra_config={"view": view.to_dict(), "bags": list(args.bags), "dagger_round": k, "action": "footstep"},
+        )
         metrics = runner.train()
         entry = {"round": k, "train_pairs": metrics["train_pairs"], "heldout_pairs": metrics["heldout_pairs"],
                  "bc_time_s": round(metrics["train_time_s"], 1),

@@ -15,9 +15,13 @@ from gail_footstep.data.dataset import MODES, build_dataset, default_cache_dir, 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--bags", nargs="+", required=True, metavar="PATH", help="bag directories, .mcap files or record output dirs")
+    parser.add_argument(
+        "--bags", nargs="+", required=True, metavar="PATH", help="bag directories, .mcap files or record output dirs"
+    )
     parser.add_argument("--out", required=True, metavar="FILE.npz", help="output file (written atomically)")
-    parser.add_argument("--action", choices=MODES, default="footstep", help="footstep (8-D per set of steps) or joint (12-D per 100 ms)")
+    parser.add_argument(
+        "--action", choices=MODES, default="footstep", help="footstep (8-D per set of steps) or joint (12-D per 100 ms)"
+    )
     parser.add_argument("--cache-dir", default=None, help=f"per-bag cache (default {default_cache_dir()})")
     parser.add_argument("--no-cache", action="store_true", help="always read the bags")
     parser.add_argument("--include-failed", action="store_true", help="also use episodes the manifest marks as failed")

@@ -81,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
     payload = null_payload(demos.actions, view.to_dict())
     save_atomic(payload, args.out)
     n = payload["null"]
-    print(f"null-policy: wrote {args.out}: every leg steps {100 * n['mean_dx_m']:.1f} cm (std {100 * n['std_dx_m']:.1f} cm) "
-          f"from {n['pairs']} pairs, whatever it sees")
+    print(
+        f"null-policy: wrote {args.out}: every leg steps {100 * n['mean_dx_m']:.1f} cm (std "
+        f"{100 * n['std_dx_m']:.1f} cm) "
+        f"from {n['pairs']} pairs, whatever it sees"
+    )
     return 0

@@ -42,8 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="outputs/results", help="output directory")
     parser.add_argument("--via", default="inproc", choices=("inproc", "ros"),
                         help="physics in one process (default) or through the ROS graph")
-    parser.add_argument("--runs", nargs="+", default=list(DEFAULT_RUNS),
-                        help="POLICY[:none|verifier] ('expert', shipped names or policy files; default layer: verifier)")
+    parser.add_argument(
+        "--runs",
+        nargs="+",
+        default=list(DEFAULT_RUNS),
+        help="POLICY[:none|verifier] ('expert', shipped names or policy files; default layer: verifier)",
+    )
     parser.add_argument("--episodes", type=int, default=3, help="episodes per world (--via inproc)")
     parser.add_argument("--jobs", type=int, default=2, help="episodes run at once within an evaluation")
     parser.add_argument("--heldout", default=".cache_bags/heldout_test",
@@ -184,18 +188,26 @@ def fingerprint_line(files: dict) -> str:
 def table(evals: dict, errors: dict, suite: str, via: str, episodes: int, files: dict | None = None) -> str:
     """The Markdown table: the report first, then each run in the order asked for; `files`
     ({name: policy file}) adds the fingerprint line under it."""
-    head = ("| planner | safety layer | traversed | falls | stalls | ascended | descended | footholds the layer changed "
-            "(median move) | edge distance p01 | open-loop error (held-out expert states) |\n"
-            "|---|---|---|---|---|---|---|---|---|---|\n")
-    rows = ["| the report (Gazebo, ROS 1; human demonstrations) | none | 4/7 (ascended and descended) | - | - | - | - | - "
-            "| - | not measured |"]
+    head = (
+        "| planner | safety layer | traversed | falls | stalls | ascended | descended | footholds the layer changed "
+        "(median move) | edge distance p01 | open-loop error (held-out expert states) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    rows = [
+        "| the report (Gazebo, ROS 1; human demonstrations) | none | 4/7 (ascended and descended) | - | - | - | - | - "
+        "| - | not measured |"
+    ]
     for (policy, safety), ev in evals.items():
         recs, s = ev["worlds"], ev["summary"]
         e = errors.get(policy)
         if e is None:
             err = "-"
         else:
-            err = f"{e['value']:.1f} cm (median)" if e["kind"] == "foothold_median_cm" else f"{e['value']:.3f} rad (dq RMS)"
+            err = (
+                f"{e['value']:.1f} cm (median)"
+                if e["kind"] == "foothold_median_cm"
+                else f"{e['value']:.3f} rad (dq RMS)"
+            )
         p01 = f"{100 * s['edge_distance_p01_m']:.1f} cm" if s.get("edge_distance_p01_m") is not None else "-"
         if safety == "verifier" and "footholds_changed_fraction" in s:
             changed = f"{100 * s['footholds_changed_fraction']:.0f} % ({100 * s['foothold_move_median_m']:.1f} cm)"
@@ -204,9 +216,11 @@ def table(evals: dict, errors: dict, suite: str, via: str, episodes: int, files:
         name = "scripted expert (privileged geometry)" if policy == "expert" else _label(policy)
         if policy == "null":
             name = "null control (constant mean step, sees nothing)"
-        rows.append(f"| {name} | {LAYER[safety]} | **{_count(recs, 'traversed')}** | {_count(recs, 'fell')} | "
-                    f"{_count(recs, 'stalled')} | {_count(recs, 'ascended')} | {_count(recs, 'descended')} | {changed} | "
-                    f"{p01} | {err} |")
+        rows.append(
+            f"| {name} | {LAYER[safety]} | **{_count(recs, 'traversed')}** | {_count(recs, 'fell')} | "
+            f"{_count(recs, 'stalled')} | {_count(recs, 'ascended')} | {_count(recs, 'descended')} | {changed} | "
+            f"{p01} | {err} |"
+        )
     eps = f"{episodes} episodes per world (episode 0 from the suite's start, the others jittered)" if episodes > 1 \
         else "one episode per world"
     tail = f"\n{fingerprint_line(files)}\n" if files else ""
@@ -266,9 +280,17 @@ def run(args: argparse.Namespace) -> int:
     files = {_label(p): resolve_policy_path(p) for p in dict.fromkeys(p for p, _ in runs) if p != "expert"}
     md = table(evals, errors, args.suite, args.via, args.episodes if args.via == "inproc" else 1, files)
     (out / "results.md").write_text(md)
-    (out / "results.json").write_text(json.dumps({"suite": args.suite, "via": args.via, "open_loop": errors,
-                                                  "summaries": {_label(p, s): e["summary"] for (p, s), e in evals.items()}},
-                                                 indent=2))
+    (out / "results.json").write_text(
+        json.dumps(
+            {
+                "suite": args.suite,
+                "via": args.via,
+                "open_loop": errors,
+                "summaries": {_label(p, s): e["summary"] for (p, s), e in evals.items()},
+            },
+            indent=2,
+        )
+    )
     plot(evals, out / "results.png")
     figure = out / "results.png"
     if args.figure:

@@ -50,7 +50,9 @@ def main(argv: list[str]) -> int:
         if args.verb == "run":
             exes = _executables(args.package_name)
             if args.executable_name not in exes:
-                print(f"No executable found: '{args.executable_name}' in package '{args.package_name}'", file=sys.stderr)
+                print(
+                    f"No executable found: '{args.executable_name}' in package '{args.package_name}'", file=sys.stderr
+                )
                 return 1
             path = os.path.join(get_package_prefix(args.package_name), "lib", args.package_name, args.executable_name)
             cmd = (shlex.split(args.prefix) if args.prefix else []) + [path] + list(args.argv)

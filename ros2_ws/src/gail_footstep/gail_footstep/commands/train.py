@@ -19,7 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="bag dirs, .mcap files, dataset .npz files or `collect` folders")
     parser.add_argument("--algo", choices=("gail", "bc"), default="gail")
     parser.add_argument("--action", choices=("footstep", "joint"), default="footstep")
-    parser.add_argument("--out", required=True, metavar="RUN", help="run folder (config.json, checkpoint.pt, policy.pt, tb/)")
+    parser.add_argument(
+        "--out", required=True, metavar="RUN", help="run folder (config.json, checkpoint.pt, policy.pt, tb/)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
     parser.add_argument("--iterations", type=int, default=None, help="GAIL iterations (default: TrainConfig)")
@@ -64,7 +66,18 @@ def _dataset_npz(paths: list[str], out_dir: str) -> list[str]:
     bags = [p for p in paths if not p.endswith(".npz") and not os.path.isfile(os.path.join(p, "collect.json"))]
     if bags:
         target = os.path.join(out_dir, "dataset.npz")
-        cmd = [sys.executable, "-m", "gail_footstep.cli", "dataset", "--bags", *bags, "--out", target, "--action", "footstep"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "gail_footstep.cli",
+            "dataset",
+            "--bags",
+            *bags,
+            "--out",
+            target,
+            "--action",
+            "footstep",
+        ]
         if subprocess.run(cmd).returncode != 0:
             raise SystemExit(f"train: `{' '.join(cmd[2:])}` failed")
         npz.append(target)
@@ -88,7 +101,11 @@ def run(args: argparse.Namespace) -> int:
     view = ViewConfig()
     demos = merge_demos([load_demos(p, view) for p in _dataset_npz(args.bags, args.out)], args)
     cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, actor=args.actor))
-    env = FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view, safety=args.safety)) if args.algo == "gail" else None
+    env = (
+        FastFootstepEnv(FastEnvConfig(suite_path=args.worlds, view=view, safety=args.safety))
+        if args.algo == "gail"
+        else None
+    )
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
              "action": args.action, "safety_in_rollouts": args.safety}
     try:

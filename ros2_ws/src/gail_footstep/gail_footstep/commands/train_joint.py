@@ -24,11 +24,17 @@ def add_joint_arguments(parser: argparse.ArgumentParser) -> None:
     """The --action joint options (idempotent: a parser that has them is left as it is)."""
     if "--joint-smoothing" in parser._option_string_actions:
         return
-    parser.add_argument("--joint-smoothing", type=float, default=0.0, help="--action joint: EMA weight of the previous Delta q")
+    parser.add_argument(
+        "--joint-smoothing", type=float, default=0.0, help="--action joint: EMA weight of the previous Delta q"
+    )
     parser.add_argument("--joint-anchor", choices=ANCHORS, default="measured",
                         help="--action joint: Delta q added to the measured q or to the previous target")
-    parser.add_argument("--joint-stack", choices=STACKS, default="q",
-                        help="--action joint: per stacked frame the 12 joints, or also contact flags and base roll/pitch")
+    parser.add_argument(
+        "--joint-stack",
+        choices=STACKS,
+        default="q",
+        help="--action joint: per stacked frame the 12 joints, or also contact flags and base roll/pitch",
+    )
 
 
 def _demo_files(paths: list[str], out_dir: str, view, stack: str) -> list[str]:
@@ -74,7 +80,9 @@ def run_joint(args: argparse.Namespace) -> int:
     demos = merge_demos(sets, args)
     # joint targets are not (x, z) pairs: BC's squared error in normalised units (BCConfig.loss)
     cfg = train_config(args, TrainConfig(algo=args.algo, seed=args.seed, num_steps=256, bc=BCConfig(loss="mse")))
-    env = JointPhysicsEnv(JointEnvConfig(suite_path=args.worlds, joint=joint, view=view)) if args.algo == "gail" else None
+    env = (
+        JointPhysicsEnv(JointEnvConfig(suite_path=args.worlds, joint=joint, view=view)) if args.algo == "gail" else None
+    )
     extra = {"view": view.to_dict(), "bags": list(args.bags), "worlds": args.worlds, "control": bool(args.control),
              "action": "joint", "joint_mode": joint.to_dict()}
     try:

@@ -121,7 +121,11 @@ class DatasetSummary:
         return (
             f"bags: {self.bags} ({self.cached} from cache), messages: {self.messages}, steps: {self.steps} {unit}, "
             f"sets: {self.sets}, pairs: {self.pairs}, skipped (no map yet): {self.skipped_no_map}, {self.seconds:.2f} s"
-            + ("" if not self.set_rules else ", sets from: " + ", ".join(f"{k} ({n} bags)" for k, n in sorted(self.set_rules.items())))
+            + (
+                ""
+                if not self.set_rules
+                else ", sets from: " + ", ".join(f"{k} ({n} bags)" for k, n in sorted(self.set_rules.items()))
+            )
         )
 
 
@@ -175,7 +179,9 @@ def build_dataset(
     cache = default_cache_dir() if cache_dir == "default" else (Path(cache_dir) if cache_dir is not None else None)
     bags = expand_inputs(paths, include_failed)
     if not bags:
-        raise BagError(", ".join(map(str, paths)) or "(no paths)", "no bags to read (a manifest with no successful episodes?)")
+        raise BagError(
+            ", ".join(map(str, paths)) or "(no paths)", "no bags to read (a manifest with no successful episodes?)"
+        )
     parts, cached = [], 0
     for path in bags:
         arrays, hit = load_bag_pairs(path, mode, config, cache)

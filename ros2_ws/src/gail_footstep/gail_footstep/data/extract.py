@@ -137,7 +137,9 @@ def touchdowns(t: np.ndarray, f: np.ndarray, config: ExtractConfig) -> np.ndarra
     return swings(t, f, config)[1]
 
 
-def feet_odom(bag: BagStreams, t: np.ndarray, model: RobotModel = ANYMAL_B) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def feet_odom(
+    bag: BagStreams, t: np.ndarray, model: RobotModel = ANYMAL_B
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(p_odom_feet (n, 4, 3), p_odom_base (n, 3), q_odom_base (n, 4)) at stamps t (latest samples <= t)."""
     ij = _at_or_before(bag.t_joints, t)
     io = _at_or_before(bag.t_odom, t)
@@ -204,8 +206,10 @@ def set_rule(bag: BagStreams, config: ExtractConfig) -> str:
     """"gait_status" or "touchdowns": the set-of-steps rule config.sets_from picks for this bag."""
     has_status = len(bag.t_set_complete) > 0
     if config.sets_from == "gait_status" and not has_status:
-        raise ValueError(f"{bag.path}: sets_from='gait_status' but the bag has no /gait_status set_complete events "
-                         "(recorded before /gait_status was written, or without it): use sets_from 'touchdowns' or 'auto'")
+        raise ValueError(
+            f"{bag.path}: sets_from='gait_status' but the bag has no /gait_status set_complete events "
+            "(recorded before /gait_status was written, or without it): use sets_from 'touchdowns' or 'auto'"
+        )
     if config.sets_from == "touchdowns" or not has_status:
         return "touchdowns"
     return "gait_status"

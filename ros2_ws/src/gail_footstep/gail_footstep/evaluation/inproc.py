@@ -13,7 +13,6 @@ import time
 from dataclasses import dataclass, replace
 from typing import Callable
 
-import numpy as np
 
 from gail_footstep.evaluation.metrics import EpisodeMonitor, MonitorConfig
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
@@ -93,7 +92,9 @@ def episode_ticks(
             else:
                 sim.step(n_sub)
             fell, reason = sim.fall_status()
-            mon.sample(sim.time_s, *sim.base_pose(), sim.foot_positions_world(), sim.foot_contact_forces(), fell, reason)
+            mon.sample(
+                sim.time_s, *sim.base_pose(), sim.foot_positions_world(), sim.foot_contact_forces(), fell, reason
+            )
             if on_tick is not None:
                 on_tick(sim, ctrl, events)
             if mon.fell or mon.stalled or sim.time_s >= episode.max_sim_time_s:

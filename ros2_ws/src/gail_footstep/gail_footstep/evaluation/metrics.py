@@ -60,7 +60,13 @@ class MonitorConfig:
     """A foot is on a level when its contact point is within this of the level's z [m]."""
 
     def __post_init__(self) -> None:
-        for name in ("traverse_into_final_flat_m", "stall_s", "progress_eps_m", "contact_threshold_n", "level_tolerance_m"):
+        for name in (
+            "traverse_into_final_flat_m",
+            "stall_s",
+            "progress_eps_m",
+            "contact_threshold_n",
+            "level_tolerance_m",
+        ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
 
@@ -142,7 +148,13 @@ class EpisodeMonitor:
     def touchdown(self, leg: str, p_world_foot: np.ndarray, t: float) -> None:
         p = np.asarray(p_world_foot, dtype=float)
         self.touchdowns.append(
-            {"leg": leg, "t": float(t), "x": float(p[0]), "z": float(p[2]), "edge_distance_m": float(self.geometry.edge_distance(p[0]))}
+            {
+                "leg": leg,
+                "t": float(t),
+                "x": float(p[0]),
+                "z": float(p[2]),
+                "edge_distance_m": float(self.geometry.edge_distance(p[0])),
+            }
         )
 
     def command(self, t: float, q_cmd: np.ndarray) -> None:

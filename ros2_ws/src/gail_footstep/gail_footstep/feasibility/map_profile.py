@@ -99,7 +99,9 @@ def band_profile(map_elevation: np.ndarray, map_centre_xy, x0_m: float, x1_m: fl
     return x_rows, h
 
 
-def profile_levels(x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def profile_levels(
+    x_rows: np.ndarray, h: np.ndarray, step_threshold_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A row profile (map_row_profile, band_profile) cut into level intervals: (breaks (K + 1,)
     [m], z (K,) [m], known (K,) the number of known rows of each) with z[k] on breaks[k] <= x <
     breaks[k + 1], from the first known row to the end of the last row (the rows before the first
@@ -141,7 +143,11 @@ def merge_dips(breaks: np.ndarray, z: np.ndarray, known: np.ndarray, max_rows: i
     breaks[k + 2], at the known-weighted mean of z[k - 1] and z[k + 1] (the dip's own heights are
     left out), with known[k - 1] + known[k + 1] rows. Left to right; a merged level may close
     the next dip. max_rows = 0: unchanged."""
-    b, zz, kk = list(np.asarray(breaks, dtype=float)), list(np.asarray(z, dtype=float)), list(np.asarray(known, dtype=int))
+    b, zz, kk = (
+        list(np.asarray(breaks, dtype=float)),
+        list(np.asarray(z, dtype=float)),
+        list(np.asarray(known, dtype=int)),
+    )
     k = 1
     while max_rows > 0 and k < len(zz) - 1:
         if kk[k] <= max_rows and zz[k] < min(zz[k - 1], zz[k + 1]) and abs(zz[k - 1] - zz[k + 1]) <= step_threshold_m:

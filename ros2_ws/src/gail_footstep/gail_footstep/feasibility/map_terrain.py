@@ -96,7 +96,9 @@ class MapTerrain:
         self._px = np.asarray(breaks_x, dtype=float)
         self._pz = np.asarray(levels_z, dtype=float)
         if self._px.ndim != 1 or self._px.size != self._pz.size + 1 or self._pz.size < 1:
-            raise ValueError(f"MapTerrain: need K + 1 breakpoints for K >= 1 levels, got {self._px.size} and {self._pz.size}")
+            raise ValueError(
+                f"MapTerrain: need K + 1 breakpoints for K >= 1 levels, got {self._px.size} and {self._pz.size}"
+            )
         if np.any(np.diff(self._px) <= 0.0) or not np.isfinite(self._pz).all():
             raise ValueError("MapTerrain: breakpoints must increase and every level be finite")
         use = np.ones(self._pz.size, dtype=bool) if footable is None else np.asarray(footable, dtype=bool)
@@ -135,7 +137,11 @@ class MapTerrain:
         # only known rows are the ones under the feet.
         contact = feet[:, 2] - model.foot_radius_m
         for k in range(z.size):
-            on = (feet[:, 0] >= breaks[k]) & (feet[:, 0] < breaks[k + 1]) & (np.abs(contact - z[k]) <= config.step_threshold_m)
+            on = (
+                (feet[:, 0] >= breaks[k])
+                & (feet[:, 0] < breaks[k + 1])
+                & (np.abs(contact - z[k]) <= config.step_threshold_m)
+            )
             footable[k] |= bool(on.any())
         if config.smear_high:
             # A short level between two others is a riser face's smear: the terrain there is one of
@@ -147,7 +153,11 @@ class MapTerrain:
         if breaks[0] > x_rows[0] + 1e-9:
             # Before the first known row nothing is known (the floor the hind feet have left is
             # behind the scan line): the first level's height, no foothold.
-            breaks, z, footable = np.concatenate([[x_rows[0]], breaks]), np.concatenate([[z[0]], z]), np.concatenate([[False], footable])
+            breaks, z, footable = (
+                np.concatenate([[x_rows[0]], breaks]),
+                np.concatenate([[z[0]], z]),
+                np.concatenate([[False], footable]),
+            )
         return cls(breaks, z, footable) if footable.any() else None
 
     @property

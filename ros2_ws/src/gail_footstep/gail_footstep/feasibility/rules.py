@@ -84,7 +84,9 @@ class FeasibilityConfig:
         if not self.max_front_over_hind_m > 0.0:
             raise ValueError(f"max_front_over_hind_m: must be > 0 (inf: off), got {self.max_front_over_hind_m}")
         if int(self.max_front_treads_over_hind) < 0:
-            raise ValueError(f"max_front_treads_over_hind: must be >= 0 (0: off), got {self.max_front_treads_over_hind}")
+            raise ValueError(
+                f"max_front_treads_over_hind: must be >= 0 (0: off), got {self.max_front_treads_over_hind}"
+            )
 
 
 def step_range(stance: np.ndarray, leg: int, half_x: float, cfg: FeasibilityConfig) -> tuple[float, float]:

@@ -37,7 +37,9 @@ class SteeringConfig:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
 
 
-def steering_reference(p_world_feet: np.ndarray, yaw_rad: float, config: SteeringConfig = SteeringConfig()) -> tuple[float, float]:
+def steering_reference(
+    p_world_feet: np.ndarray, yaw_rad: float, config: SteeringConfig = SteeringConfig()
+) -> tuple[float, float]:
     """(y' [m], yaw' [rad]) of the next stance from the feet (4, 3) and the base yaw (module doc)."""
     y_ref = float(np.mean(np.asarray(p_world_feet, dtype=float)[:, 1]))
     dy = -float(np.clip(config.lateral_gain * y_ref, -config.max_lateral_step_m, config.max_lateral_step_m))

@@ -198,7 +198,9 @@ class SwingTrajectory:
             return self.knots[-1].copy()
         i, h, s = self._segment(t)
         h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-        return h00 * self.knots[i] + h10 * h * self.tangents[i] + h01 * self.knots[i + 1] + h11 * h * self.tangents[i + 1]
+        return (
+            h00 * self.knots[i] + h10 * h * self.tangents[i] + h01 * self.knots[i + 1] + h11 * h * self.tangents[i + 1]
+        )
 
     def velocity(self, t: float) -> np.ndarray:
         """dp/dt (3,); zero outside [0, duration]."""

@@ -90,9 +90,15 @@ class TargetHeightConfig:
             raise ValueError(f"max_disagreement_m: must be > 0 (inf: always the map), got {self.max_disagreement_m}")
 
 
-def lift_to_map_surface(p_odom_targets: np.ndarray, map_elevation: np.ndarray, map_centre_xy, resolution_m: float = 0.02,
-                        model: RobotModel = ANYMAL_B, config: TargetHeightConfig = TargetHeightConfig(),
-                        p_odom_feet: np.ndarray | None = None) -> np.ndarray:
+def lift_to_map_surface(
+    p_odom_targets: np.ndarray,
+    map_elevation: np.ndarray,
+    map_centre_xy,
+    resolution_m: float = 0.02,
+    model: RobotModel = ANYMAL_B,
+    config: TargetHeightConfig = TargetHeightConfig(),
+    p_odom_feet: np.ndarray | None = None,
+) -> np.ndarray:
     """Targets (4, 3) with z from the robot's map (TargetHeightConfig): where the map cell under
     (x, y) is known and |h_map + r - z| <= max_disagreement, z' = h_map(x, y) + r + known_margin;
     else, with feet given and a known height behind the target within hold_behind_m (a map cell or

@@ -121,7 +121,9 @@ def policy_view(
     # Pool: weighted mean of the known cells of each (2 rows x y_pool cols) block.
     wsum = wts.sum(axis=0).reshape(config.n_x, config.n_y, config.y_pool).sum(axis=2)
     hsum = (wts * h).sum(axis=0).reshape(config.n_x, config.n_y, config.y_pool).sum(axis=2)
-    height = np.clip(np.where(wsum > 1e-9, hsum / np.maximum(wsum, 1e-9), 0.0), -config.height_clip_m, config.height_clip_m)
+    height = np.clip(
+        np.where(wsum > 1e-9, hsum / np.maximum(wsum, 1e-9), 0.0), -config.height_clip_m, config.height_clip_m
+    )
     mask = wsum / config.y_pool
     out_map = np.stack([height, mask]).astype(np.float32)
     return {"map": out_map, "feet": f.astype(np.float32)}

@@ -91,7 +91,9 @@ class FootstepPolicy:
         view = policy_view(map_elevation, map_centre_xy, p_odom_base, feet_vector(feet, p_odom_base), self.view)
         actions = self.proposals(view, self.safety.samples)
         res = self.view.resolution_m
-        targets = [decode_action(a, feet, yaw_rad, map_elevation, map_centre_xy, res, self.target_height) for a in actions]
+        targets = [
+            decode_action(a, feet, yaw_rad, map_elevation, map_centre_xy, res, self.target_height) for a in actions
+        ]
         sent, _ = self.safety.choose(targets, feet, map_elevation, map_centre_xy, res)
         return np.where(np.isfinite(sent), sent, feet)
 

@@ -210,7 +210,8 @@ def _wrap(a: float) -> float:
 
 
 def ik_leg_xyz(x: float, y: float, z: float, consts: _LegIK) -> tuple[float, float, float, str]:
-    """ik_leg on a finite foot-centre position given as floats (consts: ik_constants(model)[leg]): (q_haa, q_hfe, q_kfe, reason), q NaN
+    """ik_leg on a finite foot-centre position given as floats (consts: ik_constants(model)[leg]): (q_haa,
+    q_hfe, q_kfe, reason), q NaN
     when reason is 'out of reach'. Scalar code on Python floats: math.atan2 and math.acos (libm's,
     the functions numpy's scalar np.arctan2 / np.arccos call, without their ~1.5 us per-call
     overhead: 84 solves per FootstepPolicy.act), hypot libm's too (abs of a complex)."""

@@ -16,14 +16,14 @@ rays x boxes in numpy: for a box [lo, hi] and ray o + t d, per axis a the ray is
 t between (lo_a - o_a) / d_a and (hi_a - o_a) / d_a; it hits the box iff max over axes of the near
 values <= min over axes of the far values and the far value >= 0. A full 1081-ray scan of a ~30-box
 world takes about 1 ms on one core, against about 5 ms for pybullet.rayTestBatch (`gail-footstep
-bench --only laser` measures both; test_laser.py checks they agree to 1e-4 m). The pit floor (geometry.floor_z) is an infinite plane.
+bench --only laser` measures both; test_laser.py checks they agree to 1e-4 m). The pit floor
+(geometry.floor_z) is an infinite plane.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 

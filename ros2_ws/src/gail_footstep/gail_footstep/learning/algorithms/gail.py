@@ -102,7 +102,9 @@ def gail_reward(logits: torch.Tensor, reward_eps: float) -> torch.Tensor:
 class GAIL:
     def __init__(self, discriminator: Discriminator, actor_critic: ActorCritic, config: GAILConfig = GAILConfig()):
         self.D, self.ac, self.config = discriminator, actor_critic, config
-        self.optimizer = torch.optim.Adam(discriminator.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+        self.optimizer = torch.optim.Adam(
+            discriminator.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
+        )
 
     def _logits(self, obs: dict, feet_n: torch.Tensor, act_n: torch.Tensor) -> torch.Tensor:
         return self.D(obs, feet_n, act_n)

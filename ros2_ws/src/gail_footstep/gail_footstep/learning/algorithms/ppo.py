@@ -82,7 +82,9 @@ class PPO:
                             g["lr"] = self.lr
                 # ratio = pi(a|s) / pi_old(a|s); L = -E[min(ratio A, clip(ratio, 1 +- eps) A)]
                 ratio = torch.exp(log_prob - b.old_log_probs)
-                surrogate = -torch.min(ratio * b.advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * b.advantages).mean()
+                surrogate = -torch.min(
+                    ratio * b.advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * b.advantages
+                ).mean()
                 # clipped value loss: max((V - R)^2, (V_old + clip(V - V_old, +-eps) - R)^2)
                 v_clipped = b.old_values + (value - b.old_values).clamp(-cfg.clip, cfg.clip)
                 value_loss = torch.max((value - b.returns) ** 2, (v_clipped - b.returns) ** 2).mean()

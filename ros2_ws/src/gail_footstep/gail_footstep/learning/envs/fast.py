@@ -39,7 +39,14 @@ from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.fast_check import FastCheckConfig, check_set
 from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
 from gail_footstep.learning.safety import SafetyLayer
-from gail_footstep.learning.observation import ACTION_DIM, FEET_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
+from gail_footstep.learning.observation import (
+    ACTION_DIM,
+    FEET_DIM,
+    ViewConfig,
+    action_from_targets,
+    feet_vector,
+    policy_view,
+)
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import make_T, matrix_to_rpy, rpy_to_matrix
@@ -164,7 +171,9 @@ class FastFootstepEnv(FootstepEnv):
         return float(matrix_to_rpy(self.R_base)[2])
 
     def _obs(self) -> dict:
-        return policy_view(self.map.elevation, self.map_centre_xy(), self.p_base, feet_vector(self.feet, self.p_base), self.config.view)
+        return policy_view(
+            self.map.elevation, self.map_centre_xy(), self.p_base, feet_vector(self.feet, self.p_base), self.config.view
+        )
 
     def _info(self, reason: str = "", success: bool = False) -> dict:
         return {"reason": reason, "success": success, "world": self.world_name}

@@ -45,7 +45,9 @@ class ActorCritic(nn.Module):
         if actor in ("per_leg", "per_leg_bins"):  # footstep mode only: 8-D feet and actions, a map view
             if (feet_dim, action_dim) != (8, 8) or map_shape is None or view is None:
                 raise ValueError(f"actor {actor!r}: needs the footstep mode's 8-D feet and actions, a map and its view")
-            self.actor_enc = PerLegActor(view, hidden) if actor == "per_leg" else PerLegBinsActor(view, hidden, self.bins)
+            self.actor_enc = (
+                PerLegActor(view, hidden) if actor == "per_leg" else PerLegBinsActor(view, hidden, self.bins)
+            )
             self.actor_head = nn.Identity()
         else:
             self.actor_enc = ObsEncoder(feet_dim, map_shape, hidden=hidden)

@@ -14,7 +14,9 @@ from torch import nn
 
 
 class ObsEncoder(nn.Module):
-    def __init__(self, feet_dim: int, map_shape: tuple[int, int, int] | None, map_features: int = 64, hidden: int = 128):
+    def __init__(
+        self, feet_dim: int, map_shape: tuple[int, int, int] | None, map_features: int = 64, hidden: int = 128
+    ):
         super().__init__()
         self.map_shape = tuple(map_shape) if map_shape is not None else None
         in_dim = feet_dim

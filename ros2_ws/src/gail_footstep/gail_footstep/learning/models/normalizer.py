@@ -24,7 +24,9 @@ class Normalizer(nn.Module):
     def fit(self, x: torch.Tensor) -> "Normalizer":
         """Set mean and std from samples x (N, D); std floored at eps."""
         self.mean.copy_(x.mean(dim=0))
-        self.std.copy_(x.std(dim=0, unbiased=False).clamp_min(self.eps) if x.shape[0] > 1 else torch.ones_like(self.std))
+        self.std.copy_(
+            x.std(dim=0, unbiased=False).clamp_min(self.eps) if x.shape[0] > 1 else torch.ones_like(self.std)
+        )
         return self
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -116,8 +116,13 @@ class PerLegBinsActor(PerLegActor):
         bins = bins or FootstepBins()
         super().__init__(view, hidden, behind_m, ahead_m, out_per_leg=bins.n + 1, extra_in=4)
         self.n_bins, self.keep = bins.n, bins.keep_index
-        self.local = nn.Sequential(nn.Conv1d(4, channels, 5, padding=2), nn.ELU(), nn.Conv1d(channels, channels, 5, padding=2),
-                                   nn.ELU(), nn.Conv1d(channels, 1, 1))
+        self.local = nn.Sequential(
+            nn.Conv1d(4, channels, 5, padding=2),
+            nn.ELU(),
+            nn.Conv1d(channels, channels, 5, padding=2),
+            nn.ELU(),
+            nn.Conv1d(channels, 1, 1),
+        )
         nn.init.zeros_(self.local[-1].weight)  # the initial policy: the MLP's (uniform) logits
         nn.init.zeros_(self.local[-1].bias)
         # each bin's fractional profile row: the profile's row k lies (offsets[0] + k) res from the foot
@@ -136,7 +141,9 @@ class PerLegBinsActor(PerLegActor):
         at = s[..., self.k0] * (1.0 - self.kw) + s[..., self.k0 + 1] * self.kw
         return prof.reshape(B, 4, -1), at
 
-    def head(self, terrain: tuple[torch.Tensor, torch.Tensor], stance_n: torch.Tensor, moved: torch.Tensor) -> torch.Tensor:
+    def head(
+        self, terrain: tuple[torch.Tensor, torch.Tensor], stance_n: torch.Tensor, moved: torch.Tensor
+    ) -> torch.Tensor:
         """(B, 4, n_bins + 1): per leg the bins' logits, then mu_z in normalised units, from
         terrain(obs), each leg's normalised stance feet (B, 4, 8) and moved (B, 4, 4)."""
         prof, at = terrain

@@ -47,7 +47,9 @@ def _load(path: str, fmt: str) -> dict:
     except FileNotFoundError:
         raise CheckpointError(f"{path}: no such file") from None
     except Exception as exc:
-        raise CheckpointError(f"{path}: not a readable torch file ({type(exc).__name__}: {exc}); corrupt or truncated?") from None
+        raise CheckpointError(
+            f"{path}: not a readable torch file ({type(exc).__name__}: {exc}); corrupt or truncated?"
+        ) from None
     if not isinstance(obj, dict) or obj.get("format") != fmt:
         got = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
         raise CheckpointError(f"{path}: expected format {fmt!r}, got {got!r}")

@@ -28,4 +28,7 @@ class JointRunner(Runner):
             return {}
         err = self.ac.act_mean(self.heldout.obs) - self.heldout.actions  # (N, 12) [rad]
         zero = self.heldout.actions  # the "hold still" baseline's error
-        return {"dq_error_rms_rad": float(err.pow(2).mean().sqrt()), "dq_zero_rms_rad": float(zero.pow(2).mean().sqrt())}
+        return {
+            "dq_error_rms_rad": float(err.pow(2).mean().sqrt()),
+            "dq_zero_rms_rad": float(zero.pow(2).mean().sqrt()),
+        }

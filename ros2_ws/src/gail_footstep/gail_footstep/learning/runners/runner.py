@@ -120,7 +120,11 @@ class Runner:
         self.ac.feet_norm.fit(self.train_demos.obs["feet"])
         self.ac.act_norm.fit(self.train_demos.actions)
         self.D = Discriminator(self.feet_dim, self.action_dim, self.map_shape, config.hidden)
-        self.ppo, self.gail, self.bc = PPO(self.ac, config.ppo), GAIL(self.D, self.ac, config.gail), BC(self.ac, config.bc)
+        self.ppo, self.gail, self.bc = (
+            PPO(self.ac, config.ppo),
+            GAIL(self.D, self.ac, config.gail),
+            BC(self.ac, config.bc),
+        )
         self.progress = progress
         self.writer = _NullWriter()
         if tensorboard:
@@ -147,7 +151,9 @@ class Runner:
         s = load_checkpoint(path)
         if s["config"] != self.cfg.to_dict():
             diff = sorted(k for k in s["config"] if s["config"][k] != self.cfg.to_dict().get(k))
-            raise CheckpointError(f"{path}: written with a different configuration (differs in {diff}); use a new --out")
+            raise CheckpointError(
+                f"{path}: written with a different configuration (differs in {diff}); use a new --out"
+            )
         self.ac.load_state_dict(s["actor_critic"])
         self.D.load_state_dict(s["discriminator"])
         self.ppo.optimizer.load_state_dict(s["opt_ppo"])
@@ -264,7 +270,12 @@ class Runner:
                    "heldout_pairs": len(self.heldout), **open_loop}
         last_gail = [h for h in self.history if "losses/discriminator" in h]
         if last_gail:
-            for k in ("charts/d_accuracy_expert", "charts/d_accuracy_policy", "charts/episode_success", "charts/reward_mean"):
+            for k in (
+                "charts/d_accuracy_expert",
+                "charts/d_accuracy_policy",
+                "charts/episode_success",
+                "charts/reward_mean",
+            ):
                 metrics[k.split("/")[-1]] = last_gail[-1].get(k)
         with open(os.path.join(self.out, "metrics.json"), "w") as f:
             json.dump(metrics, f, indent=2, sort_keys=True)
@@ -283,8 +294,12 @@ class Runner:
                 dist = self.ac.distribution(o)
                 params = dist.params()[0]
                 if storage is None:
-                    storage = RolloutStorage(cfg.num_steps, {k: tuple(v.shape[1:]) for k, v in self.train_demos.obs.items()},
-                                             self.action_dim, param_dim=int(params.shape[0]))
+                    storage = RolloutStorage(
+                        cfg.num_steps,
+                        {k: tuple(v.shape[1:]) for k, v in self.train_demos.obs.items()},
+                        self.action_dim,
+                        param_dim=int(params.shape[0]),
+                    )
                 # u ~ pi(. | s) from the run's own generator (not torch's global RNG), so runs in one
                 # process do not disturb each other and a resumed run continues exactly.
                 u = dist.sample(self.gen)
@@ -311,14 +326,25 @@ class Runner:
         with torch.no_grad():
             ev = 1.0 - float(torch.var(storage.returns - storage.values) / (torch.var(storage.returns) + 1e-8))
         return {
-            "losses/discriminator": d_stats["loss"], "losses/grad_penalty": d_stats["grad_penalty"],
-            "losses/surrogate": p_stats["surrogate"], "losses/value": p_stats["value"], "losses/bc_regulariser": p_stats["aux"],
-            "charts/d_accuracy_expert": d_stats["accuracy_expert"], "charts/d_accuracy_policy": d_stats["accuracy_policy"],
-            "charts/d_entropy": d_stats["entropy"], "charts/reward_mean": float(storage.rewards.mean()),
-            "charts/reward_std": float(storage.rewards.std()), "charts/env_reward_mean": float(storage.env_rewards.mean()),
-            "charts/entropy": p_stats["entropy"], "charts/kl": p_stats["kl"], "charts/clip_fraction": p_stats["clip_fraction"],
-            "charts/learning_rate": p_stats["learning_rate"], "charts/explained_variance": ev,
+            "losses/discriminator": d_stats["loss"],
+            "losses/grad_penalty": d_stats["grad_penalty"],
+            "losses/surrogate": p_stats["surrogate"],
+            "losses/value": p_stats["value"],
+            "losses/bc_regulariser": p_stats["aux"],
+            "charts/d_accuracy_expert": d_stats["accuracy_expert"],
+            "charts/d_accuracy_policy": d_stats["accuracy_policy"],
+            "charts/d_entropy": d_stats["entropy"],
+            "charts/reward_mean": float(storage.rewards.mean()),
+            "charts/reward_std": float(storage.rewards.std()),
+            "charts/env_reward_mean": float(storage.env_rewards.mean()),
+            "charts/entropy": p_stats["entropy"],
+            "charts/kl": p_stats["kl"],
+            "charts/clip_fraction": p_stats["clip_fraction"],
+            "charts/learning_rate": p_stats["learning_rate"],
+            "charts/explained_variance": ev,
             "charts/episode_length": float(np.mean(ep_lens)) if ep_lens else float(ep_len),
-            "charts/episode_success": ends["success"] / n_eps, "charts/episode_failure": ends["failure"] / n_eps,
-            "charts/SPS": cfg.num_steps / max(t_collect, 1e-9), **{f"charts/{k}": v for k, v in self._open_loop().items()},
+            "charts/episode_success": ends["success"] / n_eps,
+            "charts/episode_failure": ends["failure"] / n_eps,
+            "charts/SPS": cfg.num_steps / max(t_collect, 1e-9),
+            **{f"charts/{k}": v for k, v in self._open_loop().items()},
         }

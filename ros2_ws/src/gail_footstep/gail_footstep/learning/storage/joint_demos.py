@@ -45,7 +45,11 @@ def joint_demo_arrays(bag_path: str | Path, config=None) -> dict:
     extras = np.zeros((*times.shape, 6), dtype=np.float32)
     for leg in range(4):
         ic = _at_or_before(bag.t_contact[leg], times)
-        f = np.where(ic >= 0, bag.f_contact[leg][np.clip(ic, 0, None)], 0.0) if len(bag.t_contact[leg]) else np.zeros(times.shape)
+        f = (
+            np.where(ic >= 0, bag.f_contact[leg][np.clip(ic, 0, None)], 0.0)
+            if len(bag.t_contact[leg])
+            else np.zeros(times.shape)
+        )
         extras[..., leg] = f >= CONTACT_THRESHOLD_N
     iq = np.clip(_at_or_before(bag.t_odom, times), 0, None)
     extras[..., 4:6] = matrix_to_rpy_batch(bag.q_odom_base[iq])[..., :2]
@@ -64,7 +68,9 @@ def matrix_to_rpy_batch(q_xyzw: np.ndarray) -> np.ndarray:
 
 def concat_episodes(parts: list[dict]) -> dict:
     """One array set from per-bag arrays: map_index offset into the stacked maps, episode = bag index."""
-    keys = ("joints", "action", "base_pose", "map_elevation", "map_centre_xy") + (("extras",) if all("extras" in a for a in parts) else ())
+    keys = ("joints", "action", "base_pose", "map_elevation", "map_centre_xy") + (
+        ("extras",) if all("extras" in a for a in parts) else ()
+    )
     out = {k: [] for k in keys + ("map_index", "episode")}
     m_off = 0
     for i, a in enumerate(parts):

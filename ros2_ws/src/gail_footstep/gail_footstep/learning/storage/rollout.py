@@ -66,7 +66,9 @@ class RolloutStorage:
     def full(self) -> bool:
         return self.step >= self.num_steps
 
-    def add(self, obs: dict, action_u, log_prob, value, dist_params, env_reward, terminated, truncated, bootstrap_value) -> None:
+    def add(
+        self, obs: dict, action_u, log_prob, value, dist_params, env_reward, terminated, truncated, bootstrap_value
+    ) -> None:
         """Store transition `step` (tensors without a batch dimension, floats for the scalars)."""
         t = self.step
         for k in self.obs:

@@ -112,7 +112,9 @@ def collect_episode(world, seed: int, config: CollectConfig = CollectConfig(),
                 continue
             p, q = env.sim.base_pose()
             centre = env.map_centre_xy()
-            use_learner = learner is not None and no_progress < config.takeover_after_sets and rng.random() >= config.beta
+            use_learner = (
+                learner is not None and no_progress < config.takeover_after_sets and rng.random() >= config.beta
+            )
             if learner is not None and no_progress >= config.takeover_after_sets:
                 stats["takeovers"] += 1
             if use_learner:
@@ -150,10 +152,21 @@ def collect_episode(world, seed: int, config: CollectConfig = CollectConfig(),
     stats["learner_only"] = bool(stats["traversed"] and stats["by_learner"] == stats["sets"])
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     if not rows["action"]:
-        arrays = {k: np.zeros((0,) + s) for k, s in (("map_elevation", (200, 200)), ("map_centre_xy", (2,)),
-                                                      ("base_pose", (7,)), ("feet", (8,)), ("action", (8,)),
-                                                      ("p_feet", (4, 3)), ("targets", (4, 3)), ("sent", (4, 3)), ("executed", ()),
-                                                      ("t", ()))}
+        arrays = {
+            k: np.zeros((0,) + s)
+            for k, s in (
+                ("map_elevation", (200, 200)),
+                ("map_centre_xy", (2,)),
+                ("base_pose", (7,)),
+                ("feet", (8,)),
+                ("action", (8,)),
+                ("p_feet", (4, 3)),
+                ("targets", (4, 3)),
+                ("sent", (4, 3)),
+                ("executed", ()),
+                ("t", ()),
+            )
+        }
     arrays["map_elevation"] = arrays["map_elevation"].astype(np.float32)
     arrays["executed"] = arrays["executed"].astype(np.int8)
     return arrays, stats
