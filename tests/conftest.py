@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gail_footstep.launch import NodeProcess, wait_for  # noqa: F401  (wait_for re-exported)
+from sim_bridge.processes import NodeProcess, wait_for  # noqa: F401  (wait_for re-exported)
 
 
 @pytest.fixture

@@ -19,7 +19,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from gail_footstep.cli import main as cli_main
-from gail_footstep.launch import wait_for
+from sim_bridge.processes import wait_for
 from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS
 
 pytestmark = pytest.mark.system
@@ -68,14 +68,18 @@ def test_nothing_lost_under_load_and_sigint_closes(start_node, tmp_path):
     # The independent reader (mcap + mcap-ros2-support) decodes every recorded type.
     decoded = {}
     with open(next(bag.glob("*.mcap")), "rb") as f:
-        for schema, channel, _message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for schema, channel, _message, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             decoded.setdefault(schema.name, msg)
     assert set(decoded) == {
         "sensor_msgs/msg/JointState", "geometry_msgs/msg/WrenchStamped", "nav_msgs/msg/Odometry",
         "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/PointCloud2", "geometry_msgs/msg/PoseArray",
         "std_msgs/msg/String", "rosgraph_msgs/msg/Clock",
     }
-    assert len(decoded["sensor_msgs/msg/LaserScan"].ranges) == 1081 and decoded["sensor_msgs/msg/PointCloud2"].width == 20
+    assert (
+        len(decoded["sensor_msgs/msg/LaserScan"].ranges) == 1081 and decoded["sensor_msgs/msg/PointCloud2"].width == 20
+    )
 
 
 def test_sigkill_then_repair_keeps_everything_before_the_kill(start_node, tmp_path):
@@ -107,12 +111,25 @@ def test_sim_node_as_fast_as_it_goes_sigterm_mid_episode(start_node, tmp_path):
     bag: the stamps are gapless at the topic's period (sim_node stamps each output with sim time
     on a fixed schedule). The recorder is stopped by SIGTERM while the simulation still runs."""
     bag = tmp_path / "sim"
-    sim_topics = ["/clock", "/joint_states", "/odom", "/scan"] + [f"/contact_forces/{leg}" for leg in ("LF", "RF", "LH", "RH")]
+    sim_topics = ["/clock", "/joint_states", "/odom", "/scan"] + [
+        f"/contact_forces/{leg}" for leg in ("LF", "RF", "LH", "RH")
+    ]
     rec = recorder(start_node, bag, topics=str(sim_topics))
     # The start gate: sim_node steps only once the recorder has matched all of its publishers.
-    sim = start_node("sim_bridge", "sim_node", params={"real_time_factor": 0.0, "laser_enabled": True, "suite": "test.yaml",
-                                                       "world": META["world"], "start_gate_topic": "/recorder_ready"})
-    assert wait_for(lambda: (bag / "recording.yaml").exists() and "/scan" in (bag / "recording.yaml").read_text(), 60), rec.output()
+    sim = start_node(
+        "sim_bridge",
+        "sim_node",
+        params={
+            "real_time_factor": 0.0,
+            "laser_enabled": True,
+            "suite": "test.yaml",
+            "world": META["world"],
+            "start_gate_topic": "/recorder_ready",
+        },
+    )
+    assert wait_for(
+        lambda: (bag / "recording.yaml").exists() and "/scan" in (bag / "recording.yaml").read_text(), 60
+    ), rec.output()
     time.sleep(4.0)
     assert sim.alive()
     os.killpg(rec.proc.pid, signal.SIGTERM)
@@ -120,7 +137,13 @@ def test_sim_node_as_fast_as_it_goes_sigterm_mid_episode(start_node, tmp_path):
     assert (bag / "metadata.yaml").exists(), rec.output()[-2000:]
     assert custom_data(bag) == {k: str(v) for k, v in META.items()}
     assert yaml.safe_load((bag / "recording.yaml").read_text())["complete"] is True
-    periods_ns = {"/clock": 5_000_000, "/joint_states": 10_000_000, "/odom": 10_000_000, "/contact_forces/RH": 10_000_000, "/scan": 25_000_000}
+    periods_ns = {
+        "/clock": 5_000_000,
+        "/joint_states": 10_000_000,
+        "/odom": 10_000_000,
+        "/contact_forces/RH": 10_000_000,
+        "/scan": 25_000_000,
+    }
     for topic, period in periods_ns.items():
         t = _stamps(bag, topic)
         assert len(t) > 50, (topic, len(t))

@@ -4,7 +4,6 @@ the 200 x 200 contract layout in `odom`, centred on the robot, and its heights m
 from __future__ import annotations
 
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import PointCloud2
 
 from elevation_map.conversions import pointcloud2_to_map
-from gail_footstep.launch import wait_for
+from sim_bridge.processes import wait_for
 from sim_bridge.worlds.geometry import TerrainGeometry
 from sim_bridge.worlds.spec import load_suite
 
@@ -79,11 +78,17 @@ def test_map_from_the_simulated_scanner_matches_the_world(start_node, probe, tmp
     world = load_suite(suite).worlds[0]
     geometry = TerrainGeometry.from_spec(world)
     # The mapper first, and sim_node's first step waits for its "ready" (its /scan and /odom matched).
-    mapper = start_node("elevation_map", "elevation_mapping_node", params={"use_sim_time": True, "publish_rate_hz": 5.0})
-    sim = start_node("sim_bridge", "sim_node", params={"suite": str(suite), "real_time_factor": 1.0, "start_gate_topic": "/mapper_ready"})
-    assert wait_for(lambda: (probe.count() >= 4 and probe.odom is not None) or not (sim.alive() and mapper.alive()), 35.0), (
-        f"{probe.count()} maps\n--- sim:\n{sim.output()[-2000:]}\n--- mapper:\n{mapper.output()[-2000:]}"
+    mapper = start_node(
+        "elevation_map", "elevation_mapping_node", params={"use_sim_time": True, "publish_rate_hz": 5.0}
     )
+    sim = start_node(
+        "sim_bridge",
+        "sim_node",
+        params={"suite": str(suite), "real_time_factor": 1.0, "start_gate_topic": "/mapper_ready"},
+    )
+    assert wait_for(
+        lambda: (probe.count() >= 4 and probe.odom is not None) or not (sim.alive() and mapper.alive()), 35.0
+    ), f"{probe.count()} maps\n--- sim:\n{sim.output()[-2000:]}\n--- mapper:\n{mapper.output()[-2000:]}"
     with probe.lock:
         msg, odom = probe.maps[-1], probe.odom
     m = pointcloud2_to_map(msg)

@@ -21,7 +21,7 @@ from geometry_msgs.msg import PoseArray
 
 from gail_footstep import conversions as cv
 from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
-from gail_footstep.evaluation.ros_runner import RosEpisodeConfig, run_episode_ros
+from gail_footstep.nodes.ros_runner import RosEpisodeConfig, run_episode_ros
 from sim_bridge.worlds.spec import load_suite
 
 pytestmark = pytest.mark.system

@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState, LaserScan
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from gail_footstep.launch import wait_for
+from sim_bridge.processes import wait_for
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import ANYMAL_B, JOINT_NAMES, LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
@@ -189,7 +189,8 @@ def test_fall_is_reported_and_the_node_keeps_serving(start_node, probe):
     assert probe.reset().success
     assert probe.wait_sim(0.5)
     assert node.alive()
-    assert probe.last("/odom").pose.pose.position.z > 0.4  # standing again
+    # Standing again; waited for, as /odom reaches the probe behind /clock on a loaded machine.
+    assert wait_for(lambda: probe.last("/odom").pose.pose.position.z > 0.4, 10.0), probe.last("/odom").pose.pose
 
 
 def test_start_gate_waits_for_every_listed_topic(start_node, probe):
@@ -268,7 +269,9 @@ def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
         # still be queued here; they drain for a while after the pause began (a CI run under load
         # counted 294 such late arrivals). So wait for the stream to go quiet for 1 s (lockstep's
         # time-out is 5 s): a free-running sim never goes quiet.
-        assert wait_for(lambda: time.monotonic() - arrivals[-1] > 1.0, 30.0), "sim stepped on without commands: the states never stopped"
+        assert wait_for(lambda: time.monotonic() - arrivals[-1] > 1.0, 30.0), (
+            "sim stepped on without commands: the states never stopped"
+        )
         n_paused = len(stamps)
         time.sleep(1.5)
         assert len(stamps) == n_paused, f"sim stepped on without commands: {len(stamps) - n_paused} ticks"

@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from sim_bridge import topics as T
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import make_T
 from sim_bridge.sensors.laser import LaserConfig, LaserScanner
@@ -28,7 +29,13 @@ from elevation_map.core import ElevationMap
 _WORLD = WorldSpec(
     name="bench_stairs",
     width=1.6,
-    segments=(FlatSpec(1.5), StairsSpec(steps=5, rise=0.16, tread=0.29), FlatSpec(1.2), StairsSpec(steps=5, rise=-0.16, tread=0.29), FlatSpec(1.5)),
+    segments=(
+        FlatSpec(1.5),
+        StairsSpec(steps=5, rise=0.16, tread=0.29),
+        FlatSpec(1.2),
+        StairsSpec(steps=5, rise=-0.16, tread=0.29),
+        FlatSpec(1.5),
+    ),
     start=StartPose(x=0.6),
 )
 BASE_HEIGHT_M = 0.45
@@ -85,24 +92,28 @@ def bench_map_node(n_scans: int = 120, timeout_s: float = 30.0) -> dict[str, flo
     from sensor_msgs.msg import LaserScan, PointCloud2
     from sim_bridge import conversions as scv
 
-    from gail_footstep.launch import NodeProcess, wait_for  # the project's node-process launcher
+    from sim_bridge.processes import NodeProcess, wait_for
 
     from elevation_map.conversions import stamp_to_s
 
     _, _, scans = _walk_scans(n_scans)
-    node_proc = NodeProcess("elevation_map", "elevation_mapping_node", params={"publish_rate_hz": 0.0, "use_sim_time": False})
+    node_proc = NodeProcess(
+        "elevation_map", "elevation_mapping_node", params={"publish_rate_hz": 0.0, "use_sim_time": False}
+    )
     rclpy.init()
     node = rclpy.create_node("bench_map_node")
     latencies: list[float] = []
     try:
-        pub_odom = node.create_publisher(Odometry, "/odom", 50)
-        pub_scan = node.create_publisher(LaserScan, "/scan", 10)
+        pub_odom = node.create_publisher(Odometry, T.ODOM.name, 50)
+        pub_scan = node.create_publisher(LaserScan, T.SCAN.name, 10)
 
         def on_map(msg: PointCloud2) -> None:
             latencies.append(time.time() - stamp_to_s(msg.header.stamp))
 
-        node.create_subscription(PointCloud2, "/elevation_map", on_map, 10)
-        if not wait_for(lambda: pub_scan.get_subscription_count() > 0 and node.count_publishers("/elevation_map") > 0, timeout_s):
+        node.create_subscription(PointCloud2, T.ELEVATION_MAP.name, on_map, 10)
+        if not wait_for(
+            lambda: pub_scan.get_subscription_count() > 0 and node.count_publishers(T.ELEVATION_MAP.name) > 0, timeout_s
+        ):
             raise RuntimeError(f"elevation_mapping_node did not come up; log:\n{node_proc.output()[-2000:]}")
         msg_odom, msg_scan = scv.odometry_msg(), scv.laser_scan_msg(LaserConfig(), 40.0)
         zero = np.zeros(3)

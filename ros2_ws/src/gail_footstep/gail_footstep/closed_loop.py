@@ -1,6 +1,6 @@
 """The closed loop's ROS-free logic: node configs, input synchronisation, the plan trigger.
 
-swing_controller_node, expert_planner_node and the evaluation monitor (evaluation/ros_runner.py)
+swing_controller_node, expert_planner_node and the evaluation monitor (nodes/ros_runner.py)
 are thin adapters over these; they are unit-tested here without spinning.
 
 Timing model (all sim time, from message stamps, never wall time): sim_node publishes

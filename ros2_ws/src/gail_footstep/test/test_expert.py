@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner, nearest_in_intervals
+from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner, StuckRelaxation, nearest_in_intervals
 from gail_footstep.feasibility import FeasibilityConfig, safe_intervals
 from gail_footstep.evaluation.metrics import EpisodeMonitor, summarize
 from sim_bridge.robot.kinematics import nominal_foot_positions
@@ -88,8 +88,12 @@ def test_expert_walks_down_a_flight_kinematically(name):
 def test_expert_steers_back_to_centre():
     # A long first flat before one step: on a flat-only world the whole world is the "final flat"
     # and the expert is done after 0.7 m (that, not slow steering, was the old xfail's cause).
-    w = WorldSpec(name="f", width=1.6, segments=(FlatSpec(6.0), StairsSpec(steps=1, rise=0.1, tread=0.3), FlatSpec(1.5)),
-                  start=StartPose(0.6, 0.2, 0.2))
+    w = WorldSpec(
+        name="f",
+        width=1.6,
+        segments=(FlatSpec(6.0), StairsSpec(steps=1, rise=0.1, tread=0.3), FlatSpec(1.5)),
+        start=StartPose(0.6, 0.2, 0.2),
+    )
     g = TerrainGeometry.from_spec(w)
     _, feet = _walk_kinematically(g, n_sets=25)
     assert abs(feet[:, 1].mean()) < 0.03
@@ -277,7 +281,7 @@ def test_fallback_takes_a_failing_foothold_only_above_the_clearance_floor():
 def test_plan_reuses_an_all_keep_answer_for_the_same_feet():
     """After a plan that kept every foot, feet within 5 mm get that answer without a new search;
     feet 1 cm away are planned again. Each all-keep answer is a stuck plan: the fourth in a row
-    (stuck_escalate_calls = 3) is searched again, with the relaxed rules."""
+    (stuck.escalate_calls = 3) is searched again, with the relaxed rules."""
     g = TerrainGeometry.from_spec(_world())
     planner = ExpertPlanner(g)
     calls = []
@@ -303,16 +307,16 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
     """train.yaml down07_r188t316s8 episode 2, the feet measured in physics 110 s in (front pair on
     a tread, hind pair one tread up and min_same_side_gap_m behind them; every plan moved a foot
     by 1-3 cm and the robot stalled): the default rules give the same stuck plan (the feet's
-    centroid moves < min_progress_m) call after call. After stuck_escalate_calls = 3 such calls
+    centroid moves < min_progress_m) call after call. After stuck.escalate_calls = 3 such calls
     the relaxed rules (no pair split cost, ...) send RF one tread (0.188 m) down and the stuck
-    count restarts; with stuck_escalate_calls = 0 the fifth call is still the stuck plan. The state
+    count restarts; with stuck.escalate_calls = 0 the fifth call is still the stuck plan. The state
     was measured before shorter_step_m, which finds a set here that moves the centroid 3.7 cm on
     the same treads, so the test switches it off to keep the dead end."""
     g = TerrainGeometry.from_spec(load_suite(os.path.join(ROOT, "worlds", "train.yaml")).world("down07_r188t316s8"))
     feet = np.array([[2.903, 0.27, -0.721], [2.818, -0.225, -0.72], [2.644, 0.253, -0.524], [2.598, -0.232, -0.533]])
     base = np.array([2.714, 0.057, -0.237])
     planner = ExpertPlanner(g, ExpertConfig(shorter_step_m=0.0))
-    assert planner.config.stuck_escalate_calls == 3
+    assert planner.config.stuck.escalate_calls == 3
     for k in range(3):
         t = planner.plan(feet, base, 0.042)
         assert np.mean(t[:, 0] - feet[:, 0]) < planner.config.min_progress_m
@@ -321,7 +325,7 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
     assert planner.relaxed_plans == 1 and planner.stuck_calls == 0
     assert t[1, 2] == pytest.approx(feet[1, 2] - 0.188, abs=0.01)  # RF one tread down
     assert t[1, 0] - feet[1, 0] > 0.3
-    never = ExpertPlanner(g, ExpertConfig(stuck_escalate_calls=0, shorter_step_m=0.0))
+    never = ExpertPlanner(g, ExpertConfig(stuck=StuckRelaxation(escalate_calls=0), shorter_step_m=0.0))
     for _ in range(5):
         t = never.plan(feet, base, 0.042)
     assert never.relaxed_plans == 0 and np.all(np.abs(t[:, 2] - feet[:, 2]) < 0.02)
@@ -330,16 +334,20 @@ def test_stuck_escalation_breaks_the_descent_dead_end():
 
 
 def test_stuck_config_is_the_config_with_the_stuck_values():
-    cfg = ExpertConfig(stuck_max_span_slack_m=0.09)
+    cfg = ExpertConfig(stuck=StuckRelaxation(max_span_slack_m=0.09))
     r, rules = cfg.relaxed(), cfg.relaxed_rules(FeasibilityConfig())
     assert r.pair_split_cost_m == 0.0 and r.stride_m == cfg.stride_m
-    assert (rules.reach_margin_down_m, rules.reach_margin_out_m, rules.min_shank_clearance_m, rules.max_span_slack_m) == (
-        0.005, 0.0, 0.015, 0.09)
+    assert (
+        rules.reach_margin_down_m,
+        rules.reach_margin_out_m,
+        rules.min_shank_clearance_m,
+        rules.max_span_slack_m,
+    ) == (0.005, 0.0, 0.015, 0.09)
     assert FeasibilityConfig().max_span_slack_m == 0.03 and rules.max_pair_rise_m == FeasibilityConfig().max_pair_rise_m
-    with pytest.raises(ValueError, match="stuck_escalate_calls"):
-        ExpertConfig(stuck_escalate_calls=-1)
-    with pytest.raises(ValueError, match="stuck_reach_margin_down_m"):
-        ExpertConfig(stuck_reach_margin_down_m=-0.01)
+    with pytest.raises(ValueError, match="stuck.escalate_calls"):
+        StuckRelaxation(escalate_calls=-1)
+    with pytest.raises(ValueError, match="stuck.reach_margin_down_m"):
+        StuckRelaxation(reach_margin_down_m=-0.01)
 
 
 @pytest.mark.parametrize("gap, allowed_max_x", [(0.35, 2.0 - 0.35), (0.30, 2.0 - 0.30), (0.20, 2.0 - 0.20)])

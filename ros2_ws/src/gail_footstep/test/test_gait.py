@@ -343,10 +343,13 @@ def test_step_shorter_than_min_step_length_is_not_swung():
 def test_unloaded_stance_foot_is_pressed_down_until_contact():
     """stance_search: with RF reading no contact for 0.2 s at 0.05 m/s its held position goes
     0.01 m lower (the IK target of RF's foot moves 0.01 m down in the base frame: the base is
-    level, so RF's joint command is the IK of that point); it stops at stance_search_depth_m (0.03 m after 0.6 s, still 0.03 m at 1 s); it holds
+    level, so RF's joint command is the IK of that point); it stops at stance_search_depth_m (0.03 m after
+    0.6 s, still 0.03 m at 1 s); it holds
     while RF reads contact again; the leg a shift is for (LH here) is not pressed; re-anchoring
     at the measured feet resets it."""
-    ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_depth_m=0.03))
+    ctrl = StepController(
+        ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_depth_m=0.03)
+    )
     q, p, quat = _standing_state()
     loaded = np.full(4, 70.0)
     ctrl.update(0.0, q, p, quat, loaded)
@@ -392,7 +395,9 @@ def test_stance_search_presses_relative_to_the_other_stance_feet():
     0.2 s leave LF and RF at 0.01 m and the hind feet at 0. Without it each foot is at 0.02 m
     (front) and 0.01 m (hind)."""
     for relative, want_front, want_hind in ((True, 0.01, 0.0), (False, 0.02, 0.01)):
-        ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_relative=relative))
+        ctrl = StepController(
+            ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_relative=relative)
+        )
         q, p, quat = _standing_state()
         ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
         t = 0.0
@@ -408,15 +413,13 @@ def test_stance_search_presses_relative_to_the_other_stance_feet():
     np.testing.assert_allclose(ctrl.stance_search_m, 0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("keeps_press", [True, False])
-def test_reanchoring_a_pressed_foot_keeps_the_joint_commands(keeps_press):
+def test_reanchoring_a_pressed_foot_keeps_the_joint_commands():
     """All four feet pressed d = 0.01 m (relative search off); the robot, unable to push its feet
     into the ground, stands d higher with the commanded angles, so the measured feet are at the
     held points h_i. Re-anchoring (held := measured - press) moves the desired base by
-    h_i - press - (h_i - d) = d - press = +0.005 m and the joint commands do not change; the old
-    rule (reanchor_keeps_press=False) moves it by -press = -0.005 m and every foot command
-    rises d in the base frame (the base drops 1 cm in one tick)."""
-    cfg = ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_relative=False, reanchor_keeps_press=keeps_press)
+    h_i - press - (h_i - d) = d - press = +0.005 m and the joint commands do not change (dropping
+    the press instead would move it by -press = -0.005 m: the base would drop 1 cm in one tick)."""
+    cfg = ControllerConfig(survey_pitch_rad=0.0, stance_search_speed_m_s=0.05, stance_search_relative=False)
     ctrl = StepController(cfg)
     q, p, quat = _standing_state()
     ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
@@ -429,26 +432,17 @@ def test_reanchoring_a_pressed_foot_keeps_the_joint_commands(keeps_press):
     np.testing.assert_allclose(ctrl._p_world_feet, ctrl.p_world_stance, atol=1e-9)  # measured = held
     ctrl._reanchor(ctrl._p_world_feet, np.ones(4, dtype=bool))
     q_after, _ = ctrl.update(0.22, q_pressed, p_up, quat, np.full(4, 70.0))
-    dz = ctrl.p_des[2] - p_des0[2]
-    if keeps_press:
-        assert dz == pytest.approx(0.01 - cfg.stance_press_m, abs=1e-9)
-        np.testing.assert_allclose(q_after, q_pressed, atol=1e-9)
-    else:
-        assert dz == pytest.approx(-cfg.stance_press_m, abs=1e-9)
-        feet_before = fk_all(q_pressed, ANYMAL_B)
-        feet_after = fk_all(q_after, ANYMAL_B)
-        np.testing.assert_allclose(feet_after[:, 2] - feet_before[:, 2], 0.01, atol=1e-6)
+    assert ctrl.p_des[2] - p_des0[2] == pytest.approx(0.01 - cfg.stance_press_m, abs=1e-9)
+    np.testing.assert_allclose(q_after, q_pressed, atol=1e-9)
+    np.testing.assert_allclose(ctrl.stance_search_m, 0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("fit_yaw", [True, False])
-def test_reanchoring_absorbs_a_whole_body_yaw_slip(fit_yaw):
+def test_reanchoring_does_not_fit_a_whole_body_yaw_slip():
     """The robot (rigid, the commanded angles) yawed 0.05 rad about its base on slipping feet: the
-    measured feet are the held points rotated by Rz(0.05) about the base. Re-anchoring with
-    reanchor_yaw fits theta = 0.05 (2-D Kabsch), turns the desired base by it and moves it by
-    -press in z, and the joint commands stay as they were; without it the desired yaw stays 0 and
-    the stance legs are commanded to twist the body back (commands change)."""
-    cfg = ControllerConfig(survey_pitch_rad=0.0, reanchor_yaw=fit_yaw)
-    ctrl = StepController(cfg)
+    measured feet are the held points rotated by Rz(0.05) about the base. Re-anchoring moves the
+    held feet to where they are and the base by their mean slip, but keeps the desired yaw at 0:
+    the stance legs are then commanded to turn the body back (the commands change)."""
+    ctrl = StepController(ControllerConfig(survey_pitch_rad=0.0))
     q, p, quat = _standing_state()
     q0, _ = ctrl.update(0.0, q, p, quat, np.full(4, 70.0))
     theta = 0.05
@@ -456,14 +450,9 @@ def test_reanchoring_absorbs_a_whole_body_yaw_slip(fit_yaw):
     ctrl.update(0.01, q0, p, q_yawed, np.full(4, 70.0))
     ctrl._reanchor(ctrl._p_world_feet, np.ones(4, dtype=bool))
     q1, _ = ctrl.update(0.02, q0, p, q_yawed, np.full(4, 70.0))
-    yaw = float(np.arctan2(ctrl.R_des[1, 0], ctrl.R_des[0, 0]))
-    if fit_yaw:
-        assert yaw == pytest.approx(theta, abs=1e-9)
-        np.testing.assert_allclose(ctrl.p_des, p - np.array([0.0, 0.0, cfg.stance_press_m]), atol=1e-9)
-        np.testing.assert_allclose(q1, q0, atol=1e-9)
-    else:
-        assert yaw == pytest.approx(0.0, abs=1e-12)
-        assert np.max(np.abs(q1 - q0)) > 0.01
+    assert float(np.arctan2(ctrl.R_des[1, 0], ctrl.R_des[0, 0])) == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(ctrl.p_world_stance, ctrl._p_world_feet - [0.0, 0.0, ctrl.config.stance_press_m])
+    assert np.max(np.abs(q1 - q0)) > 0.01
 
 
 def test_next_leg_waits_for_every_foot_to_read_contact():

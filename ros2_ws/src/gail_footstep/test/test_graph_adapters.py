@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import PoseArray, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -234,7 +234,9 @@ def test_node_refuses_malformed_plans_holds_stance_and_keeps_commanding(controll
 
 
 # ---------------------------------------------------------------------- footstep_policy_node
-SMOKE = __import__("os").path.join(__import__("os").path.dirname(__file__), "..", "..", "..", "..", "worlds", "smoke.yaml")
+SMOKE = __import__("os").path.join(
+    __import__("os").path.dirname(__file__), "..", "..", "..", "..", "worlds", "smoke.yaml"
+)
 
 
 def _gait_status(t, busy=False, completed=0):
@@ -249,7 +251,9 @@ def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
     each published set is traced (its targets, map, feet, the safety layer's outcome, act() time)."""
     from gail_footstep.nodes.footstep_policy_node import FootstepPolicyNode
 
-    rclpy.init(args=["--ros-args", "-p", "policy:=gail", "-p", f"suite:={SMOKE}", "-p", f"trace_dir:={tmp_path / 'trace'}"])
+    rclpy.init(
+        args=["--ros-args", "-p", "policy:=gail", "-p", f"suite:={SMOKE}", "-p", f"trace_dir:={tmp_path / 'trace'}"]
+    )
     try:
         node = FootstepPolicyNode()
         plans = []
@@ -292,7 +296,7 @@ def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
 def test_sim_start_gate_waits_for_commander_mapper_and_recorder():
     """sim_node's first step waits for the joints' commander and the mapper; a recorder's gate
     (sim_params) is added, not swapped in; the mapper's can be turned off."""
-    from gail_footstep.evaluation.ros_runner import NodeSpec, RosEpisodeConfig, expert_planner, sim_start_gate
+    from gail_footstep.nodes.ros_runner import NodeSpec, RosEpisodeConfig, expert_planner, sim_start_gate
 
     assert sim_start_gate(expert_planner(), RosEpisodeConfig()) == "/controller_ready,/mapper_ready"
     joint = NodeSpec("gail_footstep", "footstep_policy_node", joint_commands=True)

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from sim_bridge import topics as T
 from sim_bridge.physics.runner import output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
 
@@ -115,7 +116,7 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
     try:
         node = rclpy.create_node("bench_sim_node_clock", context=ctx)
         node.create_subscription(
-            Clock, "/clock", lambda m: samples.append((time.monotonic(), m.clock.sec + 1e-9 * m.clock.nanosec)), 100
+            Clock, T.CLOCK.name, lambda m: samples.append((time.monotonic(), m.clock.sec + 1e-9 * m.clock.nanosec)), 100
         )
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
@@ -167,7 +168,10 @@ def bench_laser(repeats: int = 40) -> dict[str, float]:
     suite = load_suite(resolve_suite_path("train.yaml"))
     g = max((TerrainGeometry.from_spec(w) for w in suite), key=lambda g: g.num_boxes)
     s = g.start_pose
-    T = make_T(np.array([s.x, s.y, g.height_at(s.x, s.y) + 0.5]), rpy_to_matrix(0.0, 0.0, s.yaw)) @ ANYMAL_B.T_base_laser()
+    T = (
+        make_T(np.array([s.x, s.y, g.height_at(s.x, s.y) + 0.5]), rpy_to_matrix(0.0, 0.0, s.yaw))
+        @ ANYMAL_B.T_base_laser()
+    )
     scanner = LaserScanner(LaserConfig(), g, seed=0)
     cid = p.connect(p.DIRECT)
     try:

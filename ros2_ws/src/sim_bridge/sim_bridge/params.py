@@ -1,29 +1,58 @@
 """ROS parameters <-> config dataclasses (adapter side): one parameter per field, same name and
-default. Any node of the workspace can use it: `config = declare_config(self, MyConfig)`."""
+default. Any node of the workspace can use it: `config = declare_config(self, MyConfig)`.
+
+A field whose default is itself a config dataclass (`field(default_factory=Nested)`) is one
+parameter per nested field, named `<field>.<nested field>` (ROS 2's dotted parameter names)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import fields
 
 from rcl_interfaces.msg import ParameterDescriptor
 
 
-def declare_values(node, config_cls) -> dict:
+def nested_config(f: dataclasses.Field) -> type | None:
+    """The config dataclass a field nests (its default_factory), or None for a plain field."""
+    factory = f.default_factory
+    return factory if factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory) else None
+
+
+def parameter_fields(config_cls, prefix: str = "") -> list[tuple[str, object, type, str]]:
+    """(parameter name, default, owning dataclass, field name) of every leaf field, nested ones
+    as `<field>.<nested field>`, in declaration order."""
+    out = []
+    for f in fields(config_cls):
+        nested = nested_config(f)
+        if nested is not None:
+            out += parameter_fields(nested, f"{prefix}{f.name}.")
+        else:
+            out.append((prefix + f.name, f.default, config_cls, f.name))
+    return out
+
+
+def declare_values(node, config_cls, prefix: str = "") -> dict:
     """Declare one parameter per field of `config_cls` (default = the field's default) and return
-    the values, coerced to each default's type (so `-p rate:=40` fills a float field).
+    the values, coerced to each default's type (so `-p rate:=40` fills a float field); a nested
+    config's value is that dataclass, built from its own `<field>.<name>` parameters.
 
     Raises ValueError naming the parameter when a value cannot be coerced.
     """
     values = {}
     for f in fields(config_cls):
-        node.declare_parameter(f.name, f.default, ParameterDescriptor(dynamic_typing=True))
-        value, kind = node.get_parameter(f.name).value, type(f.default)
+        name = prefix + f.name
+        nested = nested_config(f)
+        if nested is not None:
+            values[f.name] = nested(**declare_values(node, nested, name + "."))
+            continue
+        node.declare_parameter(name, f.default, ParameterDescriptor(dynamic_typing=True))
+        value, kind = node.get_parameter(name).value, type(f.default)
         if kind is bool and not isinstance(value, bool):
-            raise ValueError(f"parameter {f.name}: expected true/false, got {value!r}")
+            raise ValueError(f"parameter {name}: expected true/false, got {value!r}")
         try:
             values[f.name] = kind(value)
         except (TypeError, ValueError):
-            raise ValueError(f"parameter {f.name}: expected {kind.__name__}, got {value!r}") from None
+            raise ValueError(f"parameter {name}: expected {kind.__name__}, got {value!r}") from None
     return values
 
 

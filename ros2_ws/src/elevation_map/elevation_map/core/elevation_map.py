@@ -49,6 +49,10 @@ is cleared: the ray passed where that cell claims there is terrain. Only the par
 the highest known elevation can pass below a cell, so the samples start there (an upper bound on the
 map's elevation is kept up to date), which makes the cleanup cheap when the robot looks down at the
 ground in front of it. All rays are sampled at once (np.repeat over the sample counts).
+
+The module is over 400 lines because the fusion, the visibility cleanup and the re-centring share
+one set of preallocated work buffers (the hot path of the mapper); splitting them would pass
+those buffers across modules.
 """
 
 from __future__ import annotations
@@ -58,7 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import ElevationMapConfig
-from .noise import beam_directions, point_height_variance
+from .noise import point_height_variance
 
 
 @dataclass(frozen=True)
@@ -183,7 +187,9 @@ class ElevationMap:
     def _origin_for(self, x_m: float, y_m: float) -> np.ndarray:
         # Robot at the map's centre, rounded to the nearest cell corner.
         half = self._n // 2
-        return np.array([np.floor(x_m / self._res + 0.5) - half, np.floor(y_m / self._res + 0.5) - half], dtype=np.int64)
+        return np.array(
+            [np.floor(x_m / self._res + 0.5) - half, np.floor(y_m / self._res + 0.5) - half], dtype=np.int64
+        )
 
     # ------------------------------------------------------------------ layers (contract order)
     def _ordered(self, layer: np.ndarray) -> np.ndarray:
@@ -339,7 +345,9 @@ class ElevationMap:
         depth = np.take(self._zmax, s, out=W["f0"][:n_ok], mode="clip")  # fr is no longer needed
         depth -= z  # >= 0: how far below its cell's highest point
         depth *= depth
-        keep = np.less_equal(depth, np.multiply(v, cfg.mahalanobis_threshold**2, out=W["f1"][:n_ok]), out=W["b0"][:n_ok])
+        keep = np.less_equal(
+            depth, np.multiply(v, cfg.mahalanobis_threshold**2, out=W["f1"][:n_ok]), out=W["b0"][:n_ok]
+        )
         n_kept = int(np.count_nonzero(keep))  # depth <= threshold * sigma_i
         w = np.divide(keep, v, out=W["f2"][:n_ok])  # inverse variance of the kept points, 0 for the others
         np.add.at(self._wsum, s, w)
@@ -494,7 +502,9 @@ class ElevationMap:
         major = np.maximum(np.abs(ur), np.abs(uc))  # cells per metre along the dominant axis
         with np.errstate(divide="ignore", invalid="ignore"):
             # End of the useful part: short of the hit by the horizontal margin; no-return: inf.
-            t_hi = np.where(hit[idx], r[idx] - cfg.visibility_cleanup_end_margin_m / (np.hypot(ur, uc) * self._res), np.inf)
+            t_hi = np.where(
+                hit[idx], r[idx] - cfg.visibility_cleanup_end_margin_m / (np.hypot(ur, uc) * self._res), np.inf
+            )
             # ... and before the ray leaves the map's square (slab method, in index units).
             tr = np.where(ur > 0, (n - o_r) / ur, np.where(ur < 0, -o_r / ur, np.inf))
             tc = np.where(uc > 0, (n - o_c) / uc, np.where(uc < 0, -o_c / uc, np.inf))

@@ -24,6 +24,7 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
+from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.nodes.start_gate import announce_when_matched
@@ -41,11 +42,11 @@ class ElevationMappingNode(Node):
         self.pipeline = MappingPipeline(self.config, self.node_config, ANYMAL_B.T_base_laser())
         self._last_log_s: dict[str, float] = {}
         self._msg_map: PointCloud2 | None = None
-        self.pub_map = self.create_publisher(PointCloud2, "/elevation_map", 2)
+        self.pub_map = self.create_publisher(PointCloud2, T.ELEVATION_MAP.name, T.ELEVATION_MAP.depth)
         # Deep queues (5 s of each stream): a mapper that lags behind the simulator on a loaded
         # machine catches up instead of losing scans (depth 10 dropped 1-2 s of scans in a graph run).
-        subs = [self.create_subscription(Odometry, "/odom", self._on_odom, 500),
-                self.create_subscription(LaserScan, "/scan", self._on_scan, 200)]
+        subs = [self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 500),
+                self.create_subscription(LaserScan, T.SCAN.name, self._on_scan, 200)]
         if self.node_config.ready_topic:  # sim_node's start gate
             announce_when_matched(self, self.node_config.ready_topic, subs, "ready: /scan and /odom matched")
         self.get_logger().info(
@@ -68,7 +69,9 @@ class ElevationMappingNode(Node):
             self._after([("scan_length", f"/scan: {mismatch}, dropped")])
             return
         ranges, angles = cv.laser_scan_to_arrays(msg)
-        self._after(self.pipeline.add_scan(cv.stamp_to_s(msg.header.stamp), ranges, angles, msg.range_min, msg.range_max))
+        self._after(
+            self.pipeline.add_scan(cv.stamp_to_s(msg.header.stamp), ranges, angles, msg.range_min, msg.range_max)
+        )
 
     def _after(self, problems: list[Problem]) -> None:
         now = time.monotonic()

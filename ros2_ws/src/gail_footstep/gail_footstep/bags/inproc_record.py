@@ -28,19 +28,16 @@ from elevation_map.core import ElevationMap, ElevationMapConfig
 from gail_footstep.bags.recorder import TYPESTORE, BagRecorder, RecorderConfig
 from gail_footstep.gait.status import gait_status_json
 from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
+from sim_bridge import topics as T
 from sim_bridge.physics.simulator import SimConfig
 from sim_bridge.robot.model import JOINT_NAMES, LEG_NAMES
 
 M = TYPESTORE.types
 TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/joint_states": "sensor_msgs/msg/JointState",
-    **{f"/contact_forces/{leg}": "geometry_msgs/msg/WrenchStamped" for leg in LEG_NAMES},
-    "/odom": "nav_msgs/msg/Odometry",
-    "/scan": "sensor_msgs/msg/LaserScan",
-    "/elevation_map": "sensor_msgs/msg/PointCloud2",
-    "/gait_status": "std_msgs/msg/String",
+    t.name: t.type
+    for t in (T.CLOCK, T.JOINT_STATES, *T.CONTACT_FORCES, T.ODOM, T.SCAN, T.ELEVATION_MAP, T.GAIT_STATUS)
 }
+"""What an in-process recording writes, by name (sim_bridge.topics), in the order of its connections."""
 
 
 @dataclass(frozen=True)
@@ -83,7 +80,10 @@ def cloud_msg(t_s: float, emap: ElevationMap):
     pts[..., 1] = y[None, :]
     pts[..., 2] = emap.elevation
     pts[..., 3] = emap.variance
-    fields = [M["sensor_msgs/msg/PointField"](name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate(("x", "y", "z", "variance"))]
+    fields = [
+        M["sensor_msgs/msg/PointField"](name=n, offset=4 * i, datatype=7, count=1)
+        for i, n in enumerate(("x", "y", "z", "variance"))
+    ]
     return M["sensor_msgs/msg/PointCloud2"](
         header=_header(t_s, "odom"), height=n_r, width=n_c, fields=fields, is_bigendian=False,
         point_step=16, row_step=16 * n_c, data=np.frombuffer(pts.tobytes(), np.uint8), is_dense=False,
@@ -93,7 +93,7 @@ def cloud_msg(t_s: float, emap: ElevationMap):
 def record_episode(world, out: Path, seed: int, metadata: dict, config: RecordConfig = RecordConfig(),
                    recorder_config: RecorderConfig = RecorderConfig()) -> tuple[dict, dict[str, int]]:
     """Run the expert on `world` with laser seed `seed`, writing the bag `out`; (record, counts)."""
-    topics = dict(TOPICS) if config.record_scan else {k: v for k, v in TOPICS.items() if k != "/scan"}
+    topics = dict(TOPICS) if config.record_scan else {k: v for k, v in TOPICS.items() if k != T.SCAN.name}
     rec = BagRecorder(out, topics, {**metadata, "seed": seed}, recorder_config)
     emap = ElevationMap(ElevationMapConfig())
     state = {"next_scan": 0.0, "next_map": 0.0, "angles": None}
@@ -105,25 +105,40 @@ def record_episode(world, out: Path, seed: int, metadata: dict, config: RecordCo
 
     def on_tick(sim, ctrl, events) -> None:
         t = sim.time_s
-        write("/clock", t, M["rosgraph_msgs/msg/Clock"](clock=_time(t)))
+        write(T.CLOCK.name, t, M["rosgraph_msgs/msg/Clock"](clock=_time(t)))
         if events:
             body = gait_status_json(ctrl.status(), t, ctrl.p_world_stance is not None, events, 0)
-            write("/gait_status", t, M["std_msgs/msg/String"](data=body))
+            write(T.GAIT_STATUS.name, t, M["std_msgs/msg/String"](data=body))
         q, qd, tau = sim.joint_state()
-        write("/joint_states", t, M["sensor_msgs/msg/JointState"](
-            header=_header(t, ""), name=list(JOINT_NAMES), position=np.ascontiguousarray(q, float),
-            velocity=np.ascontiguousarray(qd, float), effort=np.ascontiguousarray(tau if tau is not None else zeros12, float)))
-        for leg, f in zip(LEG_NAMES, sim.foot_contact_forces()):
+        write(
+            T.JOINT_STATES.name,
+            t,
+            M["sensor_msgs/msg/JointState"](
+                header=_header(t, ""),
+                name=list(JOINT_NAMES),
+                position=np.ascontiguousarray(q, float),
+                velocity=np.ascontiguousarray(qd, float),
+                effort=np.ascontiguousarray(tau if tau is not None else zeros12, float),
+            ),
+        )
+        for topic, leg, f in zip(T.CONTACT_FORCES, LEG_NAMES, sim.foot_contact_forces()):
             wrench = M["geometry_msgs/msg/Wrench"](force=_v3((0.0, 0.0, f)), torque=_v3((0.0, 0.0, 0.0)))
-            write(f"/contact_forces/{leg}", t, M["geometry_msgs/msg/WrenchStamped"](header=_header(t, f"{leg}_FOOT"), wrench=wrench))
+            write(
+                topic.name,
+                t,
+                M["geometry_msgs/msg/WrenchStamped"](header=_header(t, f"{leg}_FOOT"), wrench=wrench),
+            )
         p, qb = sim.base_pose()
         v, w = sim.base_twist()
         pose = M["geometry_msgs/msg/Pose"](
             position=M["geometry_msgs/msg/Point"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
-            orientation=M["geometry_msgs/msg/Quaternion"](x=float(qb[0]), y=float(qb[1]), z=float(qb[2]), w=float(qb[3])))
+            orientation=M["geometry_msgs/msg/Quaternion"](
+                x=float(qb[0]), y=float(qb[1]), z=float(qb[2]), w=float(qb[3])
+            ),
+        )
         R = sim.T_world_base()[:3, :3]  # twist in the base frame (as sim_node publishes it)
         twist = M["geometry_msgs/msg/Twist"](linear=_v3(R.T @ v), angular=_v3(R.T @ w))
-        write("/odom", t, M["nav_msgs/msg/Odometry"](
+        write(T.ODOM.name, t, M["nav_msgs/msg/Odometry"](
             header=_header(t, "odom"), child_frame_id="base",
             pose=M["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov),
             twist=M["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov)))
@@ -136,18 +151,20 @@ def record_episode(world, out: Path, seed: int, metadata: dict, config: RecordCo
             emap.move_to(float(p[0]), float(p[1]))
             emap.fuse_scan(ranges, state["angles"], sim.T_world_laser(), t)
             if config.record_scan:
-                write("/scan", t, M["sensor_msgs/msg/LaserScan"](
+                write(T.SCAN.name, t, M["sensor_msgs/msg/LaserScan"](
                     header=_header(t, "laser"), angle_min=float(lc.angle_min), angle_max=float(lc.angle_max),
                     angle_increment=float(lc.angle_increment), time_increment=0.0, scan_time=1.0 / lc.rate_hz,
                     range_min=float(lc.range_min_m), range_max=float(lc.range_max_m),
                     ranges=np.ascontiguousarray(ranges, np.float32), intensities=np.zeros(0, np.float32)))
         if t + 1e-9 >= state["next_map"]:
             state["next_map"] += 1.0 / config.map_rate_hz
-            write("/elevation_map", t, cloud_msg(t, emap))
+            write(T.ELEVATION_MAP.name, t, cloud_msg(t, emap))
 
     try:
         sim_config = replace(SimConfig(), seed=int(seed), laser_enabled=True)
-        record, _mon = run_episode_inproc(world, EpisodeConfig(max_sim_time_s=config.max_sim_time_s), sim_config=sim_config, on_tick=on_tick)
+        record, _mon = run_episode_inproc(
+            world, EpisodeConfig(max_sim_time_s=config.max_sim_time_s), sim_config=sim_config, on_tick=on_tick
+        )
     finally:
         rec.close()
     return record, dict(rec.counts)

@@ -21,7 +21,7 @@ GROUPS: list[tuple[str, str]] = [
     ("laser", "sim_bridge.bench:bench_laser"),
     ("map", "elevation_map.bench:bench_map_core"),
     ("map_node", "elevation_map.bench:bench_map_node"),
-    ("bags", "gail_footstep.bags.bench:bench_bags"),
+    ("bags", "gail_footstep.commands.bench_bags:bench_bags"),
     ("learning", "gail_footstep.learning.bench:bench_learning"),
 ]
 

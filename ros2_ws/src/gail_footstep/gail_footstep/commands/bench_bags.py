@@ -3,7 +3,8 @@
 `gail-footstep record --via ros` (the default path: sim_node in lockstep, mapper, controller,
 expert, demo_recorder; record's default topics (no /scan), maps at 1 Hz, zstd chunks) on the smoke
 suite's up-and-down world (3 steps up, 3 down), capped at BENCH_SIM_S of sim time after the
-controller is ready: a full ROS episode (about 150-250 s of sim, 5-10 min of wall time on a loaded 2-core machine) is too long
+controller is ready: a full ROS episode (about 150-250 s of sim, 5-10 min of wall time on a loaded 2-core
+machine) is too long
 for a benchmark group. The graph's processes run on every core (the bench pins itself to one core;
 the pin is lifted while the graph runs, a 5-process graph on one core measures the pin).
 

@@ -3,7 +3,7 @@
 
 sim_node, elevation_mapping_node, swing_controller_node, the footstep planner (footstep_policy_node
 with the shipped GAIL policy by default; `--policy expert|bc|PATH` picks another) and demo_recorder
-run as separate processes on sim time (evaluation/ros_runner.py, sim_node in lockstep). Written to OUT/:
+run as separate processes on sim time (nodes/ros_runner.py, sim_node in lockstep). Written to OUT/:
 
   bag/               the episode as a rosbag2 (MCAP) bag: every topic, byte for byte
   evaluation.json    the episode's metrics, in the `gail-footstep evaluate` format (+ "expert_inproc":
@@ -27,7 +27,13 @@ from tqdm import tqdm
 
 from gail_footstep.evaluation.metrics import summarize
 from gail_footstep.evaluation.plots import plot_side_profile
-from gail_footstep.evaluation.ros_runner import RosEpisodeConfig, demo_recorder, expert_planner, policy_planner, run_episode_ros
+from gail_footstep.nodes.ros_runner import (
+    RosEpisodeConfig,
+    demo_recorder,
+    expert_planner,
+    policy_planner,
+    run_episode_ros,
+)
 from gail_footstep.nodes.demo_recorder import RecorderNodeConfig
 from sim_bridge.worlds.geometry import TerrainGeometry
 from sim_bridge.worlds.spec import load_suite, resolve_suite_path
@@ -66,7 +72,13 @@ def run_demo(args) -> int:
     print(f"[demo] world '{world.name}' of {suite_path}: {len(geometry.risers)} steps, "
           f"{geometry.x_end:.1f} m long, planner {args.policy}; nodes as processes, logs in {out / 'logs'}")
     goal_x = round(float(geometry.final_flat.x_start) + 0.5, 1)  # "traversed": 0.5 m into the final flat
-    bar = tqdm(total=goal_x, desc="base x", unit="m", mininterval=1.0, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} m [{elapsed}{postfix}]")
+    bar = tqdm(
+        total=goal_x,
+        desc="base x",
+        unit="m",
+        mininterval=1.0,
+        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} m [{elapsed}{postfix}]",
+    )
 
     def progress(mon) -> None:
         x = round(min(mon.progress_x_m, goal_x), 1)
@@ -110,11 +122,17 @@ def run_demo(args) -> int:
     bag = read_bag(out / "bag", mode="footstep")
     if len(bag.map_elevation):
         # The map at the top of the climb: the steps down ahead are in it, seen from above.
-        k = int(np.argmin(np.abs(bag.map_centre_xy[:, 0] - 0.5 * (geometry.final_flat.x_start + geometry.first_flat.x_end))))
+        k = int(
+            np.argmin(np.abs(bag.map_centre_xy[:, 0] - 0.5 * (geometry.final_flat.x_start + geometry.first_flat.x_end)))
+        )
         i = int(np.searchsorted(bag.t_odom, bag.t_map[k]))
         plot_elevation_map(
-            bag.map_elevation[k], bag.map_centre_xy[k], ElevationMapConfig().resolution_m, str(out / "elevation_map.png"),
-            f"/elevation_map at t = {bag.t_map[k]:.0f} s (grey: unknown)", bag.p_odom_base[min(i, len(bag.t_odom) - 1), :2],
+            bag.map_elevation[k],
+            bag.map_centre_xy[k],
+            ElevationMapConfig().resolution_m,
+            str(out / "elevation_map.png"),
+            f"/elevation_map at t = {bag.t_map[k]:.0f} s (grey: unknown)",
+            bag.p_odom_base[min(i, len(bag.t_odom) - 1), :2],
         )
     frames = render_episode_gif(
         world, bag.t_odom, bag.p_odom_base, bag.q_odom_base, bag.t_joints, bag.q_joints, out / "climb.gif",
@@ -127,7 +145,10 @@ def run_demo(args) -> int:
 
     with Reader(out / "bag") as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-    print(f"[demo] bag: {sum(counts.values())} messages on {len(counts)} topics ({', '.join(f'{k} {v}' for k, v in sorted(counts.items()))})")
+    print(
+        f"[demo] bag: {sum(counts.values())} messages on {len(counts)} topics "
+        f"({', '.join(f'{k} {v}' for k, v in sorted(counts.items()))})"
+    )
     for name in ("bag", "evaluation.json", "footsteps.png", "elevation_map.png", "climb.gif"):
         print(f"[demo] wrote {out / name}" + (f" ({frames} frames)" if name == "climb.gif" else ""))
     print(f"[demo] done in {time.perf_counter() - t0:.0f} s wall")

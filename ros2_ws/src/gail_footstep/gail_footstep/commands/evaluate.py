@@ -9,7 +9,7 @@
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
 swing_controller_node and the planner (expert_planner_node, or footstep_policy_node for a policy)
 as processes on sim time and monitors the episode from this process
-(gail_footstep.evaluation.ros_runner); a joint-mode policy file runs without swing_controller_node
+(gail_footstep.nodes.ros_runner); a joint-mode policy file runs without swing_controller_node
 (footstep_policy_node commands the joints itself). --via fast runs the kinematic fast footstep
 env (gail_footstep.learning.fast_eval; no dynamics, an infeasible set ends the episode) with the
 expert or a policy file; --via inproc with a policy file runs it with an in-process mapper
@@ -81,7 +81,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _planner_spec(policy: str, safety: str = "verifier"):
     """The /footstep_plan publisher of the ROS graph for --policy (the GAIL policy node plugs in here)."""
-    from gail_footstep.evaluation.ros_runner import expert_planner, policy_planner
+    from gail_footstep.nodes.ros_runner import expert_planner, policy_planner
 
     return expert_planner() if policy == "expert" else policy_planner(policy, safety=safety)
 
@@ -99,7 +99,7 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
         return lambda world: run_episode_inproc(world, config)
     from dataclasses import replace
 
-    from gail_footstep.evaluation.ros_runner import RosEpisodeConfig, run_episode_ros
+    from gail_footstep.nodes.ros_runner import RosEpisodeConfig, run_episode_ros
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -116,7 +116,9 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
             os.makedirs(os.path.join(args.log_dir, world.name), exist_ok=True)
             cfg = replace(cfg, log_dir=os.path.join(args.log_dir, world.name))
         if args.trace_dir:
-            spec = replace(spec, params={**spec.params, "trace_dir": os.path.abspath(os.path.join(args.trace_dir, world.name))})
+            spec = replace(
+                spec, params={**spec.params, "trace_dir": os.path.abspath(os.path.join(args.trace_dir, world.name))}
+            )
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
@@ -161,7 +163,10 @@ def _fast_runner(args: argparse.Namespace):
         torch.set_num_threads(1)
         from gail_footstep.learning.policy import resolve_policy_path
 
-        planner = fast_eval.policy_planner(FootstepPolicy.from_file(resolve_policy_path(args.policy), safety=args.safety))
+        planner = fast_eval.policy_planner(
+            FootstepPolicy.from_file(resolve_policy_path(args.policy), safety=args.safety)
+        )
+
     def run(world):  # an env of this episode's WorldSpec (its start may be jittered, --episodes)
         env = FastFootstepEnv(config, worlds=[world])
         return fast_eval.run_episode_fast(env, world.name, planner, max_sim_time_s=args.max_sim_time)
@@ -280,16 +285,22 @@ def run(args: argparse.Namespace) -> int:
             records.append(rec)
             distances.extend(dist)
             progress.update(1)
-            tqdm.write(f"[evaluate] {label}: traversed={rec['traversed']} fell={rec['fell']} stalled={rec['stalled']} "
-                       f"touchdowns={rec['touchdowns']} min_edge={rec['min_edge_distance_m']} sim={rec['sim_time_s']} s")
+            tqdm.write(
+                f"[evaluate] {label}: traversed={rec['traversed']} fell={rec['fell']} stalled={rec['stalled']} "
+                f"touchdowns={rec['touchdowns']} min_edge={rec['min_edge_distance_m']} sim={rec['sim_time_s']} s"
+            )
     finally:
         progress.close()
         if pool is not None:
             pool.terminate()
     summary = summarize(records, distances)
     if args.episodes > 1:
-        summary = {**summary, "worlds": len(names), "episodes": len(records),
-                   "traversed_per_world": {n: sum(bool(r["traversed"]) for r in records if r["name"] == n) for n in names}}
+        summary = {
+            **summary,
+            "worlds": len(names),
+            "episodes": len(records),
+            "traversed_per_world": {n: sum(bool(r["traversed"]) for r in records if r["name"] == n) for n in names},
+        }
     summary = {**summary, **summarize_safety(records)}
     out = {"suite": suite.name, "policy": args.policy, "via": args.via,
            "safety": args.safety if args.policy != "expert" else "-", "worlds": records, "summary": summary}

@@ -12,10 +12,13 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import functools
 import importlib
 import inspect
 import textwrap
 from importlib.metadata import distribution
+
+from sim_bridge.params import parameter_fields
 
 PACKAGES = ("sim_bridge", "elevation_map", "gail_footstep")
 
@@ -42,7 +45,9 @@ def config_classes(module_name: str) -> list[type]:
     names: list[str] = []
 
     def is_declare(node) -> bool:
-        return isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "declare_config"
+        return (
+            isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "declare_config"
+        )
 
     for node in ast.walk(tree):
         if is_declare(node) and len(node.args) >= 2 and isinstance(node.args[1], ast.Name):
@@ -60,6 +65,7 @@ def config_classes(module_name: str) -> list[type]:
     return classes
 
 
+@functools.lru_cache(maxsize=None)
 def field_docs(cls: type) -> dict[str, str]:
     """Field name -> the string literal right after its annotation in the class body."""
     body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
@@ -95,13 +101,12 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"{package} {exe}")
         for cls in classes:
-            docs = field_docs(cls)
-            for f in dataclasses.fields(cls):
-                default = _fmt_default(f.default)
-                doc = docs.get(f.name, "")
+            for name, value, owner, field_name in parameter_fields(cls):
+                default = _fmt_default(value)
+                doc = field_docs(owner).get(field_name, "")
                 if args.markdown:
-                    print(f"| `{f.name}` | `{default}` | {doc.replace('|', chr(92) + '|')} ({cls.__name__}) |")
+                    print(f"| `{name}` | `{default}` | {doc.replace('|', chr(92) + '|')} ({owner.__name__}) |")
                 else:
-                    print(f"  {f.name:28s} {default:18s} {doc}")
+                    print(f"  {name:28s} {default:18s} {doc}")
         print()
     return 0

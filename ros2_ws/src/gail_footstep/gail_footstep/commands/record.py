@@ -9,7 +9,7 @@ episode under DIR/<world>/ep<e>_seed<seed>, and DIR/manifest.json (rewritten aft
 "ok" = traversed without a fall: `gail-footstep dataset --bags DIR` uses only the ok episodes
 unless --include-failed.
 
---via ros (the default) runs the ROS graph per episode (gail_footstep.evaluation.ros_runner:
+--via ros (the default) runs the ROS graph per episode (gail_footstep.nodes.ros_runner:
 sim_node in lockstep with swing_controller_node at real_time_factor 0, elevation_mapping_node,
 expert_planner_node) with demo_recorder as an extra node; sim_node gets `seed` (laser noise), the
 recorder stores suite, world and seed in the bag, the mapper publishes at --map-rate. The bag
@@ -51,7 +51,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=1, help="episodes per world")
     parser.add_argument("--seed", type=int, default=0, help="first seed")
     parser.add_argument("--worlds", nargs="+", metavar="NAME", help="only these worlds")
-    parser.add_argument("--via", default="ros", choices=["ros", "inproc"], help="through the ROS graph (default) or in this process (faster)")
+    parser.add_argument(
+        "--via",
+        default="ros",
+        choices=["ros", "inproc"],
+        help="through the ROS graph (default) or in this process (faster)",
+    )
     parser.add_argument("--map-rate", type=float, default=1.0, help="elevation maps per second of sim time")
     parser.add_argument("--scan", action="store_true", help="also record /scan (see the module docstring for the size)")
     parser.add_argument("--max-sim-time", type=float, default=400.0,
@@ -138,13 +143,14 @@ def _inproc_runner(args: argparse.Namespace, suite):
 
 def _ros_runner(args: argparse.Namespace, out: Path, log):
     from gail_footstep.bags.repair import repair_bag
-    from gail_footstep.evaluation.ros_runner import GraphFailure, RosEpisodeConfig, demo_recorder, run_episode_ros
+    from gail_footstep.nodes.ros_runner import GraphFailure, RosEpisodeConfig, demo_recorder, run_episode_ros
     from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS, RecorderNodeConfig
+    from sim_bridge import topics as T
     from sim_bridge.physics.simulator import SimConfig
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    topics = [t for t in DEFAULT_TOPICS if args.scan or t != "/scan"]
+    topics = [t for t in DEFAULT_TOPICS if args.scan or t != T.SCAN.name]
     suite_path = os.path.abspath(args.suite) if os.path.exists(args.suite) else str(args.suite)
     first_clock = 1.0 / SimConfig.clock_rate_hz  # sim_node's first /clock: after one clock period
 
@@ -172,7 +178,10 @@ def _ros_runner(args: argparse.Namespace, out: Path, log):
             record["bag_first_clock_s"] = t0
             record["bag_starts_at_first_step"] = t0 is not None and abs(t0 - first_clock) < 1e-6
             if not record["bag_starts_at_first_step"]:
-                log(f"[record] WARNING {bag}: the bag's first /clock is {t0} s, not {first_clock} s: early messages missed")
+                log(
+                    f"[record] WARNING {bag}: the bag's first /clock is {t0} s, not {first_clock} s: early "
+                    f"messages missed"
+                )
         return record
 
     return run_one
@@ -221,5 +230,7 @@ def run(args: argparse.Namespace) -> int:
         tmp.write_text(json.dumps(manifest, indent=2))
         os.replace(tmp, manifest_path)  # the manifest is complete after every episode
     n_ok = sum(ep["ok"] for ep in manifest["episodes"])
-    print(f"[record] {len(jobs)} episodes, {n_ok} ok, {len(jobs) - n_ok} failed (left out of datasets); {manifest_path}")
+    print(
+        f"[record] {len(jobs)} episodes, {n_ok} ok, {len(jobs) - n_ok} failed (left out of datasets); {manifest_path}"
+    )
     return 0

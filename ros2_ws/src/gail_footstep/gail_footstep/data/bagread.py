@@ -22,6 +22,7 @@ import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from sim_bridge import topics as T
 from sim_bridge.robot.model import JOINT_NAMES, LEG_NAMES
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -30,18 +31,12 @@ ROS1_MAGIC = b"#ROSBAG V2.0"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 SIDECAR = "recording.yaml"  # bags/recorder.py writes it; read here without importing the writer
 
-T_JOINTS = "/joint_states"
-T_ODOM = "/odom"
-T_MAP = "/elevation_map"
-T_CONTACT = tuple(f"/contact_forces/{leg}" for leg in LEG_NAMES)
-T_STATUS = "/gait_status"  # optional: the swing controller's JSON (gail_footstep.gait.status)
-TYPES = {
-    T_STATUS: "std_msgs/msg/String",
-    T_JOINTS: "sensor_msgs/msg/JointState",
-    T_ODOM: "nav_msgs/msg/Odometry",
-    T_MAP: "sensor_msgs/msg/PointCloud2",
-    **{t: "geometry_msgs/msg/WrenchStamped" for t in T_CONTACT},
-}
+T_JOINTS = T.JOINT_STATES.name
+T_ODOM = T.ODOM.name
+T_MAP = T.ELEVATION_MAP.name
+T_CONTACT = tuple(t.name for t in T.CONTACT_FORCES)
+T_STATUS = T.GAIT_STATUS.name  # optional: the swing controller's JSON (gail_footstep.gait.status)
+TYPES = {name: T.type_of(name) for name in (T_STATUS, T_JOINTS, T_ODOM, T_MAP, *T_CONTACT)}
 # Topics each dataset mode needs (an absent one is an error naming it).
 REQUIRED = {
     "footstep": (T_JOINTS, T_ODOM, T_MAP, *T_CONTACT),
@@ -166,7 +161,9 @@ def decode_cloud(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     x, y = pts["x"], pts["y"]
     with np.errstate(all="ignore"):
         centre = np.array(
-            [0.5 * (np.nanmin(x) + np.nanmax(x)), 0.5 * (np.nanmin(y) + np.nanmax(y))] if np.isfinite(x).any() and np.isfinite(y).any() else [np.nan, np.nan]
+            [0.5 * (np.nanmin(x) + np.nanmax(x)), 0.5 * (np.nanmin(y) + np.nanmax(y))]
+            if np.isfinite(x).any() and np.isfinite(y).any()
+            else [np.nan, np.nan]
         )
     return pts["z"].astype(np.float32), pts["variance"].astype(np.float32), centre
 
@@ -182,8 +179,11 @@ def _status_events(path: Path, data: str, index: int, t_sets: dict[int, float], 
             elif ev.get("event") == "survey_done":
                 t_survey.append(float(ev["t"]))
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise BagError(path, f"{T_STATUS}: message {index} is not the controller's status JSON "
-                             f"(a set_complete/survey_done event needs 'set' and 't'): {type(exc).__name__}: {exc}") from None
+        raise BagError(
+            path,
+            f"{T_STATUS}: message {index} is not the controller's status JSON "
+            f"(a set_complete/survey_done event needs 'set' and 't'): {type(exc).__name__}: {exc}",
+        ) from None
 
 
 def _stamp_s(msg) -> float:
@@ -233,7 +233,10 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
                 try:
                     msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
                 except Exception as exc:
-                    raise BagError(path, f"topic {topic}: message {counts.get(topic, 0)} does not deserialise as {conn.msgtype}: {exc}") from None
+                    raise BagError(
+                        path,
+                        f"topic {topic}: message {counts.get(topic, 0)} does not deserialise as {conn.msgtype}: {exc}",
+                    ) from None
                 counts[topic] = counts.get(topic, 0) + 1
                 if topic in contact_leg:
                     leg = contact_leg[topic]
@@ -245,7 +248,11 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
                     except KeyError as exc:
                         raise BagError(path, f"{T_JOINTS}: unknown joint name {exc} (expected {JOINT_NAMES})") from None
                     if sorted(idx) != list(range(12)) or len(msg.position) != 12:
-                        raise BagError(path, f"{T_JOINTS}: message {counts[topic] - 1} has {len(msg.name)} names / {len(msg.position)} positions, expected the 12 joints")
+                        raise BagError(
+                            path,
+                            f"{T_JOINTS}: message {counts[topic] - 1} has {len(msg.name)} names / "
+                            f"{len(msg.position)} positions, expected the 12 joints",
+                        )
                     q = np.empty(12)
                     q[idx] = msg.position
                     t_j.append(_stamp_s(msg))
@@ -259,7 +266,9 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
                     try:
                         z, var, centre = decode_cloud(msg)
                     except ValueError as exc:
-                        raise BagError(path, f"{T_MAP}: message {counts[topic] - 1}: not an organised x/y/z/variance cloud: {exc}") from None
+                        raise BagError(
+                            path, f"{T_MAP}: message {counts[topic] - 1}: not an organised x/y/z/variance cloud: {exc}"
+                        ) from None
                     if z_m and z.shape != z_m[0].shape:
                         raise BagError(path, f"{T_MAP}: map shape changed from {z_m[0].shape} to {z.shape}")
                     t_m.append(_stamp_s(msg))
@@ -271,7 +280,9 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
         except BagError:
             raise
         except Exception as exc:
-            raise BagError(path, f"truncated or corrupt bag: reading failed after {n} messages: {type(exc).__name__}: {exc}") from None
+            raise BagError(
+                path, f"truncated or corrupt bag: reading failed after {n} messages: {type(exc).__name__}: {exc}"
+            ) from None
     finally:
         reader.close()
     for topic in required:
@@ -279,7 +290,9 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
             raise BagError(path, f"topic {topic} has no messages")
     t_j, q_j = _sorted(t_j, np.reshape(q_j, (-1, 12)))
     t_o, p_o, q_o = _sorted(t_o, np.reshape(p_o, (-1, 3)), np.reshape(q_o, (-1, 4)))
-    t_m, z_m, v_m, c_m = _sorted(t_m, np.asarray(z_m, np.float32), np.asarray(v_m, np.float32), np.reshape(c_m, (-1, 2)))
+    t_m, z_m, v_m, c_m = _sorted(
+        t_m, np.asarray(z_m, np.float32), np.asarray(v_m, np.float32), np.reshape(c_m, (-1, 2))
+    )
     legs = [_sorted(t, f) for t, f in zip(t_c, f_c)]
     return BagStreams(
         path=str(path),

@@ -24,10 +24,10 @@ directly. The foothold rule, per set of steps:
    than fallback_min_clearance_m in the terrain.
 4. Stuck (a set that moves the feet's centroid less than min_progress_m): replanned with the hind
    pair leading, a stride ahead of where it stands.
-5. Still stuck for stuck_escalate_calls plans in a row (a dead end of the crawl: the front pair at
+5. Still stuck for stuck.escalate_calls plans in a row (a dead end of the crawl: the front pair at
    the top edge of a lower tread it may reach only one foot at a time, the hind pair held behind
-   it, every plan moving a foot by 1-3 cm): the next plans use the relaxed rules of the config's
-   stuck_* fields (smaller reach margins and shank clearance, more span slack; before a drop no
+   it, every plan moving a foot by 1-3 cm): the next plans use the relaxed rules of
+   ExpertConfig.stuck (StuckRelaxation: smaller reach margins and shank clearance, more span slack; before a drop no
    pair split cost) until a set progresses again.
 6. Done (None) once the base is goal_into_final_flat_m into the final flat.
 7. Lookahead (lookahead): the set chosen by 3-4 is replanned from, as if executed; when that next
@@ -40,11 +40,14 @@ still refuses some steps the replay passed (it then ends the set and the planner
 feet as they stand).
 
 Units: metres, radians; world frame = `odom`; leg order LF RF LH RH.
+
+The module is over 400 lines because the foothold rule, its search over sets, the stuck handling
+and the lookahead are one planner with shared state (the kept feet, the stuck count).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -58,8 +61,42 @@ from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, RobotModel
 
 STUCK_RELAXED_RULES = ("reach_margin_down_m", "reach_margin_out_m", "min_shank_clearance_m", "max_span_slack_m")
-"""The FeasibilityConfig fields that ExpertConfig.stuck_<field> replaces while the planner is stuck
-(and pair_split_cost_m, ExpertConfig's own)."""
+"""The FeasibilityConfig fields that StuckRelaxation replaces while the planner is stuck (and
+pair_split_cost_m, ExpertConfig's own)."""
+
+
+@dataclass(frozen=True)
+class StuckRelaxation:
+    """How the expert gets out of a dead end of the crawl (module doc, step 5): after
+    escalate_calls stuck plans in a row, the plans use these values in place of the fields of the
+    same name (FeasibilityConfig's, and ExpertConfig.pair_split_cost_m before a drop) until a set
+    progresses. ROS parameters `stuck.<field>`."""
+
+    escalate_calls: int = 3
+    """Consecutive stuck plans (min_progress_m, after the hind-lead retry) before the relaxed
+    values apply; 0 never [-]."""
+    pair_split_cost_m: float = 0.0
+    """ExpertConfig.pair_split_cost_m while stuck before a drop (descent_lookahead_m): a front foot
+    may go a tread down before its partner; on a climb pair_split_cost_m stays [m]."""
+    reach_margin_down_m: float = 0.005
+    """FeasibilityConfig.reach_margin_down_m while stuck [m]."""
+    reach_margin_out_m: float = 0.0
+    """FeasibilityConfig.reach_margin_out_m while stuck [m]."""
+    min_shank_clearance_m: float = 0.015
+    """FeasibilityConfig.min_shank_clearance_m while stuck [m]."""
+    max_span_slack_m: float = 0.08
+    """FeasibilityConfig.max_span_slack_m while stuck [m]."""
+
+    def __post_init__(self) -> None:
+        if not self.escalate_calls >= 0:
+            raise ValueError(f"stuck.escalate_calls: must be >= 0, got {self.escalate_calls}")
+        for name in STUCK_RELAXED_RULES:
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"stuck.{name}: must be >= 0, got {getattr(self, name)}")
+
+    def rules(self, rules: FeasibilityConfig) -> FeasibilityConfig:
+        """`rules` with this relaxation's values of STUCK_RELAXED_RULES in place of their fields."""
+        return replace(rules, **{name: getattr(self, name) for name in STUCK_RELAXED_RULES})
 
 
 @dataclass(frozen=True)
@@ -122,29 +159,16 @@ class ExpertConfig:
     """The lookahead runs only where the terrain under and ahead of the stance is steeper than
     this (rise over tread; ExpertPlanner._terrain_ahead): the dead ends are those of the steepest
     flights, and the replanning doubles a set's planning time [-]."""
-    stuck_escalate_calls: int = 3
-    """After this many consecutive stuck plans (min_progress_m, after the hind-lead retry) the
-    next plans use the stuck_* values below in place of their fields (the crawl's dead ends, see
-    ExpertPlanner.plan) until a set progresses; 0 never [-]."""
-    stuck_pair_split_cost_m: float = 0.0
-    """pair_split_cost_m while stuck before a drop (descent_lookahead_m): a front foot may go a
-    tread down before its partner; on a climb pair_split_cost_m stays [m]."""
-    stuck_reach_margin_down_m: float = 0.005
-    """FeasibilityConfig.reach_margin_down_m while stuck [m]."""
-    stuck_reach_margin_out_m: float = 0.0
-    """FeasibilityConfig.reach_margin_out_m while stuck [m]."""
-    stuck_min_shank_clearance_m: float = 0.015
-    """FeasibilityConfig.min_shank_clearance_m while stuck [m]."""
-    stuck_max_span_slack_m: float = 0.08
-    """FeasibilityConfig.max_span_slack_m while stuck [m]."""
+    stuck: StuckRelaxation = field(default_factory=StuckRelaxation)
+    """The relaxed rules at a dead end of the crawl (StuckRelaxation)."""
 
     def relaxed(self) -> "ExpertConfig":
-        """This config with stuck_pair_split_cost_m in place of pair_split_cost_m."""
-        return replace(self, pair_split_cost_m=self.stuck_pair_split_cost_m)
+        """This config with stuck.pair_split_cost_m in place of pair_split_cost_m."""
+        return replace(self, pair_split_cost_m=self.stuck.pair_split_cost_m)
 
     def relaxed_rules(self, rules: FeasibilityConfig) -> FeasibilityConfig:
-        """`rules` with the stuck_* values of STUCK_RELAXED_RULES in place of their fields."""
-        return replace(rules, **{name: getattr(self, "stuck_" + name) for name in STUCK_RELAXED_RULES})
+        """`rules` with the stuck values in place of their fields (StuckRelaxation.rules)."""
+        return self.stuck.rules(rules)
 
     def __post_init__(self) -> None:
         for name in ("stride_m", "steep_stride_m"):
@@ -158,12 +182,6 @@ class ExpertConfig:
         for name in ("set_branching", "max_set_replays"):
             if not getattr(self, name) >= 1:
                 raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
-        if not self.stuck_escalate_calls >= 0:
-            raise ValueError(f"stuck_escalate_calls: must be >= 0, got {self.stuck_escalate_calls}")
-        for name in ("stuck_reach_margin_down_m", "stuck_reach_margin_out_m", "stuck_min_shank_clearance_m",
-                     "stuck_max_span_slack_m"):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not self.max_candidates >= 1:
             raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
 
@@ -237,12 +255,12 @@ class ExpertPlanner:
             return None
         # The same feet (within 5 mm) as at a call that kept every foot: the same answer, without
         # the search (the controller asks again every settle_s while the robot stands).
-        relaxed = cfg.stuck_escalate_calls > 0 and self.stuck_calls >= cfg.stuck_escalate_calls
+        relaxed = cfg.stuck.escalate_calls > 0 and self.stuck_calls >= cfg.stuck.escalate_calls
         if not relaxed and self._kept is not None and np.allclose(feet, self._kept, atol=0.005):
             self.stuck_calls += 1
             return self._kept.copy()
         if relaxed:
-            # A dead end of the crawl (every plan for stuck_escalate_calls calls moved the feet's
+            # A dead end of the crawl (every plan for stuck.escalate_calls calls moved the feet's
             # centroid less than min_progress_m; e.g. the front pair at the top edge of a descent
             # whose lower tread it could reach only one foot at a time, and the hind pair held
             # min_same_side_gap_m behind them): plan with the relaxed rules until a set progresses.
@@ -351,7 +369,7 @@ class ExpertPlanner:
 
     def next_set(self, p_world_feet: np.ndarray, yaw_rad: float, relaxed: bool = False) -> np.ndarray:
         """One set of footholds (4, 3) by the foothold rule (plan's steps 1-4; relaxed: with the
-        stuck_* values), without plan's goal test, kept-feet memory or stuck count (a label for
+        stuck values), without plan's goal test, kept-feet memory or stuck count (a label for
         any state)."""
         try:
             return self._plan(np.asarray(p_world_feet, dtype=float), float(yaw_rad), relaxed)
@@ -366,9 +384,13 @@ class ExpertPlanner:
         feet = np.asarray(p_world_feet, dtype=float)
         half, slope, _ = self._terrain_ahead(float(np.mean(feet[:, 0])))
         half_w = 0.5 * float(self.geometry.width) - self.config.side_margin_m
-        return self._choose(feet, np.asarray(desired_xy, dtype=float)[:, :2], self._half_stance(half, slope), half_w, fallback)
+        return self._choose(
+            feet, np.asarray(desired_xy, dtype=float)[:, :2], self._half_stance(half, slope), half_w, fallback
+        )
 
-    def _choose(self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float, fallback: bool = True) -> np.ndarray:
+    def _choose(
+        self, feet: np.ndarray, desired: np.ndarray, half_x: float, half_w: float, fallback: bool = True
+    ) -> np.ndarray:
         """The four footholds for desired points (4, 2), legs in crawl order (see plan).
 
         Per leg (_leg_options): the safe x (on a tread, off the edges) nearest to its desired x --

@@ -22,6 +22,9 @@ gait's base auto-motion does (shared/reference/free_gait.md):
 The CoM is taken as the base origin plus a fixed offset in the base frame (com_offset_base_m),
 which on this robot is within 2 cm of the whole-body CoM for stance-like configurations.
 Arrays: feet (4, 3) in leg order LF RF LH RH, world frame (`odom`), metres.
+
+The module is just over 400 lines: the base-pose fit and its float fast path stay together so
+that the two cannot drift (the support and CoM math are gait/support.py and gait/com.py).
 """
 
 from __future__ import annotations
@@ -29,13 +32,42 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 # The scalar kinematics API: the IK core, its per-model constants and their cache, libm's hypot.
-from sim_bridge.robot.kinematics import by_model, hypot, ik_constants, ik_leg_xyz
-from sim_bridge.robot.model import ANYMAL_B, LEG_SIGN_X, LEG_SIGN_Y, RobotModel
+from sim_bridge.robot.kinematics import by_model, hypot
+from gail_footstep.gait.com import _com_offset_xy, com_base_from_feet, com_base_from_q
+from gail_footstep.gait.support import (
+    _closest_point_in_triangle,
+    _shrink_triangle,
+    _xy_list,
+    closest_point_in_triangle,
+    shrink_triangle,
+    signed_edge_distance,
+    support_margin_ok,
+)
+from sim_bridge.robot.model import ANYMAL_B, RobotModel
+
+__all__ = [  # the support and CoM math is re-exported: the crawl's public API stays one module
+    "CRAWL_ORDER",
+    "CrawlConfig",
+    "base_orientation_for_footholds",
+    "base_pose_for_footholds",
+    "closest_point_in_triangle",
+    "com_base_from_feet",
+    "com_base_from_q",
+    "com_xy",
+    "lower_for_reach",
+    "pre_swing_base_pose",
+    "rotation_ypr",
+    "shift_base_into_support",
+    "shift_duration_s",
+    "shrink_triangle",
+    "signed_edge_distance",
+    "support_margin_ok",
+    "terrain_max_near",
+]
 
 # LH, LF, RH, RF as indices into LEG_NAMES = (LF, RF, LH, RH).
 CRAWL_ORDER: tuple[int, ...] = (2, 0, 3, 1)
@@ -100,7 +132,16 @@ class CrawlConfig:
     def __post_init__(self) -> None:
         if sorted(self.order) != [0, 1, 2, 3]:
             raise ValueError(f"order: must be a permutation of 0..3, got {self.order}")
-        for name in ("support_margin_m", "com_inset_m", "min_shift_duration_s", "descent_crouch_per_slope_m", "min_base_height_m", "base_height_window_m", "max_leg_length_m", "max_lift_leg_length_m"):
+        for name in (
+            "support_margin_m",
+            "com_inset_m",
+            "min_shift_duration_s",
+            "descent_crouch_per_slope_m",
+            "min_base_height_m",
+            "base_height_window_m",
+            "max_leg_length_m",
+            "max_lift_leg_length_m",
+        ):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         for name in ("base_speed_m_s", "base_angular_speed_rad_s", "max_tilt_rad"):
@@ -111,121 +152,18 @@ class CrawlConfig:
                 raise ValueError(f"{name}: must be in [0, 1], got {getattr(self, name)}")
 
 
-# ----------------------------------------------------------------------------- polygon math
-# The polygon and base-pose math runs on Python floats (points as (x, y) / (x, y, z) tuples, R as
-# three row tuples): on 2- and 3-vectors numpy's per-call overhead is most of the cost, and
-# pre_swing_base_pose runs 5-13 times per policy step. The public functions take and return
-# arrays.
-def _ccw(poly: list) -> list:
-    """The polygon [(x, y), ...] with counter-clockwise vertex order: twice its signed area,
-    sum_i (x_i y_{i+1} - x_{i+1} y_i), is >= 0."""
-    n = len(poly)
-    s_fwd = s_bwd = 0.0
-    for i in range(n):
-        (x0, y0), (x1, y1) = poly[i], poly[(i + 1) % n]
-        s_fwd += x0 * y1
-        s_bwd += x1 * y0
-    return poly if s_fwd - s_bwd >= 0.0 else poly[::-1]
-
-
-def _xy_list(poly_xy) -> list:
-    """An (N, 2) array-like as [(x, y), ...] of floats."""
-    return [(x, y) for x, y in np.asarray(poly_xy, dtype=float).tolist()]
-
-
-def _edge_distance(px: float, py: float, poly: list) -> float:
-    """signed_edge_distance for a CCW polygon [(x, y), ...] (NaN if any edge gives NaN)."""
-    n = len(poly)
-    best = math.inf
-    for i in range(n):
-        (ax, ay), (bx, by) = poly[i], poly[(i + 1) % n]
-        ux, uy = bx - ax, by - ay
-        length = max(math.sqrt(ux * ux + uy * uy), 1e-12)
-        ux, uy = ux / length, uy / length
-        d = -uy * (px - ax) + ux * (py - ay)  # n . (p - a), n = (-u_y, u_x)
-        if d != d:
-            return d
-        if d < best:
-            best = d
-    return best
-
-
-def signed_edge_distance(p_xy: np.ndarray, poly_xy: np.ndarray) -> float:
-    """Signed distance of p (2,) to the boundary of the convex polygon (N, 2): > 0 inside.
-
-    For a CCW edge a->b with unit direction u, the inward normal is n = (-u_y, u_x) and the
-    distance of p from that edge's line is n . (p - a); the minimum over edges is the distance to
-    the boundary for points inside (and a lower bound of minus the distance outside).
-    """
-    px, py = np.asarray(p_xy, dtype=float).reshape(2).tolist()
-    return _edge_distance(px, py, _ccw(_xy_list(poly_xy)))
-
-
-def support_margin_ok(p_com_xy: np.ndarray, stance_xy: np.ndarray, margin_m: float) -> bool:
-    """True when the CoM projection lies inside the support polygon shrunk by margin_m."""
-    return signed_edge_distance(p_com_xy, stance_xy) >= margin_m
-
-
-def _shrink_triangle(tri: list, margin_m: float) -> list | None:
-    """shrink_triangle on [(x, y)] * 3; the result is CCW."""
-    tri = _ccw(tri)
-    (ax, ay), (bx, by), (cx, cy) = tri
-    # side lengths opposite each vertex
-    la = math.sqrt((bx - cx) * (bx - cx) + (by - cy) * (by - cy))
-    lb = math.sqrt((cx - ax) * (cx - ax) + (cy - ay) * (cy - ay))
-    lc = math.sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by))
-    perimeter = la + lb + lc
-    area = 0.5 * abs((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
-    if perimeter <= 0.0 or area <= 0.0:
-        return None
-    r = 2.0 * area / perimeter
-    if margin_m >= r:
-        return None
-    # incentre I = (la a + lb b + lc c) / perimeter; vertices v -> I + (v - I) (r - margin) / r
-    ix = (la * ax + lb * bx + lc * cx) / perimeter
-    iy = (la * ay + lb * by + lc * cy) / perimeter
-    ratio = (r - margin_m) / r
-    return [(ix + (x - ix) * ratio, iy + (y - iy) * ratio) for x, y in tri]
-
-
-def shrink_triangle(tri_xy: np.ndarray, margin_m: float) -> np.ndarray | None:
-    """The triangle (3, 2) with every edge moved inward by margin_m, or None when the margin is at
-    least the inradius (nothing is left). For a triangle the inset is homothetic about the
-    incentre I with ratio (r - margin) / r, r the inradius."""
-    tri = _shrink_triangle(_xy_list(tri_xy), margin_m)
-    return None if tri is None else np.array(tri)
-
-
-def _closest_point_in_triangle(px: float, py: float, tri: list) -> tuple[float, float] | None:
-    """closest_point_in_triangle on floats and [(x, y)] * 3."""
-    tri = _ccw(tri)
-    if _edge_distance(px, py, tri) >= 0.0:
-        return px, py
-    best, best_d = None, math.inf
-    for i in range(3):
-        (ax, ay), (bx, by) = tri[i], tri[(i + 1) % 3]
-        abx, aby = bx - ax, by - ay
-        # q = a + s (b - a), s = clip((p - a) . ab / |ab|^2, 0, 1): the nearest point of the edge
-        s = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-12)
-        s = min(max(s, 0.0), 1.0)
-        qx, qy = ax + s * abx, ay + s * aby
-        d = math.sqrt((px - qx) * (px - qx) + (py - qy) * (py - qy))
-        if d < best_d:
-            best, best_d = (qx, qy), d
-    return best
-
-
-def closest_point_in_triangle(p_xy: np.ndarray, tri_xy: np.ndarray) -> np.ndarray:
-    """The point of the (closed) triangle (3, 2) nearest to p (2,)."""
-    px, py = np.asarray(p_xy, dtype=float).reshape(2).tolist()
-    q = _closest_point_in_triangle(px, py, _xy_list(tri_xy))
-    return None if q is None else np.array(q)
-
 
 # ----------------------------------------------------------------------------- base pose
 def _rotation_ypr(yaw: float, pitch: float, roll: float) -> tuple:
     """rotation_ypr as three row tuples."""
-    cy, sy, cp, sp, cr, sr = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+    cy, sy, cp, sp, cr, sr = (
+        math.cos(yaw),
+        math.sin(yaw),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(roll),
+        math.sin(roll),
+    )
     return (
         (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
         (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
@@ -254,7 +192,11 @@ def _base_orientation(f: list, config: CrawlConfig) -> tuple[float, float, float
     (f0x, f0y, f0z), (f1x, f1y, f1z), (f2x, f2y, f2z), (f3x, f3y, f3z) = f[0], f[1], f[2], f[3]
     dx, dy, dz = _fore_minus_hind(f)
     # lr = left-mid - right-mid
-    lrx, lry, lrz = 0.5 * (f0x + f2x) - 0.5 * (f1x + f3x), 0.5 * (f0y + f2y) - 0.5 * (f1y + f3y), 0.5 * (f0z + f2z) - 0.5 * (f1z + f3z)
+    lrx, lry, lrz = (
+        0.5 * (f0x + f2x) - 0.5 * (f1x + f3x),
+        0.5 * (f0y + f2y) - 0.5 * (f1y + f3y),
+        0.5 * (f0z + f2z) - 0.5 * (f1z + f3z),
+    )
     yaw = math.atan2(dy, dx)
     pitch = -config.pitch_gain * math.atan2(dz, hypot(dx, dy))
     roll = config.roll_gain * math.atan2(-lrz, max(hypot(lrx, lry), 1e-6))
@@ -291,7 +233,9 @@ def _base_pose(f: list, p_nom: list, config: CrawlConfig, height_fn=None) -> tup
         rz += config.height_offset_m - config.descent_crouch_per_slope_m * min(slope, 1.0)
     r = _lower_for_reach([rx, ry, rz], R, f, config.max_leg_length_m, ANYMAL_B)
     if height_fn is not None:
-        r[2] = max(r[2], terrain_max_near(height_fn, r[0], r[1], config.base_height_window_m) + config.min_base_height_m)
+        r[2] = max(
+            r[2], terrain_max_near(height_fn, r[0], r[1], config.base_height_window_m) + config.min_base_height_m
+        )
     return r, R
 
 
@@ -299,7 +243,8 @@ def base_pose_for_footholds(
     p_world_feet: np.ndarray, p_base_nominal: np.ndarray, config: CrawlConfig, height_fn=None
 ) -> tuple[np.ndarray, np.ndarray]:
     """(p_world_base (3,), R_world_base (3, 3)) fitted to four footholds: orientation from
-    base_orientation_for_footholds, position r = mean_i(p_foot_i - R_yaw p_nom_i) + height offset - crouch * slope (crouch_per_slope_m
+    base_orientation_for_footholds, position r = mean_i(p_foot_i - R_yaw p_nom_i) + height offset - crouch *
+    slope (crouch_per_slope_m
     on a climb, descent_crouch_per_slope_m on a descent).
     With height_fn(x, y) (terrain top surface, vectorised) the height is raised, if needed, to
     min_base_height_m above the highest terrain within base_height_window_m of (r_x, r_y)."""
@@ -320,7 +265,7 @@ def _lower_for_reach(p: list, R: tuple, feet: list, max_len: float, model: Robot
     ez0, ez2 = R20, R22  # R^T e_z, x and z
     hfe = _hfe_positions(model)
     for _ in range(3):
-        worst = -1
+        worst, excess = -1, 0.0  # excess is read only once worst >= 0
         for i, (fx, fy, fz) in enumerate(feet[:4]):
             # v = R^T (f - p) - p_HFE, L = |(v_x, v_z)|
             dx, dy, dz = fx - px, fy - py, fz - pz
@@ -347,7 +292,8 @@ def lower_for_reach(
     max_length_m: float | None = None, model: RobotModel = ANYMAL_B,
 ) -> np.ndarray:
     """The base position lowered (world z) until every foot is within max_length_m (default
-    config.max_leg_length_m) of its HFE joint in the base x-z plane. For a foot at v = R^T (p_foot - p) - p_HFE (base frame) with
+    config.max_leg_length_m) of its HFE joint in the base x-z plane. For a foot at v = R^T (p_foot - p) -
+    p_HFE (base frame) with
     sagittal length L = |(v_x, v_z)|, lowering the base by dz changes v by R^T (0, 0, dz), so
     dL/dz ~ -(v . R^T e_z)_xz / L; three Newton steps on the worst leg."""
     max_len = config.max_leg_length_m if max_length_m is None else float(max_length_m)
@@ -375,104 +321,6 @@ def _window_offsets(window_m: float) -> tuple[np.ndarray, np.ndarray]:
 def com_xy(p_world_base: np.ndarray, R_world_base: np.ndarray, config: CrawlConfig) -> np.ndarray:
     """Horizontal CoM position (2,) for a base pose (fixed offset com_offset_base_m)."""
     return (np.asarray(p_world_base) + R_world_base @ np.asarray(config.com_offset_base_m))[:2]
-
-
-class _ComConstants(NamedTuple):
-    """Per-model constants of com_base_from_q, as floats."""
-
-    acc0: tuple[float, float, float]
-    """m_base c_base + m_laser p_laser."""
-    total_kg: float
-    hip_kg: float
-    thigh_kg: float
-    shank_kg: float
-    legs: tuple
-    """Per leg (r0, r1, r2, c_hip, c_thigh, c_shank), the link CoMs flipped for that leg."""
-    q_nominal: tuple[float, ...]
-
-
-@by_model
-def _com_constants(model: RobotModel) -> _ComConstants:
-    """Cached per model (kinematics.by_model)."""
-    acc0 = model.base_mass_kg * np.asarray(model.base_com_m) + model.laser_mass_kg * np.asarray(model.laser_mount_xyz_m)
-    total = model.base_mass_kg + model.laser_mass_kg
-    legs = []
-    for leg in range(4):
-        r0, r1, r2, _ = model.leg_vectors(leg)
-        flip = np.array([LEG_SIGN_X[leg], LEG_SIGN_Y[leg], 1.0])
-        legs.append(tuple(tuple(v.tolist()) for v in (r0, r1, r2, np.asarray(model.hip_com_m) * flip,
-                                                      np.asarray(model.thigh_com_m) * flip, np.asarray(model.shank_com_m) * flip)))
-        total += model.hip_mass_kg + model.thigh_mass_kg + model.shank_mass_kg
-    return _ComConstants(tuple(acc0.tolist()), total, model.hip_mass_kg, model.thigh_mass_kg, model.shank_mass_kg,
-                         tuple(legs), tuple(model.nominal_joint_positions().tolist()))
-
-
-def _com_base_from_q(q, consts: _ComConstants) -> tuple[float, float, float]:
-    """com_base_from_q on 12 floats. Ry(a) v = (c v_x + s v_z, v_y, -s v_x + c v_z) and
-    Rx(a) v = (v_x, c v_y - s v_z, s v_y + c v_z), applied along the chain (innermost first)."""
-    ax, ay, az = consts.acc0
-    m_h, m_t, m_s = consts.hip_kg, consts.thigh_kg, consts.shank_kg
-    for leg, ((r0x, r0y, r0z), (r1x, r1y, r1z), (r2x, r2y, r2z), (hx, hy, hz), (tx, ty, tz), (sx, sy, sz)) in enumerate(consts.legs):
-        c0, s0 = math.cos(q[3 * leg]), math.sin(q[3 * leg])
-        c1, s1 = math.cos(q[3 * leg + 1]), math.sin(q[3 * leg + 1])
-        c2, s2 = math.cos(q[3 * leg + 2]), math.sin(q[3 * leg + 2])
-        # thigh: r1 + Ry(q1) c_t (HAA frame)
-        tx1, ty1, tz1 = r1x + (c1 * tx + s1 * tz), r1y + ty, r1z + (-s1 * tx + c1 * tz)
-        # shank: r1 + Ry(q1) (r2 + Ry(q2) c_s) (HAA frame)
-        bx, by, bz = r2x + (c2 * sx + s2 * sz), r2y + sy, r2z + (-s2 * sx + c2 * sz)
-        sx1, sy1, sz1 = r1x + (c1 * bx + s1 * bz), r1y + by, r1z + (-s1 * bx + c1 * bz)
-        # r0 + Rx(q0) (.) for hip, thigh, shank, each weighted by its mass
-        ax = ax + m_h * (r0x + hx) + m_t * (r0x + tx1) + m_s * (r0x + sx1)
-        ay = (ay + m_h * (r0y + (c0 * hy - s0 * hz)) + m_t * (r0y + (c0 * ty1 - s0 * tz1))
-              + m_s * (r0y + (c0 * sy1 - s0 * sz1)))
-        az = (az + m_h * (r0z + (s0 * hy + c0 * hz)) + m_t * (r0z + (s0 * ty1 + c0 * tz1))
-              + m_s * (r0z + (s0 * sy1 + c0 * sz1)))
-    total = consts.total_kg
-    return ax / total, ay / total, az / total
-
-
-def com_base_from_q(q: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
-    """Whole-body CoM (3,) in the base frame for joint angles q (12,): base (+ laser payload) and
-    every leg's hip, thigh and shank+foot masses at their CoMs. The link CoMs (model.*_com_m, given
-    for the left-front leg at q = 0 relative to the link's parent joint) flip x for hind and y for
-    right legs like the leg vectors; chain (as fk_leg):
-        c_hip = r0 + Rx(q0) c_h,  c_thigh = r0 + Rx(q0) (r1 + Ry(q1) c_t),
-        c_shank = r0 + Rx(q0) (r1 + Ry(q1) (r2 + Ry(q2) c_s)).
-    On a 0.5 rad-pitched stair stance the legs (45 % of the mass) pull the CoM ~5 cm behind the
-    base origin, enough to tip the robot over a diagonal when a hind leg lifts."""
-    return np.array(_com_base_from_q(np.asarray(q, dtype=float).tolist(), _com_constants(model)))
-
-
-def _com_base_from_feet(pf: list, model: RobotModel) -> tuple[float, float, float]:
-    """com_base_from_feet on four (x, y, z) rows (base frame)."""
-    consts, ik = _com_constants(model), ik_constants(model)
-    q = list(consts.q_nominal)
-    for leg in range(4):
-        x, y, z = pf[leg]
-        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
-            q_haa, q_hfe, q_kfe, reason = ik_leg_xyz(x, y, z, ik[leg])
-            if not reason:
-                q[3 * leg : 3 * leg + 3] = q_haa, q_hfe, q_kfe
-    return _com_base_from_q(q, consts)
-
-
-def com_base_from_feet(p_base_feet: np.ndarray, model: RobotModel = ANYMAL_B) -> np.ndarray:
-    """Whole-body CoM (3,) in the base frame with the feet at p_base_feet (4, 3) (IK; a leg whose
-    foot is out of reach keeps its nominal angles)."""
-    return np.array(_com_base_from_feet(_rows(p_base_feet), model))
-
-
-def _com_offset_xy(p: list, R: tuple, feet: list, model: RobotModel) -> tuple[float, float]:
-    """(R c_base)_xy for the whole-body CoM c_base with the legs at feet (world rows): the feet in
-    the base frame are R^T (p_foot - p)."""
-    px, py, pz = p
-    (R00, R01, R02), (R10, R11, R12), (R20, R21, R22) = R
-    pf = []
-    for fx, fy, fz in feet[:4]:
-        dx, dy, dz = fx - px, fy - py, fz - pz
-        pf.append((dx * R00 + dy * R10 + dz * R20, dx * R01 + dy * R11 + dz * R21, dx * R02 + dy * R12 + dz * R22))
-    cx, cy, cz = _com_base_from_feet(pf, model)
-    return R00 * cx + R01 * cy + R02 * cz, R10 * cx + R11 * cy + R12 * cz
 
 
 def _shift_base_into_support(p: list, R: tuple, stance_xy: list, config: CrawlConfig, feet: list | None,
@@ -560,5 +408,7 @@ def pre_swing_base_pose(
     p = _lower_for_reach(p, R, feet, config.max_leg_length_m, ANYMAL_B)
     p = _lower_for_reach(p, R, stance, config.max_lift_leg_length_m, ANYMAL_B)
     if height_fn is not None:
-        p[2] = max(p[2], terrain_max_near(height_fn, p[0], p[1], config.base_height_window_m) + config.min_base_height_m)
+        p[2] = max(
+            p[2], terrain_max_near(height_fn, p[0], p[1], config.base_height_window_m) + config.min_base_height_m
+        )
     return np.array(p), np.array(R), ok

@@ -32,41 +32,19 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from gail_footstep.bags.recorder import BagRecorder, RecorderConfig
+from sim_bridge import topics as T
+from sim_bridge.nodes.qos import LATCHED
 from sim_bridge.params import declare_config
 
-DEFAULT_TOPICS = (
-    "/joint_states",
-    "/contact_forces/LF",
-    "/contact_forces/RF",
-    "/contact_forces/LH",
-    "/contact_forces/RH",
-    "/scan",
-    "/odom",
-    "/elevation_map",
-    "/footstep_plan",
-    "/gait_status",
-    "/clock",
-)
+DEFAULT_TOPICS = T.RECORDED
 
 
-KNOWN_TYPES = {
-    "/joint_states": "sensor_msgs/msg/JointState",
-    **{f"/contact_forces/{leg}": "geometry_msgs/msg/WrenchStamped" for leg in ("LF", "RF", "LH", "RH")},
-    "/scan": "sensor_msgs/msg/LaserScan",
-    "/odom": "nav_msgs/msg/Odometry",
-    "/elevation_map": "sensor_msgs/msg/PointCloud2",
-    "/footstep_plan": "geometry_msgs/msg/PoseArray",
-    "/gait_status": "std_msgs/msg/String",
-    "/planner_status": "std_msgs/msg/String",
-    "/sim_status": "std_msgs/msg/String",
-    "/joint_commands": "sensor_msgs/msg/JointState",
-    "/clock": "rosgraph_msgs/msg/Clock",
-}
-"""The graph's topic types (the publishers' docstrings): subscribed at start, before they appear."""
+KNOWN_TYPES = {name: topic.type for name, topic in T.GRAPH.items()}
+"""The graph's topic types (sim_bridge.topics): subscribed at start, before they appear."""
 
 
 def message_class(type_name: str):
@@ -89,7 +67,7 @@ class RecorderNodeConfig:
     """World name of the episode (stored likewise)."""
     seed: int = 0
     """Seed of the episode (stored likewise)."""
-    ready_topic: str = "/recorder_ready"
+    ready_topic: str = T.RECORDER_READY.name
     """Latched std_msgs/String published once every recorded topic has a matched publisher; sim_node
     with start_gate_topic set to it starts stepping only then ("" = do not announce)."""
 
@@ -114,8 +92,7 @@ class DemoRecorder(Node):
         self._type_errors: set[str] = set()
         self._ready_pub = None
         if node_config.ready_topic:
-            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-            self._ready_pub = self.create_publisher(String, node_config.ready_topic, latched)
+            self._ready_pub = self.create_publisher(String, node_config.ready_topic, LATCHED)
         self._ready_sent = False
         for topic in self._wanted:
             if topic in KNOWN_TYPES:

@@ -11,7 +11,8 @@ Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in
             /planner_status (std_msgs/String JSON {"done", "sets_sent", "t"}, transient local):
             done = the expert has no more sets (the base is past its goal in the final flat).
 Parameters  suite, world, frame_id, retry_s (ExpertPlannerNodeConfig), and one per field of
-            ExpertConfig, FeasibilityConfig, SteeringConfig and CrawlConfig (same names and defaults; give the controller the same
+            ExpertConfig, FeasibilityConfig, SteeringConfig and CrawlConfig (same names and defaults; give
+            the controller the same
             crawl values). Run with use_sim_time.
 """
 
@@ -32,6 +33,7 @@ from gail_footstep.feasibility import FeasibilityConfig
 from gail_footstep.gait.steering import SteeringConfig
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.nodes.qos import STATUS_QOS
+from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
@@ -49,14 +51,16 @@ class ExpertPlannerNode(Node):
         expert, crawl = declare_config(self, ExpertConfig), declare_config(self, CrawlConfig)
         rules, steering = declare_config(self, FeasibilityConfig), declare_config(self, SteeringConfig)
         world = resolve_world(self.node_config.suite, self.node_config.world)
-        self.planner = ExpertPlanner(TerrainGeometry.from_spec(world), expert, crawl=crawl, rules=rules, steering=steering)
+        self.planner = ExpertPlanner(
+            TerrainGeometry.from_spec(world), expert, crawl=crawl, rules=rules, steering=steering
+        )
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = None
-        self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)
-        self.pub_status = self.create_publisher(String, "/planner_status", LATCHED)
-        self.create_subscription(String, "/gait_status", self._on_status, STATUS_QOS)
-        self.create_subscription(Odometry, "/odom", self._on_odom, 10)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, 10)
+        self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.name, T.FOOTSTEP_PLAN.depth)
+        self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.name, LATCHED)
+        self.create_subscription(String, T.GAIT_STATUS.name, self._on_status, STATUS_QOS)
+        self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 10)
+        self.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 10)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
         self.get_logger().info(f"expert planner on world '{world.name}' (goal x = {self.planner.goal_x:.2f} m)")
 
@@ -82,7 +86,9 @@ class ExpertPlannerNode(Node):
         t = float(status["t"])
         if targets is None:
             self.trigger.done = True
-            self.get_logger().info(f"done at t = {t:.2f} s after {self.trigger.sent} sets (base x = {self.p_base[0]:.2f} m)")
+            self.get_logger().info(
+                f"done at t = {t:.2f} s after {self.trigger.sent} sets (base x = {self.p_base[0]:.2f} m)"
+            )
         else:
             self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
             self.trigger.mark_sent(status, time.time_ns())

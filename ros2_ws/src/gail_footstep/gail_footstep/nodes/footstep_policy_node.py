@@ -47,16 +47,17 @@ from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, pol
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.qos import STATUS_QOS
+from sim_bridge import topics as T
 from sim_bridge.nodes.start_gate import LATCHED, announce_when_matched
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
-from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
+from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
 from sim_bridge.worlds.geometry import TerrainGeometry
 
 
-POLICY_READY_TOPIC = "/policy_ready"
+POLICY_READY_TOPIC = T.POLICY_READY.name
 """Joint mode: std_msgs/String "ready ..." (latched) once the state subscriptions are matched."""
 
 
@@ -80,20 +81,20 @@ class FootstepPolicyNode(Node):
         self.policy = self.joint.policy if self.joint else FootstepPolicy(payload, safety=self.config.safety)
         self.forces = np.zeros(4)
         if self.joint:
-            self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
-            for i, leg in enumerate(LEG_NAMES):  # the better stack's contact flags
-                self.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_force(i, m), 10)
+            self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.name, T.JOINT_COMMANDS.depth)
+            for i, topic in enumerate(T.CONTACT_FORCES):  # the better stack's contact flags
+                self.create_subscription(WrenchStamped, topic.name, lambda m, i=i: self._on_force(i, m), 10)
         world = resolve_world(self.node_config.suite, self.node_config.world)
         self.goal_x = course_goal_x(TerrainGeometry.from_spec(world))  # the expert's done rule
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = self.map = None
         self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0, "policy_error": 0}
-        self.pub_plan = self.create_publisher(PoseArray, "/footstep_plan", 10)
-        self.pub_status = self.create_publisher(String, "/planner_status", LATCHED)
-        self.create_subscription(String, "/gait_status", self._on_status, STATUS_QOS)
-        subs = [self.create_subscription(Odometry, "/odom", self._on_odom, 10),
-                self.create_subscription(JointState, "/joint_states", self._on_joints, 10)]
-        self.create_subscription(PointCloud2, "/elevation_map", self._on_map, 2)
+        self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.name, T.FOOTSTEP_PLAN.depth)
+        self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.name, LATCHED)
+        self.create_subscription(String, T.GAIT_STATUS.name, self._on_status, STATUS_QOS)
+        subs = [self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 10),
+                self.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 10)]
+        self.create_subscription(PointCloud2, T.ELEVATION_MAP.name, self._on_map, T.ELEVATION_MAP.depth)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
         if self.joint:  # sim_node's start gate (sim_bridge/nodes/start_gate.py)
             announce_when_matched(self, POLICY_READY_TOPIC, subs, "ready: /joint_states and /odom matched")
@@ -118,8 +119,15 @@ class FootstepPolicyNode(Node):
                     self.get_logger().warning(f"/elevation_map: missing or stale at t = {t:.2f} s, holding "
                                               f"[{self.counts['stale_map']} ticks]", throttle_duration_sec=2.0)
                 first = self.joint.decisions == 0
-                q_cmd = self.joint.update(t, q, self.map[0] if fresh else None, self.map[1] if fresh else None, self.p_base,
-                                          self.forces, self.q_base)
+                q_cmd = self.joint.update(
+                    t,
+                    q,
+                    self.map[0] if fresh else None,
+                    self.map[1] if fresh else None,
+                    self.p_base,
+                    self.forces,
+                    self.q_base,
+                )
                 self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
                 done = float(self.p_base[0]) >= self.goal_x
                 if (first and self.joint.decisions) or (done and not self.trigger.done):  # sets_sent = decisions

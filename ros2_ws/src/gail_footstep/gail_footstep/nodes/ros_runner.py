@@ -2,7 +2,7 @@
 
     rec, mon = run_episode_ros(suite_path, world_name, RosEpisodeConfig(), planner=expert_planner())
 
-The graph (gail_footstep.launch.NodeProcess, `ros2 run` per node, always stopped):
+The graph (sim_bridge.processes.NodeProcess, `ros2 run` per node, always stopped):
   elevation_mapping_node, swing_controller_node (given the world for its terrain height), the
   footstep planner (a NodeSpec: expert_planner_node by default; footstep_policy_node with
   `policy:=PATH`), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
@@ -21,7 +21,8 @@ subscriptions are matched; lockstep engages at the first command), elevation_map
 footstep_policy_node.
 The episode clock then starts at the policy's first decision (its /planner_status with sets_sent
 >= 1; it needs a map, so the standing before the first map is not scored; inproc starts after a
-0.3 s warm-up with a map), and the touchdowns (edge distances) come from the contact forces, ContactTouchdowns (no /gait_status events): the rule the
+0.3 s warm-up with a map), and the touchdowns (edge distances) come from the contact forces,
+ContactTouchdowns (no /gait_status events): the rule the
 joint physics env uses, so `--via ros` and `--via inproc` records of a joint policy agree in keys
 and definitions.
 
@@ -32,6 +33,9 @@ evaluation/inproc.py feeds, so `record()` has the same keys and definitions. The
 the robot fell or stalled, after max_sim_time_s, hold_after_done_s after the planner said done, or
 traversed_grace_s after traversing (for planners that never say done). The node processes'
 environment (ROS_DOMAIN_ID ...) is this process's.
+
+The module is over 400 lines because the node specs, the graph's start order and gates, the
+monitor node and the teardown are one lifecycle: each part depends on the others' timing.
 """
 
 from __future__ import annotations
@@ -48,7 +52,6 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -57,7 +60,9 @@ from elevation_map.core import MapperNodeConfig
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import InputSync, feet_in_odom
 from gail_footstep.evaluation.metrics import ContactTouchdowns, EpisodeMonitor, MonitorConfig
-from gail_footstep.launch import NodeProcess, wait_for
+from sim_bridge.processes import NodeProcess, wait_for
+from sim_bridge import topics as T
+from sim_bridge.nodes.qos import profile
 from sim_bridge.physics.runner import gate_topics, resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
@@ -174,17 +179,15 @@ class _Monitor:
         self.t_done: float | None = None
         self.t_traversed: float | None = None
         self.status_count = 0
-        deep = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         n = self.node
-        n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
-        n.create_subscription(Odometry, "/odom", self._on_odom, 50)
-        for i, leg in enumerate(LEG_NAMES):
-            n.create_subscription(WrenchStamped, f"/contact_forces/{leg}", lambda m, i=i: self._on_contact(i, m), 50)
-        n.create_subscription(String, "/sim_status", self._on_sim_status, latched)
-        n.create_subscription(String, "/gait_status", self._on_gait_status, deep)
-        n.create_subscription(String, "/planner_status", self._on_planner_status, latched)
-        n.create_subscription(JointState, "/joint_commands", self._on_command, 50)
+        n.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 50)
+        n.create_subscription(Odometry, T.ODOM.name, self._on_odom, 50)
+        for i, topic in enumerate(T.CONTACT_FORCES):
+            n.create_subscription(WrenchStamped, topic.name, lambda m, i=i: self._on_contact(i, m), 50)
+        n.create_subscription(String, T.SIM_STATUS.name, self._on_sim_status, profile(T.SIM_STATUS))
+        n.create_subscription(String, T.GAIT_STATUS.name, self._on_gait_status, profile(T.GAIT_STATUS))
+        n.create_subscription(String, T.PLANNER_STATUS.name, self._on_planner_status, profile(T.PLANNER_STATUS))
+        n.create_subscription(JointState, T.JOINT_COMMANDS.name, self._on_command, 50)
         self.command_lags_s: list[float] = []
 
     def _on_command(self, msg):
@@ -298,14 +301,26 @@ def run_episode_ros(
     geometry = TerrainGeometry.from_spec(world)
     where = {"suite": suite_path, "world": world.name}
     planner = planner or expert_planner()
-    controller = NodeSpec("gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node")
+    controller = NodeSpec(
+        "gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node"
+    )
     specs = [
-        NodeSpec("elevation_map", "elevation_mapping_node", dict(config.mapper_params), "elevation_mapping_node", config.background_nice),
+        NodeSpec(
+            "elevation_map",
+            "elevation_mapping_node",
+            dict(config.mapper_params),
+            "elevation_mapping_node",
+            config.background_nice,
+        ),
         *([] if planner.joint_commands else [controller]),
         NodeSpec(planner.package, planner.executable, {**where, **planner.params}, planner.node_name),
         *extra_nodes,
     ]
-    ready_what = "the policy's first decision (/planner_status)" if planner.joint_commands else "the controller's first ready /gait_status"
+    ready_what = (
+        "the policy's first decision (/planner_status)"
+        if planner.joint_commands
+        else "the controller's first ready /gait_status"
+    )
     sim_spec = NodeSpec(
         "sim_bridge", "sim_node",
         {
@@ -336,7 +351,9 @@ def run_episode_ros(
         for s in specs:
             procs.append(_start(s, {"use_sim_time": True, **s.params}, config.log_dir))
         wanted = {s.node_name for s in specs if s.node_name}
-        _wait(lambda: wanted <= set(mon.node.get_node_names()), config.startup_timeout_s, procs, f"nodes {sorted(wanted)}")
+        _wait(
+            lambda: wanted <= set(mon.node.get_node_names()), config.startup_timeout_s, procs, f"nodes {sorted(wanted)}"
+        )
         procs.append(_start(sim_spec, sim_spec.params, config.log_dir))
         _wait(lambda: mon.t_ready is not None, config.startup_timeout_s, procs, ready_what)
         log(f"[ros] {world.name}: graph up after {time.perf_counter() - wall0:.1f} s wall, "

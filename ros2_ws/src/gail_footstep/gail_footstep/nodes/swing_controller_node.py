@@ -37,14 +37,15 @@ from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
 from sim_bridge.nodes.start_gate import announce_when_matched
 from gail_footstep.nodes.qos import STATUS_QOS
+from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
 
-CONTROLLER_READY_TOPIC = "/controller_ready"
+CONTROLLER_READY_TOPIC = T.CONTROLLER_READY.name
 """std_msgs/String, latched: the controller's state subscriptions have matched sim_node's
-publishers (evaluation.ros_runner makes it sim_node's start gate in footstep mode)."""
+publishers (nodes.ros_runner makes it sim_node's start gate in footstep mode)."""
 
 
 class SwingControllerNode(Node):
@@ -67,14 +68,15 @@ class SwingControllerNode(Node):
         self.bad_joint_states = 0
         self.t_last_status = -np.inf
 
-        self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
-        self.pub_status = self.create_publisher(cv.String, "/gait_status", STATUS_QOS)
-        self.create_subscription(PoseArray, "/footstep_plan", self._on_plan, 10)
-        state_subs = [self.create_subscription(JointState, "/joint_states", self._on_joints, 10),
-                      self.create_subscription(Odometry, "/odom", self._on_odom, 10)]
-        for i, leg in enumerate(LEG_NAMES):
-            state_subs.append(self.create_subscription(WrenchStamped, f"/contact_forces/{leg}",
-                                                       lambda m, i=i: self._on_contact(i, m), 10))
+        self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.name, T.JOINT_COMMANDS.depth)
+        self.pub_status = self.create_publisher(cv.String, T.GAIT_STATUS.name, STATUS_QOS)
+        self.create_subscription(PoseArray, T.FOOTSTEP_PLAN.name, self._on_plan, T.FOOTSTEP_PLAN.depth)
+        state_subs = [self.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 10),
+                      self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 10)]
+        for i, topic in enumerate(T.CONTACT_FORCES):
+            state_subs.append(
+                self.create_subscription(WrenchStamped, topic.name, lambda m, i=i: self._on_contact(i, m), 10)
+            )
         # sim_node's start gate (sim_bridge/nodes/start_gate.py): once every state subscription has matched.
         announce_when_matched(self, CONTROLLER_READY_TOPIC, state_subs,
                               "ready: /joint_states, /odom and /contact_forces/* matched")
@@ -102,7 +104,9 @@ class SwingControllerNode(Node):
         q, problem = cv.joint_positions(msg)
         if q is None:
             self.bad_joint_states += 1
-            self.get_logger().warning(f"/joint_states: dropped ({problem})", throttle_duration_sec=self.node_config.log_throttle_s)
+            self.get_logger().warning(
+                f"/joint_states: dropped ({problem})", throttle_duration_sec=self.node_config.log_throttle_s
+            )
             return
         self.q = q
         self._maybe_tick(self.sync.update("joints", _ns(msg.header.stamp)))
@@ -135,7 +139,9 @@ class SwingControllerNode(Node):
                 self.get_logger().info(f"start-up survey done at t = {ev['t']:.2f} s: ready for plans")
         if events or t - self.t_last_status >= self.node_config.status_period_s:
             self.t_last_status = t
-            status = cv.gait_status_msg(self.ctrl.status(), t, self.ctrl.p_world_stance is not None, events, self.plans_refused)
+            status = cv.gait_status_msg(
+                self.ctrl.status(), t, self.ctrl.p_world_stance is not None, events, self.plans_refused
+            )
             self.pub_status.publish(status)
 
 

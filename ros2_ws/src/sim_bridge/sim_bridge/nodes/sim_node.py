@@ -43,6 +43,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from sim_bridge import conversions as cv
+from sim_bridge import topics as T
 from sim_bridge.params import declare_config
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
@@ -78,13 +79,13 @@ class SimNode(Node):
         # A deep history: a reliable subscriber that lags (the bag recorder with the physics as fast
         # as it goes) can still get every sample resent; depth 10 lost up to 2.7 s of /clock.
         depth = QUEUE_DEPTH
-        self.pub_clock = self.create_publisher(Clock, "/clock", depth)
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", depth)
-        self.pub_contacts = [self.create_publisher(WrenchStamped, f"/contact_forces/{leg}", depth) for leg in LEG_NAMES]
-        self.pub_odom = self.create_publisher(Odometry, "/odom", depth)
-        self.pub_scan = self.create_publisher(LaserScan, "/scan", depth)
-        self.pub_status = self.create_publisher(String, "/sim_status", LATCHED)
-        self.create_subscription(JointState, "/joint_commands", self._on_command, 10)
+        self.pub_clock = self.create_publisher(Clock, T.CLOCK.name, depth)
+        self.pub_joints = self.create_publisher(JointState, T.JOINT_STATES.name, depth)
+        self.pub_contacts = [self.create_publisher(WrenchStamped, t.name, depth) for t in T.CONTACT_FORCES]
+        self.pub_odom = self.create_publisher(Odometry, T.ODOM.name, depth)
+        self.pub_scan = self.create_publisher(LaserScan, T.SCAN.name, depth)
+        self.pub_status = self.create_publisher(String, T.SIM_STATUS.name, LATCHED)
+        self.create_subscription(JointState, T.JOINT_COMMANDS.name, self._on_command, T.JOINT_COMMANDS.depth)
         self.start_gate = threading.Event()
         self._gate_waiting = gate_topics(self.node_config.start_gate_topic)  # topics not heard from yet
         self._gate_lock = threading.Lock()
@@ -129,7 +130,9 @@ class SimNode(Node):
                 return
             self._gate_waiting.remove(topic)
             left = list(self._gate_waiting)
-        self.get_logger().info(f"{topic}: '{msg.data[:200]}'; " + (f"still waiting for {', '.join(left)}" if left else "starting"))
+        self.get_logger().info(
+            f"{topic}: '{msg.data[:200]}'; " + (f"still waiting for {', '.join(left)}" if left else "starting")
+        )
         if not left:
             self.start_gate.set()
 
@@ -143,7 +146,9 @@ class SimNode(Node):
             if time.monotonic() > deadline:
                 with self._gate_lock:
                     left = ", ".join(self._gate_waiting)
-                self.get_logger().warning(f"start gate: nothing on {left} within {nc.start_gate_timeout_s} s; starting anyway")
+                self.get_logger().warning(
+                    f"start gate: nothing on {left} within {nc.start_gate_timeout_s} s; starting anyway"
+                )
                 return
 
     def _on_reset(self, request, response):

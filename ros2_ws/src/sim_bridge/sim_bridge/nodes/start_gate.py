@@ -14,11 +14,9 @@ physics.runner.gate_topics) and the first physics step waits until each has deli
 from __future__ import annotations
 
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Reliable, transient local, depth 1: a late subscriber still gets the announcement."""
+from sim_bridge.nodes.qos import LATCHED
 
 
 def announce_when_matched(node, topic: str, subscriptions: list, text: str, period_s: float = 0.05):

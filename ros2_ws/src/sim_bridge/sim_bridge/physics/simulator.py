@@ -19,6 +19,9 @@ velocity cap): send smooth targets.
 Frames: `world` is the simulator's inertial frame (published as `odom`); `base` is the URDF base
 link frame (not PyBullet's base inertial frame, which sits at the base's centre of mass: every base
 quantity here is converted to the link frame).
+
+The module is over 400 lines because it is the one owner of the PyBullet client: every call that
+touches the physics state (spawn, step, sensors, reset, fall test) lives beside the others.
 """
 
 from __future__ import annotations
@@ -184,7 +187,10 @@ class Simulator:
         pb.changeDynamics(rid, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=cid)
         soft = {}
         if cfg.foot_contact_stiffness_n_m > 0.0:  # else Bullet's rigid contact
-            soft = {"contactStiffness": cfg.foot_contact_stiffness_n_m, "contactDamping": cfg.foot_contact_damping_n_s_m}
+            soft = {
+                "contactStiffness": cfg.foot_contact_stiffness_n_m,
+                "contactDamping": cfg.foot_contact_damping_n_s_m,
+            }
         for link in self._foot_links:
             # Friction anchors hold a standing foot's contact point in place; without them the
             # velocity-level friction constraint lets a standing robot creep (0.08 rad of yaw in

@@ -24,6 +24,9 @@ is a WorldSpecError whose message names the file, the world and the key, e.g.
 
 Step convention: a stairs segment of ``steps`` = N is N risers, each followed by its tread, so the
 segment is sum(treads) long and climbs N * rise; its last tread is flush with the next segment.
+
+The module is over 400 lines because the specs, their YAML loader with line-numbered errors and
+the suite lookup are one schema: splitting them would put a field's rule and its error apart.
 """
 
 from __future__ import annotations
@@ -265,7 +268,9 @@ class SuiteSpec:
         try:
             return self._by_name[name]
         except KeyError:
-            raise KeyError(f"suite '{self.name}' ({self.path}) has no world '{name}'; worlds: {list(self.names)}") from None
+            raise KeyError(
+                f"suite '{self.name}' ({self.path}) has no world '{name}'; worlds: {list(self.names)}"
+            ) from None
 
     def __len__(self) -> int:
         return len(self.worlds)
@@ -296,7 +301,14 @@ _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _c
 
 _SUITE_KEYS = {"suite": True, "worlds": True, "description": False}  # key -> required
 _WORLD_KEYS = {"name": True, "width": True, "segments": True, "start": True, "seed": False}
-_STAIRS_KEYS = {"steps": True, "rise": True, "tread": True, "nosing": False, "rise_jitter": False, "tread_jitter": False}
+_STAIRS_KEYS = {
+    "steps": True,
+    "rise": True,
+    "tread": True,
+    "nosing": False,
+    "rise_jitter": False,
+    "tread_jitter": False,
+}
 _START_KEYS = {"x": True, "y": False, "yaw": False}
 
 

@@ -26,9 +26,8 @@ import numpy as np
 
 from elevation_map.core import ElevationMap, ElevationMapConfig
 from gail_footstep.evaluation.metrics import ContactTouchdowns, EpisodeMonitor, MonitorConfig
-from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.fast import footstep_spaces
-from gail_footstep.learning.envs.physics import PhysicsFootstepEnv
+from gail_footstep.learning.envs.physics_base import PhysicsEnvBase, PhysicsEpisodeConfig
 from gail_footstep.learning.joint_space import (
     JointExecutor, JointModeConfig, JointStack, frame_vector, interpolate_targets,
 )
@@ -36,24 +35,16 @@ from gail_footstep.learning.observation import ViewConfig, policy_view
 from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
 from sim_bridge.robot.transforms import matrix_to_rpy, quat_to_matrix
-from sim_bridge.sensors.laser import LaserConfig
-from sim_bridge.worlds.spec import load_suite
 
 _NO_FEET = np.zeros(8)
 
 
 @dataclass(frozen=True)
-class JointEnvConfig:
-    """Joint-mode physics env parameters."""
+class JointEnvConfig(PhysicsEpisodeConfig):
+    """Joint-mode physics env parameters (suite, sim-time limit, warm-up: PhysicsEpisodeConfig)."""
 
-    suite_path: str = "worlds/smoke.yaml"
-    """Suite file whose worlds reset() samples from [path]."""
     max_decisions: int = 6000
     """Step limit: decisions (100 ms each) per episode [-]."""
-    max_sim_time_s: float = 600.0
-    """Sim-time limit of one episode [s]."""
-    warm_up_s: float = 0.3
-    """Standing time with the laser fused before the first observation [s]."""
     control_rate_hz: float = 100.0
     """Rate of the interpolated joint targets [Hz]; the physics rate must be a multiple."""
     expert_lead_s: float = 0.0
@@ -64,15 +55,13 @@ class JointEnvConfig:
     view: ViewConfig = field(default_factory=ViewConfig)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if int(self.max_decisions) < 1:
             raise ValueError(f"max_decisions: must be >= 1, got {self.max_decisions}")
         if not self.expert_lead_s >= 0.0:
             raise ValueError(f"expert_lead_s: must be >= 0, got {self.expert_lead_s}")
-        for name in ("max_sim_time_s", "control_rate_hz"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
-        if not self.warm_up_s >= 0.0:
-            raise ValueError(f"warm_up_s: must be >= 0, got {self.warm_up_s}")
+        if not self.control_rate_hz > 0.0:
+            raise ValueError(f"control_rate_hz: must be > 0, got {self.control_rate_hz}")
 
 
 def joint_spaces(config: JointEnvConfig) -> tuple[gym.spaces.Dict, gym.spaces.Box]:
@@ -90,20 +79,15 @@ def joint_spaces(config: JointEnvConfig) -> tuple[gym.spaces.Dict, gym.spaces.Bo
     return obs, gym.spaces.Box(-b, b, shape=(12,), dtype=np.float32)
 
 
-class JointPhysicsEnv(FootstepEnv):
+class JointPhysicsEnv(PhysicsEnvBase):
     """See the module doc. One world per episode, sampled from the suite (or options["world"])."""
 
     def __init__(self, config: JointEnvConfig = JointEnvConfig(), worlds: list | None = None,
                  map_config: ElevationMapConfig = ElevationMapConfig(), monitor: MonitorConfig = MonitorConfig()):
-        self.config, self.map_config, self.monitor_config = config, map_config, monitor
-        self.worlds = list(worlds) if worlds is not None else list(load_suite(config.suite_path).worlds)
-        if not self.worlds:
-            raise ValueError("JointPhysicsEnv: no worlds")
+        super().__init__(config.suite_path, worlds, map_config)
+        self.config, self.monitor_config = config, monitor
         self.observation_space, self.action_space = joint_spaces(config)
-        self._angles = LaserConfig().angles()
         self.sim = None
-        self.record: dict | None = None
-        self.world_name = ""
 
     # ------------------------------------------------------------------ loop
     def _tick(self, q_cmd: np.ndarray) -> None:
@@ -113,17 +97,13 @@ class JointPhysicsEnv(FootstepEnv):
         for _ in range(self._n_sub):
             sim.step(1)
             if sim.step_count % self._scan_period == 0:
-                T = sim.T_world_base()
-                self.map.move_to(float(T[0, 3]), float(T[1, 3]))
-                self.map.fuse_scan(sim.laser_scan(), self._angles, T @ ANYMAL_B.T_base_laser(), sim.time_s)
+                self._fuse_scan(sim)
         fell, reason = sim.fall_status()
         feet, forces = sim.foot_positions_world(), sim.foot_contact_forces()
         mon.sample(sim.time_s, *sim.base_pose(), feet, forces, fell, reason)
         # Touchdowns for the edge-distance figures (no controller events here; metrics.py).
         for leg in self._touchdowns.update(sim.time_s, forces):
             mon.touchdown(LEG_NAMES[leg], feet[leg], sim.time_s)
-
-    map_centre_xy = PhysicsFootstepEnv.map_centre_xy  # same map, same centre rule
 
     def _obs(self) -> dict:
         p = np.asarray(self.sim.base_pose()[0], dtype=float)
@@ -133,10 +113,9 @@ class JointPhysicsEnv(FootstepEnv):
 
     def _frame(self) -> np.ndarray:
         rpy = matrix_to_rpy(quat_to_matrix(np.asarray(self.sim.base_pose()[1], dtype=float)))
-        return frame_vector(self.sim.joint_positions(), self.sim.foot_contact_forces(), rpy[:2], self.config.joint.stack)
-
-    def _info(self, reason: str = "", success: bool = False) -> dict:
-        return {"reason": reason, "success": success, "world": self.world_name}
+        return frame_vector(
+            self.sim.joint_positions(), self.sim.foot_contact_forces(), rpy[:2], self.config.joint.stack
+        )
 
     def close(self) -> None:
         if self.sim is not None:
@@ -147,10 +126,8 @@ class JointPhysicsEnv(FootstepEnv):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.close()
-        names = [w.name for w in self.worlds]
-        name = (options or {}).get("world") or names[int(self.np_random.integers(len(names)))]
-        world = next(w for w in self.worlds if w.name == name)
-        self.world_name, self.record, self.n_decisions = name, None, 0
+        world = self._draw_world(options)
+        self.n_decisions = 0
         sim_config = replace(SimConfig(), seed=int(self.np_random.integers(2**31)))
         self.sim = Simulator(world, sim_config)
         self._n_sub = max(1, int(round(1.0 / (self.config.control_rate_hz * sim_config.time_step_s))))
@@ -219,11 +196,13 @@ class JointPhysicsEnv(FootstepEnv):
         mon = self.mon
         obs = self._obs()
         reward = float(self.sim.base_pose()[0][0] - x0)
-        terminated = bool(mon.fell)
-        success = bool(mon.traversed and not mon.fell)
-        truncated = not terminated and (success or mon.stalled or self.sim.time_s >= self.config.max_sim_time_s
-                                        or self.n_decisions >= self.config.max_decisions)
-        reason = mon.fall_reason if mon.fell else ("stalled" if mon.stalled else "")
+        terminated, success, reason = self._outcome(mon)
+        truncated = not terminated and (
+            success
+            or mon.stalled
+            or self.sim.time_s >= self.config.max_sim_time_s
+            or self.n_decisions >= self.config.max_decisions
+        )
         if terminated or truncated:
             self.record = mon.record(0.0)
             self.close()

@@ -17,7 +17,6 @@ first observation (the policy node waits for the first published map; the mapper
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -25,29 +24,21 @@ import numpy as np
 from elevation_map.core import ElevationMap, ElevationMapConfig
 from gail_footstep.evaluation.inproc import EpisodeConfig, episode_ticks
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
-from gail_footstep.learning.envs.base import FootstepEnv
 from gail_footstep.learning.envs.fast import footstep_spaces
+from gail_footstep.learning.envs.physics_base import PhysicsEnvBase, PhysicsEpisodeConfig
 from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
 from gail_footstep.learning.observation import ACTION_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.physics.simulator import SimConfig
-from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import yaw_from_quat
-from sim_bridge.sensors.laser import LaserConfig
-from sim_bridge.worlds.spec import load_suite
 
 
 @dataclass(frozen=True)
-class PhysicsEnvConfig:
-    """Physics footstep env parameters (controller, swing, crawl, map: their own defaults)."""
+class PhysicsEnvConfig(PhysicsEpisodeConfig):
+    """Physics footstep env parameters (suite, sim-time limit, warm-up: PhysicsEpisodeConfig;
+    controller, swing, crawl, map: their own defaults)."""
 
-    suite_path: str = "worlds/smoke.yaml"
-    """Suite file whose worlds reset() samples from [path]."""
     max_sets: int = 200
     """Step limit: sets of steps per episode [-]."""
-    max_sim_time_s: float = 600.0
-    """Sim-time limit of one episode [s]."""
-    warm_up_s: float = 0.3
-    """Standing time with the laser fused before the first observation [s]."""
     max_abs_action_m: float = 0.5
     """action_space bound per coordinate [m]."""
     target_height: TargetHeightConfig = field(default_factory=TargetHeightConfig)
@@ -56,35 +47,24 @@ class PhysicsEnvConfig:
     view: ViewConfig = field(default_factory=ViewConfig)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if int(self.max_sets) < 1:
             raise ValueError(f"max_sets: must be >= 1, got {self.max_sets}")
-        for name in ("max_sim_time_s", "max_abs_action_m"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
-        if not self.warm_up_s >= 0.0:
-            raise ValueError(f"warm_up_s: must be >= 0, got {self.warm_up_s}")
+        if not self.max_abs_action_m > 0.0:
+            raise ValueError(f"max_abs_action_m: must be > 0, got {self.max_abs_action_m}")
 
 
-class PhysicsFootstepEnv(FootstepEnv):
+class PhysicsFootstepEnv(PhysicsEnvBase):
     """See the module doc. One world per episode, sampled from the suite (or options["world"])."""
 
     def __init__(self, config: PhysicsEnvConfig = PhysicsEnvConfig(), worlds: list | None = None,
                  expert: ExpertConfig = ExpertConfig(), map_config: ElevationMapConfig = ElevationMapConfig()):
-        self.config, self.expert_config, self.map_config = config, expert, map_config
-        self.worlds = list(worlds) if worlds is not None else list(load_suite(config.suite_path).worlds)
-        if not self.worlds:
-            raise ValueError("PhysicsFootstepEnv: no worlds")
+        super().__init__(config.suite_path, worlds, map_config)
+        self.config, self.expert_config = config, expert
         self.observation_space, self.action_space = footstep_spaces(config.view, config.max_abs_action_m)
-        self._angles = LaserConfig().angles()
         self._ticks = None
-        self.world_name = ""
-        self.record: dict | None = None
 
     # ------------------------------------------------------------------ loop
-    def _on_scan(self, sim) -> None:
-        T_world_base = sim.T_world_base()
-        self.map.move_to(float(T_world_base[0, 3]), float(T_world_base[1, 3]))
-        self.map.fuse_scan(sim.laser_scan(), self._angles, T_world_base @ ANYMAL_B.T_base_laser(), sim.time_s)
 
     def _send(self, targets) -> bool:
         """Advance the episode to the next due set; False when it ended (self.record set)."""
@@ -100,10 +80,6 @@ class PhysicsFootstepEnv(FootstepEnv):
         if self._ticks is not None:
             self._ticks.close()  # the generator's finally closes the simulator
             self._ticks = None
-
-    def map_centre_xy(self) -> tuple[float, float]:
-        L = self.map_config.length_cells * self.map_config.resolution_m
-        return (self.map.x_min + 0.5 * L, self.map.y_min + 0.5 * L)
 
     @property
     def p_base(self) -> np.ndarray:
@@ -121,21 +97,16 @@ class PhysicsFootstepEnv(FootstepEnv):
         p = self.p_base
         return policy_view(self.map.elevation, self.map_centre_xy(), p, feet_vector(self.feet, p), self.config.view)
 
-    def _info(self, reason: str = "", success: bool = False) -> dict:
-        return {"reason": reason, "success": success, "world": self.world_name}
-
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.close()
-        names = [w.name for w in self.worlds]
-        name = (options or {}).get("world") or names[int(self.np_random.integers(len(names)))]
-        world = next(w for w in self.worlds if w.name == name)
-        self.world_name, self.record, self.n_sets = name, None, 0
+        world = self._draw_world(options)
+        self.n_sets = 0
         self.map = ElevationMap(self.map_config)
         sim_config = replace(SimConfig(), seed=int(self.np_random.integers(2**31)))
         ep = EpisodeConfig(max_sim_time_s=self.config.max_sim_time_s)
-        self._ticks = episode_ticks(world, ep, sim_config=sim_config, on_scan=self._on_scan)
+        self._ticks = episode_ticks(world, ep, sim_config=sim_config, on_scan=self._fuse_scan)
         self.sim, self.ctrl, self.mon = next(self._ticks)
         self.planner = ExpertPlanner(self.sim.geometry, self.expert_config)
         self.geometry = self.sim.geometry
@@ -164,22 +135,16 @@ class PhysicsFootstepEnv(FootstepEnv):
         x0 = float(self.p_base[0])
         self.n_sets += 1
         running = self._send(None if p_world_targets is None else np.asarray(p_world_targets, dtype=float))
-        obs = self._obs() if running else self._last_obs()
+        # The simulator is closed once the episode ended: a zero observation then.
+        obs = self._obs() if running else self._zeros_like_space(self.observation_space)
         mon = self.mon
         reward = float(self.p_base[0] - x0) if running else 0.0
-        terminated = bool(mon.fell)
-        success = bool(mon.traversed and not mon.fell)
+        terminated, success, reason = self._outcome(mon)
         truncated = not terminated and (not running or success or self.n_sets >= self.config.max_sets)
-        reason = mon.fall_reason if mon.fell else ("stalled" if mon.stalled else "")
         if success and running:
             self.close()
             self.record = mon.record(0.0)
         return obs, reward, terminated, bool(truncated), self._info(reason, success)
-
-    def _last_obs(self) -> dict:
-        # The simulator is closed once the episode ended: the observation at the last known state.
-        obs = self.observation_space.sample()
-        return {k: np.zeros_like(v) for k, v in obs.items()}
 
 
 def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConfig()) -> tuple[dict, object]:
