@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections import Counter, deque
 
 import numpy as np
+from sim_bridge import topics as T
 from sim_bridge.robot.transforms import make_T, quat_to_matrix
 
 from .config import ElevationMapConfig, MapperNodeConfig
@@ -69,7 +70,7 @@ class MappingPipeline:
 
     def add_pose(self, stamp_s: float, p_odom_base: np.ndarray, q_odom_base: np.ndarray) -> list[Problem]:
         """A base pose in the map frame (p (3,) [m], q (4,) xyzw) at stamp_s [s]; fuses waiting scans."""
-        problems = self._time_check(stamp_s, self.poses.newest_s, "/odom")
+        problems = self._time_check(stamp_s, self.poses.newest_s, T.ODOM.name)
         if not self.poses.add(stamp_s, p_odom_base, q_odom_base):
             self.counters["pose_invalid"] += 1
             problems.append(("pose_invalid", f"/odom: non-finite pose or stamp at {stamp_s} s, dropped"))
@@ -86,7 +87,7 @@ class MappingPipeline:
         if not np.isfinite(stamp_s):
             self.counters["scan_stamp"] += 1
             return [("scan_stamp", f"/scan: stamp {stamp_s} is not finite, dropped")]
-        problems = self._time_check(stamp_s, self._last_scan_s, "/scan")
+        problems = self._time_check(stamp_s, self._last_scan_s, T.SCAN.name)
         self._last_scan_s = stamp_s
         if len(self._pending) == self._pending.maxlen:
             self.counters["scan_pose_timeout"] += 1

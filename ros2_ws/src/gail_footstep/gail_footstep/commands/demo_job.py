@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
+import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from gail_footstep.commands.outdir import OutDirError, claim
 from gail_footstep.evaluation.metrics import summarize
 from gail_footstep.evaluation.plots import plot_side_profile
 from gail_footstep.nodes.ros_runner import (
@@ -56,14 +56,18 @@ def pick_world(suite, name: str | None):
 
 def run_demo(args) -> int:
     t0 = time.perf_counter()
-    out = Path(args.out)
+    try:  # before anything runs: a folder that is not the demo's own is refused, nothing deleted
+        out = claim(args.out, "demo", force=args.force, replace=True)
+        taken = [name for name in ("bag", "logs") if (out / name).exists()]
+        if taken:  # only in a folder taken with --force: the demo overwrites no one's folders
+            raise OutDirError(f"--out {out}: {', '.join(taken)} already there and not the demo's")
+    except OutDirError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 2
     suite_path = str(resolve_suite_path(args.suite))
     suite = load_suite(suite_path)
     world = pick_world(suite, args.world)
     geometry = TerrainGeometry.from_spec(world)
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     (out / "logs").mkdir()

@@ -1,0 +1,55 @@
+"""Output folders the commands own: a command writes only into a folder that is new, empty, or
+its own earlier output, and deletes nothing it did not write.
+
+A folder a command made holds MARKER, a small JSON file naming the command. A non-empty folder
+without it (a user's home, the repository, another tool's output) is refused with one line, unless
+the user passes --force, and then nothing in it is deleted.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+MARKER = ".gail-footstep-output"
+
+
+class OutDirError(RuntimeError):
+    """A folder a command must not write into; the message is the one line to show."""
+
+
+def owner(path: Path) -> str | None:
+    """The command that made `path` (its MARKER), or None."""
+    try:
+        return str(json.loads((Path(path) / MARKER).read_text())["command"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def claim(path: str | Path, command: str, force: bool = False, replace: bool = False) -> Path:
+    """Make `path` this command's output folder and return it.
+
+    - missing or empty: created, marked;
+    - marked by `command`: kept; with replace=True its contents are removed first (they are this
+      command's own earlier output);
+    - anything else: OutDirError, unless force (then it is written into and nothing is removed).
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise OutDirError(f"--out {out}: exists and is not a folder")
+    mine = owner(out) == command
+    if out.is_dir() and any(out.iterdir()) and not mine and not force:
+        raise OutDirError(
+            f"--out {out}: not empty and not an earlier `gail-footstep {command}` output (no {MARKER}); "
+            "pick a new folder or pass --force (nothing is deleted)"
+        )
+    if mine and replace:
+        for child in out.iterdir():
+            shutil.rmtree(child) if child.is_dir() and not child.is_symlink() else child.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    if owner(out) is None and not any(p.name != MARKER for p in out.iterdir()):
+        (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
+    elif mine and replace:
+        (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
+    return out

@@ -1,0 +1,61 @@
+"""commands.outdir: a command writes only into a new, empty or its own folder, and deletes only
+what it wrote."""
+
+import subprocess
+import sys
+
+import pytest
+
+from gail_footstep.commands.outdir import MARKER, OutDirError, claim, owner
+
+
+def test_a_new_or_empty_folder_is_created_and_marked(tmp_path):
+    out = claim(tmp_path / "a" / "b", "demo")
+    assert out.is_dir() and owner(out) == "demo"
+    (tmp_path / "empty").mkdir()
+    assert owner(claim(tmp_path / "empty", "record")) == "record"
+
+
+def test_a_foreign_folder_is_refused_and_left_as_it_was(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(OutDirError, match=r"not empty and not an earlier `gail-footstep demo` output"):
+        claim(tmp_path, "demo", replace=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    # another command's folder is foreign too
+    other = claim(tmp_path / "rec", "record")
+    (other / "ep.json").write_text("{}")
+    with pytest.raises(OutDirError):
+        claim(other, "demo", replace=True)
+    assert (other / "ep.json").exists()
+
+
+def test_force_writes_into_a_foreign_folder_and_deletes_nothing(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    out = claim(tmp_path, "demo", force=True, replace=True)
+    assert (out / "notes.txt").read_text() == "mine" and owner(out) is None  # not marked: not ours
+
+
+def test_replace_empties_only_the_commands_own_folder(tmp_path):
+    out = claim(tmp_path / "demo", "demo")
+    (out / "bag").mkdir()
+    (out / "bag" / "x.mcap").write_bytes(b"1")
+    (out / "climb.gif").write_bytes(b"2")
+    again = claim(out, "demo", replace=True)
+    assert sorted(p.name for p in again.iterdir()) == [MARKER]
+    kept = claim(tmp_path / "keep", "record")
+    (kept / "a").write_text("1")
+    assert (claim(kept, "record") / "a").exists()  # without replace its own files stay
+
+
+def test_demo_refuses_a_foreign_out_with_one_line_and_exit_2(tmp_path):
+    (tmp_path / "thesis.tex").write_text("years of work")
+    res = subprocess.run(
+        [sys.executable, "-m", "gail_footstep.cli", "demo", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip() and not ln.startswith("pybullet build time")]
+    assert len(lines) == 1 and lines[0].startswith(f"demo: --out {tmp_path}: not empty"), res.stderr
+    assert (tmp_path / "thesis.tex").read_text() == "years of work"
