@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from gail_footstep.commands.outdir import MARKER, OutDirError, claim, owner
+from gail_footstep.commands.outdir import MARKER, OutDirError, adopt_unmarked, claim, owner
 
 
 def test_a_new_or_empty_folder_is_created_and_marked(tmp_path):
@@ -59,3 +59,15 @@ def test_demo_refuses_a_foreign_out_with_one_line_and_exit_2(tmp_path):
     lines = [ln for ln in res.stderr.splitlines() if ln.strip() and not ln.startswith("pybullet build time")]
     assert len(lines) == 1 and lines[0].startswith(f"demo: --out {tmp_path}: not empty"), res.stderr
     assert (tmp_path / "thesis.tex").read_text() == "years of work"
+
+
+def test_an_unmarked_folder_of_only_the_commands_files_is_adopted(tmp_path):
+    old = tmp_path / "old_demo"
+    (old / "bag").mkdir(parents=True)
+    (old / "climb.gif").write_bytes(b"1")
+    assert adopt_unmarked(old, "demo", ("bag", "climb.gif")) and owner(old) == "demo"
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    (mixed / "climb.gif").write_bytes(b"1")
+    (mixed / "notes.txt").write_text("mine")
+    assert not adopt_unmarked(mixed, "demo", ("bag", "climb.gif")) and owner(mixed) is None

@@ -53,3 +53,16 @@ def claim(path: str | Path, command: str, force: bool = False, replace: bool = F
     elif mine and replace:
         (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
     return out
+
+
+def adopt_unmarked(path: str | Path, command: str, names: tuple[str, ...]) -> bool:
+    """Mark a folder as `command`'s when it holds nothing but the files that command writes
+    (`names`): its output from before the marker existed. True when it was marked here."""
+    out = Path(path)
+    if not out.is_dir() or owner(out) is not None:
+        return False
+    present = {p.name for p in out.iterdir()}
+    if not present or not present <= set(names):
+        return False
+    (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
+    return True
