@@ -50,8 +50,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+USER_ERRORS = ("CheckpointError", "OutDirError", "BagRepairError", "GraphFailure")
+"""Project errors (besides OSError, ValueError, KeyError) whose message is the one line to show."""
+
+
+def _user_error(exc: BaseException) -> str | None:
+    """The one-line message of a user error (a missing or corrupt file, a bad suite, world, policy
+    or value), or None for anything else (a bug: its traceback is shown)."""
+    if isinstance(exc, SystemExit):
+        return exc.code if isinstance(exc.code, str) else None
+    if isinstance(exc, KeyError):
+        return str(exc.args[0]) if exc.args else "unknown name"
+    if isinstance(exc, (OSError, ValueError)) or type(exc).__name__ in USER_ERRORS:
+        return " ".join(str(exc).split()) or type(exc).__name__
+    return None
+
+
+def _run_command(name: str, module, args, debug: bool) -> int:
+    """module.run(args); a user error is one line on stderr and exit code 2 (--debug: the traceback)."""
+    try:
+        return int(module.run(args) or 0)
+    except (SystemExit, Exception) as exc:
+        message = None if debug else _user_error(exc)
+        if message is None:
+            raise
+        text = message if message.startswith(f"{name}:") else f"{name}: {message}"
+        print(f"gail-footstep {text}", file=sys.stderr)
+        return 2
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv  # any command: show the traceback of a user error
+    argv = [a for a in argv if a != "--debug"]
     if argv and argv[0] == "_ros2":
         from gail_footstep.commands import ros2_standin
 
@@ -63,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         parser = argparse.ArgumentParser(prog=f"gail-footstep {argv[0]}", description=help_text)
         module.add_arguments(parser)
         args = parser.parse_args(argv[1:])
-        return int(module.run(args) or 0)
+        return _run_command(argv[0], module, args, debug)
     build_parser().parse_args(argv or ["--help"])
     return 2
 

@@ -57,7 +57,7 @@ def test_demo_refuses_a_foreign_out_with_one_line_and_exit_2(tmp_path):
     )
     assert res.returncode == 2, res.stderr
     lines = [ln for ln in res.stderr.splitlines() if ln.strip() and not ln.startswith("pybullet build time")]
-    assert len(lines) == 1 and lines[0].startswith(f"demo: --out {tmp_path}: not empty"), res.stderr
+    assert len(lines) == 1 and lines[0].startswith(f"gail-footstep demo: --out {tmp_path}: not empty"), res.stderr
     assert (tmp_path / "thesis.tex").read_text() == "years of work"
 
 

@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         path = write_dataset(args.out, arrays)
     except (BagError, ValueError) as exc:
         print(f"gail-footstep dataset: error: {exc}", file=sys.stderr)
-        return 1
+        return 2
     print(f"[dataset] {args.action}: {summary.line(args.action)}")
     shapes = ", ".join(f"{k} {tuple(v.shape)}" for k, v in arrays.items())
     print(f"[dataset] wrote {path}: {shapes}")

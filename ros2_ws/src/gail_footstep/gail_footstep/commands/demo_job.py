@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 
 import numpy as np
@@ -60,15 +59,13 @@ def pick_world(suite, name: str | None):
 
 def run_demo(args) -> int:
     t0 = time.perf_counter()
-    try:  # before anything runs: a folder that is not the demo's own is refused, nothing deleted
-        adopt_unmarked(args.out, "demo", DEMO_FILES)
-        out = claim(args.out, "demo", force=args.force, replace=True)
-        taken = [name for name in ("bag", "logs") if (out / name).exists()]
-        if taken:  # only in a folder taken with --force: the demo overwrites no one's folders
-            raise OutDirError(f"--out {out}: {', '.join(taken)} already there and not the demo's")
-    except OutDirError as exc:
-        print(f"demo: {exc}", file=sys.stderr)
-        return 2
+    # Before anything runs: a folder that is not the demo's own is refused (OutDirError, one line
+    # from the CLI), and nothing in it is deleted.
+    adopt_unmarked(args.out, "demo", DEMO_FILES)
+    out = claim(args.out, "demo", force=args.force, replace=True)
+    taken = [name for name in ("bag", "logs") if (out / name).exists()]
+    if taken:  # only in a folder taken with --force: the demo overwrites no one's folders
+        raise OutDirError(f"--out {out}: {', '.join(taken)} already there and not the demo's")
     suite_path = str(resolve_suite_path(args.suite))
     suite = load_suite(suite_path)
     world = pick_world(suite, args.world)

@@ -263,6 +263,11 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs > 1 and args.via == "ros":
         raise SystemExit("evaluate: --jobs needs --via inproc or fast (the ROS graphs of one evaluate share its "
                          "ROS_DOMAIN_ID: graphs run at once would hear each other)")
+    if args.policy != "expert":  # a missing or unreadable policy file fails here, before any episode
+        from gail_footstep.learning.policy import resolve_policy_path
+        from gail_footstep.learning.runners.checkpoint import load_policy
+
+        load_policy(resolve_policy_path(args.policy))
     records, distances = [], []
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
@@ -305,7 +310,9 @@ def run(args: argparse.Namespace) -> int:
     out = {"suite": suite.name, "policy": args.policy, "via": args.via,
            "safety": args.safety if args.policy != "expert" else "-", "worlds": records, "summary": summary}
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-    with open(args.json, "w") as f:
+    tmp = f"{args.json}.tmp{os.getpid()}"  # atomic: a reader never sees half a file
+    with open(tmp, "w") as f:
         json.dump(out, f, indent=2)
+    os.replace(tmp, args.json)
     print(json.dumps(out["summary"], indent=2))
     return 0

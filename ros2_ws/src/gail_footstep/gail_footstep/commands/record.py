@@ -190,7 +190,7 @@ def _ros_runner(args: argparse.Namespace, out: Path, log):
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from sim_bridge.worlds.spec import load_suite
+    from sim_bridge.worlds.spec import load_suite, resolve_suite_path
 
     if args.episodes < 1:
         print("gail-footstep record: error: --episodes must be >= 1", file=sys.stderr)
@@ -199,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
         print("gail-footstep record: error: --random-start needs --via inproc (sim_node loads the suite's start)",
               file=sys.stderr)
         return 2
+    args.suite = str(resolve_suite_path(args.suite))  # a path, or a shipped suite's name (smoke, test.yaml)
     suite = load_suite(args.suite)
     names = list(args.worlds) if args.worlds else list(suite.names)
     for n in names:

@@ -163,4 +163,4 @@ def resolve_policy_path(policy: str, share_dir: str | None = None) -> str:
                 return p
     raise FileNotFoundError(f"policy {policy!r}: not a file and not a shipped policy "
                             f"({', '.join(SHIPPED_POLICIES)}, or 'expert' where a planner is asked for); "
-                            f"tried {tried}")
+                            f"tried {list(dict.fromkeys(tried))}")
