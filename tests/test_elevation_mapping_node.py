@@ -16,6 +16,7 @@ from elevation_map.conversions import pointcloud2_to_map
 from sim_bridge.processes import wait_for
 from sim_bridge.worlds.geometry import TerrainGeometry
 from sim_bridge.worlds.spec import load_suite
+from sim_bridge.nodes.spinner import Spinner
 
 pytestmark = pytest.mark.system
 
@@ -43,8 +44,7 @@ class MapProbe:
         self.node.create_subscription(Odometry, "/odom", self._on_odom, 10)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spinner = Spinner(self.executor, name="elevation_map_probe").start()
 
     def _on_map(self, msg):
         with self.lock:
@@ -59,6 +59,7 @@ class MapProbe:
             return len(self.maps)
 
     def close(self):
+        assert self.spinner.stop(), "the probe's spin thread did not stop"
         self.executor.shutdown()
         self.node.destroy_node()
 

@@ -23,6 +23,7 @@ from gail_footstep import conversions as cv
 from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
 from gail_footstep.nodes.ros_runner import RosEpisodeConfig, run_episode_ros
 from sim_bridge.worlds.spec import load_suite
+from sim_bridge.nodes.spinner import Spinner
 
 pytestmark = pytest.mark.system
 
@@ -55,8 +56,9 @@ class Saboteur:
         self.executor.add_node(self.node)
         self.stop = threading.Event()
         self.sent = 0
-        threading.Thread(target=self.executor.spin, daemon=True).start()
-        threading.Thread(target=self._run, daemon=True).start()
+        self.spinner = Spinner(self.executor, name="plan_saboteur").start()
+        self.worker = threading.Thread(target=self._run, daemon=True)
+        self.worker.start()
 
     def _on_cmd(self, _msg):
         self.commands += 1
@@ -78,6 +80,8 @@ class Saboteur:
 
     def close(self):
         self.stop.set()
+        self.worker.join(5.0)
+        assert self.spinner.stop(), "the spin thread did not stop"
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()

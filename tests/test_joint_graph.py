@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 from gail_footstep.cli import main as cli_main
 from gail_footstep.learning.observation import ViewConfig
 from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.nodes.spinner import Spinner
 
 pytestmark = pytest.mark.system
 SUITE = """\
@@ -58,8 +59,9 @@ class Observer:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()
-        threading.Thread(target=self.executor.spin, daemon=True).start()
-        threading.Thread(target=self._poll, daemon=True).start()
+        self.spinner = Spinner(self.executor, name="joint_graph_observer").start()
+        self.worker = threading.Thread(target=self._poll, daemon=True)
+        self.worker.start()
 
     def _on_cmd(self, msg):
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -73,6 +75,8 @@ class Observer:
 
     def close(self):
         self.stop.set()
+        self.worker.join(5.0)
+        assert self.spinner.stop(), "the spin thread did not stop"
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()

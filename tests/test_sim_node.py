@@ -22,6 +22,7 @@ from sim_bridge.processes import wait_for
 from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import ANYMAL_B, JOINT_NAMES, LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
+from sim_bridge.nodes.spinner import Spinner
 
 pytestmark = pytest.mark.system
 
@@ -61,8 +62,7 @@ class Probe:
         self.reset_client = self.node.create_client(Trigger, "/reset")
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spinner = Spinner(self.executor, name="sim_node_probe").start()
 
     def _add(self, name, msg):
         with self.lock:
@@ -98,6 +98,7 @@ class Probe:
         return future.result()
 
     def close(self):
+        assert self.spinner.stop(), "the probe's spin thread did not stop"
         self.executor.shutdown()
         self.node.destroy_node()
 
@@ -253,8 +254,7 @@ def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
     node.create_subscription(JointState, "/joint_states", on_state, 100)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    spinner = Spinner(executor, name="lockstep_probe").start()
     try:
         assert wait_for(lambda: len(stamps) > 50, 30.0), "no joint states"
         # Lockstep engages with the first command sim_node receives; until its subscription has
@@ -280,6 +280,7 @@ def test_lockstep_waits_for_each_ticks_command(start_node, tmp_path):
         dt = np.diff(stamps[-40:])
         np.testing.assert_allclose(dt, 0.01, atol=1e-6)  # still one state per 10 ms of sim time
     finally:
+        spinner.stop()
         executor.shutdown()
         node.destroy_node()
         context.try_shutdown()

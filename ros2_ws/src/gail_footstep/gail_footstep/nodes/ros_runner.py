@@ -68,6 +68,7 @@ from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
 from sim_bridge.robot.transforms import quat_to_matrix
 from sim_bridge.worlds.geometry import TerrainGeometry
+from sim_bridge.nodes.spinner import Spinner
 
 
 @dataclass(frozen=True)
@@ -342,12 +343,12 @@ def run_episode_ros(
     executor = SingleThreadedExecutor(context=context)
     procs: list[NodeProcess] = []
     mon = None
+    spinner = None
     restore_term = _raise_on_sigterm()
     try:
         mon = _Monitor(context, geometry, monitor, joint_mode=planner.joint_commands)
         executor.add_node(mon.node)
-        spin = threading.Thread(target=_spin, args=(executor,), daemon=True)
-        spin.start()
+        spinner = Spinner(executor, name="episode_monitor").start()
         for s in specs:
             procs.append(_start(s, {"use_sim_time": True, **s.params}, config.log_dir))
         wanted = {s.node_name for s in specs if s.node_name}
@@ -376,6 +377,8 @@ def run_episode_ros(
     finally:
         for p in reversed(procs):
             p.stop()
+        if spinner is not None:
+            spinner.stop()
         executor.shutdown()
         if mon is not None:
             mon.node.destroy_node()
@@ -433,13 +436,6 @@ def _start(spec: NodeSpec, params: dict, log_dir: str | None) -> NodeProcess:
         except OSError:
             pass
     return proc
-
-
-def _spin(executor) -> None:
-    try:
-        executor.spin()
-    except Exception:  # noqa: BLE001  (context shut down under the spinning thread)
-        pass
 
 
 def _check_alive(procs: list[NodeProcess]) -> None:
