@@ -87,6 +87,30 @@ def odom_pose(msg) -> tuple[np.ndarray, np.ndarray]:
     return np.array([pos.x, pos.y, pos.z]), np.array([ori.x, ori.y, ori.z, ori.w])
 
 
+def checked_odom_pose(msg, frame_id: str = "odom") -> tuple[tuple[np.ndarray, np.ndarray] | None, str]:
+    """odom_pose, or (None, problem) when the frame is another than frame_id, a coordinate is not
+    finite, or the orientation is not a unit quaternion (| |q| - 1 | > 0.01)."""
+    if msg.header.frame_id != frame_id:
+        return None, f"header.frame_id '{msg.header.frame_id}', expected '{frame_id}'"
+    p, q = odom_pose(msg)
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+        return None, "non-finite pose.pose"
+    if abs(float(np.linalg.norm(q)) - 1.0) > 0.01:
+        return None, f"pose.pose.orientation not a unit quaternion (norm {float(np.linalg.norm(q)):.3g})"
+    return (p, q), ""
+
+
+def contact_force(msg, leg_name: str) -> tuple[float | None, str]:
+    """geometry_msgs/WrenchStamped of /contact_forces/<leg> -> the normal force [N], or (None,
+    problem) when the frame is not <leg>_FOOT or the force is not finite."""
+    if msg.header.frame_id != f"{leg_name}_FOOT":
+        return None, f"header.frame_id '{msg.header.frame_id}', expected '{leg_name}_FOOT'"
+    f = float(msg.wrench.force.z)
+    if not np.isfinite(f):
+        return None, "non-finite wrench.force.z"
+    return f, ""
+
+
 def joint_command_msg(q: np.ndarray, t_s: float):
     """Joint position targets (12,) -> sensor_msgs/JointState named JOINT_NAMES, stamped t_s."""
     msg = JointState()

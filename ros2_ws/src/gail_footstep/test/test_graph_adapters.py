@@ -163,8 +163,8 @@ def controller_node(request):
 def _state(node, t_s, q, p_base):
     stamp = cv.stamp(t_s)
     node._on_joints(JointState(header=_hdr(stamp), name=list(JOINT_NAMES), position=[float(v) for v in q]))
-    for i, _ in enumerate(LEG_NAMES):
-        w = WrenchStamped(header=_hdr(stamp))
+    for i, leg in enumerate(LEG_NAMES):
+        w = WrenchStamped(header=_hdr(stamp, f"{leg}_FOOT"))
         w.wrench.force.z = 100.0
         node._on_contact(i, w)
     odom = Odometry(header=_hdr(stamp))
@@ -194,10 +194,10 @@ def test_node_surveys_first_and_refuses_plans_until_it_ends(controller_node):
     assert [e["event"] for e in last["events"]] == ["survey_done"]
 
 
-def _hdr(stamp):
+def _hdr(stamp, frame_id: str = "odom"):
     from std_msgs.msg import Header
 
-    return Header(stamp=stamp, frame_id="odom")
+    return Header(stamp=stamp, frame_id=frame_id)
 
 
 def test_node_refuses_malformed_plans_holds_stance_and_keeps_commanding(controller_node):

@@ -19,6 +19,10 @@ from sim_bridge.robot.model import JOINT_NAMES
 _JOINT_INDEX = {name: i for i, name in enumerate(JOINT_NAMES)}
 
 
+LASER_FRAME = "laser"
+"""frame_id of /scan: the laser link of the robot model (base -> laser is model.T_base_laser)."""
+
+
 def stamp(t_s: float) -> Time:
     """Sim time [s] -> builtin_interfaces/Time."""
     sec = int(math.floor(t_s))
@@ -94,7 +98,7 @@ def fill_odometry(msg: Odometry, t, p, q, v_world, w_world, R_world_base: np.nda
 def laser_scan_msg(laser_config, scan_rate_hz: float) -> LaserScan:
     """LaserScan (REP-117: no return = +inf) in frame `laser`; all rays at the stamp."""
     msg = LaserScan()
-    msg.header.frame_id = "laser"
+    msg.header.frame_id = LASER_FRAME
     msg.angle_min = float(laser_config.angle_min)
     msg.angle_max = float(laser_config.angle_max)
     msg.angle_increment = float(laser_config.angle_increment)

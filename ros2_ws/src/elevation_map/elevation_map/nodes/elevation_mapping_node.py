@@ -25,6 +25,8 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from sim_bridge import topics as T
+from sim_bridge.conversions import LASER_FRAME
+from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.nodes.start_gate import announce_when_matched
@@ -40,6 +42,7 @@ class ElevationMappingNode(Node):
         self.config = declare_config(self, ElevationMapConfig)
         self.node_config = declare_config(self, MapperNodeConfig)
         self.pipeline = MappingPipeline(self.config, self.node_config, ANYMAL_B.T_base_laser())
+        self.rejections = Rejections(self)  # /diagnostics: the pipeline's problem counts by kind
         self._last_log_s: dict[str, float] = {}
         self._msg_map: PointCloud2 | None = None
         self.pub_map = self.create_publisher(PointCloud2, T.ELEVATION_MAP.name, T.ELEVATION_MAP.depth)
@@ -56,6 +59,11 @@ class ElevationMappingNode(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _on_odom(self, msg: Odometry) -> None:
+        if msg.header.frame_id != self.node_config.map_frame:
+            self.pipeline.counters["odom_frame"] += 1
+            self._after([("odom_frame", f"/odom: header.frame_id '{msg.header.frame_id}', expected "
+                                        f"'{self.node_config.map_frame}', dropped")])
+            return
         pos, ori = msg.pose.pose.position, msg.pose.pose.orientation
         problems = self.pipeline.add_pose(
             cv.stamp_to_s(msg.header.stamp), np.array([pos.x, pos.y, pos.z]), np.array([ori.x, ori.y, ori.z, ori.w])
@@ -63,6 +71,11 @@ class ElevationMappingNode(Node):
         self._after(problems)
 
     def _on_scan(self, msg: LaserScan) -> None:
+        if msg.header.frame_id != LASER_FRAME:
+            self.pipeline.counters["scan_frame"] += 1
+            self._after([("scan_frame", f"/scan: header.frame_id '{msg.header.frame_id}', expected "
+                                        f"'{LASER_FRAME}', dropped")])
+            return
         mismatch = cv.scan_angles_mismatch(msg)
         if mismatch:
             self.pipeline.counters["scan_length"] += 1
@@ -76,6 +89,7 @@ class ElevationMappingNode(Node):
     def _after(self, problems: list[Problem]) -> None:
         now = time.monotonic()
         for key, text in problems:
+            self.rejections.counts[key] += 1
             if now - self._last_log_s.get(key, -np.inf) >= self.node_config.log_throttle_s:
                 self._last_log_s[key] = now
                 self.get_logger().warning(f"{text} [{self.pipeline.counters[key]} {key} so far]")

@@ -33,6 +33,7 @@ from gail_footstep.feasibility import FeasibilityConfig
 from gail_footstep.gait.steering import SteeringConfig
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.nodes.qos import STATUS_QOS
+from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
@@ -47,6 +48,7 @@ from sim_bridge.worlds.geometry import TerrainGeometry
 class ExpertPlannerNode(Node):
     def __init__(self):
         super().__init__("expert_planner_node")
+        self.rejections = Rejections(self)
         self.node_config = declare_config(self, ExpertPlannerNodeConfig)
         expert, crawl = declare_config(self, ExpertConfig), declare_config(self, CrawlConfig)
         rules, steering = declare_config(self, FeasibilityConfig), declare_config(self, SteeringConfig)
@@ -65,19 +67,25 @@ class ExpertPlannerNode(Node):
         self.get_logger().info(f"expert planner on world '{world.name}' (goal x = {self.planner.goal_x:.2f} m)")
 
     def _on_odom(self, msg: Odometry) -> None:
-        self.p_base, self.q_base = cv.odom_pose(msg)
+        pose, problem = cv.checked_odom_pose(msg)
+        if pose is None:
+            self.rejections.reject(T.ODOM.name, "malformed", problem)
+            return
+        self.p_base, self.q_base = pose
 
     def _on_joints(self, msg: JointState) -> None:
-        q, _ = cv.joint_positions(msg)
-        if q is not None:
-            self.q = q
+        q, problem = cv.joint_positions(msg)
+        if q is None:
+            self.rejections.reject(T.JOINT_STATES.name, "malformed", problem)
+            return
+        self.q = q
 
     def _on_status(self, msg: String, info: dict) -> None:
         """info: the subscription's MessageInfo (rclpy passes it to a callback that needs two arguments);
         its received_timestamp tells PlanTrigger which statuses predate the last plan."""
         status, problem = cv.parse_gait_status(msg)
         if status is None:
-            self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
+            self.rejections.reject(T.GAIT_STATUS.name, "malformed", problem)
             return
         if self.q is None or self.p_base is None or not self.trigger.due(status, info.get("received_timestamp")):
             return

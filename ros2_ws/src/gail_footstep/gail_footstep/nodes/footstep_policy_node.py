@@ -47,6 +47,8 @@ from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, pol
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.qos import STATUS_QOS
+from sim_bridge.nodes.diagnostics import Rejections
+from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge import topics as T
 from sim_bridge.nodes.start_gate import LATCHED, announce_when_matched
 from sim_bridge.params import declare_config, spin_node
@@ -64,6 +66,7 @@ POLICY_READY_TOPIC = T.POLICY_READY.name
 class FootstepPolicyNode(Node):
     def __init__(self):
         super().__init__("footstep_policy_node")
+        self.rejections = Rejections(self)
         # One intra-op thread: the nets are small, and the graph's other nodes share the cores
         # (torch's default of one thread per core only adds contention here).
         torch.set_num_threads(1)
@@ -105,10 +108,16 @@ class FootstepPolicyNode(Node):
                                + (f"; tracing every set to {self.trace_dir}" if self.trace_dir else ""))
 
     def _on_odom(self, msg: Odometry) -> None:
-        self.p_base, self.q_base = cv.odom_pose(msg)
+        pose, problem = cv.checked_odom_pose(msg)
+        if pose is None:
+            self.rejections.reject(T.ODOM.name, "malformed", problem)
+            return
+        self.p_base, self.q_base = pose
 
     def _on_joints(self, msg: JointState) -> None:
-        q, _ = cv.joint_positions(msg)
+        q, problem = cv.joint_positions(msg)
+        if q is None:
+            self.rejections.reject(T.JOINT_STATES.name, "malformed", problem)
         if q is not None:
             self.q = q
             if self.joint is not None and self.p_base is not None:
@@ -135,14 +144,18 @@ class FootstepPolicyNode(Node):
                     self.pub_status.publish(cv.planner_status_msg(done, self.joint.decisions, t))
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
-        self.forces[leg] = float(msg.wrench.force.z)
+        force, problem = cv.contact_force(msg, LEG_NAMES[leg])
+        if force is None:
+            self.rejections.reject(T.CONTACT_FORCES[leg].name, "malformed", problem)
+            return
+        self.forces[leg] = force
 
     def _on_map(self, msg: PointCloud2) -> None:
         try:
             m = pointcloud2_to_map(msg)
         except ValueError as exc:
             self.counts["bad_map"] += 1
-            self.get_logger().warning(f"/elevation_map: ignored ({exc})", throttle_duration_sec=1.0)
+            self.rejections.reject(T.ELEVATION_MAP.name, "malformed", str(exc))
             return
         n = m.elevation.shape[0]
         centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
@@ -153,7 +166,7 @@ class FootstepPolicyNode(Node):
         its received_timestamp tells PlanTrigger which statuses predate the last plan."""
         status, problem = cv.parse_gait_status(msg)
         if status is None:
-            self.get_logger().warning(f"/gait_status: ignored ({problem})", throttle_duration_sec=1.0)
+            self.rejections.reject(T.GAIT_STATUS.name, "malformed", problem)
             return
         if self.joint is not None or self.q is None or self.p_base is None:
             return

@@ -37,6 +37,7 @@ from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
 from sim_bridge.nodes.start_gate import announce_when_matched
 from gail_footstep.nodes.qos import STATUS_QOS
+from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
@@ -67,6 +68,7 @@ class SwingControllerNode(Node):
         self.plans_refused = 0
         self.bad_joint_states = 0
         self.t_last_status = -np.inf
+        self.rejections = Rejections(self, log_throttle_s=nc.log_throttle_s)
 
         self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.name, T.JOINT_COMMANDS.depth)
         self.pub_status = self.create_publisher(cv.String, T.GAIT_STATUS.name, STATUS_QOS)
@@ -88,6 +90,8 @@ class SwingControllerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_plan(self, msg: PoseArray) -> None:
         targets, problem = cv.plan_to_array(msg, self.node_config.frame_id)
+        if targets is None:
+            self.rejections.counts[f"{T.FOOTSTEP_PLAN.name}: malformed"] += 1
         if targets is not None:
             ok, problem = self.ctrl.set_plan(targets)
             if ok:
@@ -104,19 +108,25 @@ class SwingControllerNode(Node):
         q, problem = cv.joint_positions(msg)
         if q is None:
             self.bad_joint_states += 1
-            self.get_logger().warning(
-                f"/joint_states: dropped ({problem})", throttle_duration_sec=self.node_config.log_throttle_s
-            )
+            self.rejections.reject(T.JOINT_STATES.name, "malformed", problem)
             return
         self.q = q
         self._maybe_tick(self.sync.update("joints", _ns(msg.header.stamp)))
 
     def _on_odom(self, msg: Odometry) -> None:
-        self.p_base, self.q_base = cv.odom_pose(msg)
+        pose, problem = cv.checked_odom_pose(msg, self.node_config.frame_id)
+        if pose is None:
+            self.rejections.reject(T.ODOM.name, "malformed", problem)
+            return
+        self.p_base, self.q_base = pose
         self._maybe_tick(self.sync.update("odom", _ns(msg.header.stamp)))
 
     def _on_contact(self, leg: int, msg: WrenchStamped) -> None:
-        self.forces[leg] = msg.wrench.force.z
+        force, problem = cv.contact_force(msg, LEG_NAMES[leg])
+        if force is None:
+            self.rejections.reject(T.CONTACT_FORCES[leg].name, "malformed", problem)
+            return
+        self.forces[leg] = force
         self._maybe_tick(self.sync.update(leg, _ns(msg.header.stamp)))
 
     # ------------------------------------------------------------------ the tick

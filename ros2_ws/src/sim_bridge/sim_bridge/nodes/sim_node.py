@@ -48,6 +48,7 @@ from sim_bridge.params import declare_config
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.model import LEG_NAMES
+from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge.nodes.start_gate import LATCHED
 
 
@@ -70,6 +71,7 @@ class SimNode(Node):
         self._t_offset_s = 0.0  # published time = offset + sim.time_s (monotonic across resets)
         self._commanded = self._applied = self.sim.joint_targets()
         self._bad_commands = 0
+        self.rejections = Rejections(self)
         self._fall_reported = False
         # Lockstep: the stamp [ns] of the newest good command, and a condition to wait on it.
         self._command_stamp_ns = -1
@@ -113,11 +115,7 @@ class SimNode(Node):
         q, problem = cv.merge_joint_command(msg.name, msg.position, self._commanded)
         if q is None:
             self._bad_commands += 1
-            self.get_logger().warning(
-                f"/joint_commands: dropped ({problem}); holding the last good command "
-                f"[{self._bad_commands} dropped so far]",
-                throttle_duration_sec=1.0,
-            )
+            self.rejections.reject(T.JOINT_COMMANDS.name, "malformed", f"{problem}; holding the last good command")
             return
         with self._command_arrived:
             self._commanded = q
