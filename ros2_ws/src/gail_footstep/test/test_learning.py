@@ -600,3 +600,56 @@ def test_gail_trains_the_bins_actor_in_the_fast_env(tmp_path):
     env.reset(seed=0)
     t = pol.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
     assert t.shape == (4, 3) and np.isfinite(t).all()
+
+
+_KILL_CHILD = r"""
+import sys, torch
+sys.path.insert(0, {test_dir!r})
+from test_learning import _toy_cfg, _toy_demos
+from gail_footstep.learning.envs.toy import LinearExpertEnv
+from gail_footstep.learning.runners import Runner
+cfg = _toy_cfg(iterations=4, num_steps=1024)
+Runner(cfg, _toy_demos(), LinearExpertEnv(), {out!r}, tensorboard=False, progress=False).train(resume=True)
+"""
+
+
+def test_sigkill_mid_iteration_then_resume_is_bit_identical(tmp_path):
+    """A training process SIGKILLed while it runs (after its third checkpoint: 2 BC epochs and a GAIL iteration; inside the next
+    iteration) and then resumed ends with exactly the weights of an uninterrupted run: the
+    checkpoints are atomic (a reader sees the old file or the new one) and every iteration draws
+    its episodes from its own seed."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cfg = _toy_cfg(iterations=4, num_steps=1024)
+    full = Runner(cfg, _toy_demos(), LinearExpertEnv(), str(tmp_path / "full"), tensorboard=False, progress=False)
+    full.train()
+    out = str(tmp_path / "killed")
+    code = _KILL_CHILD.format(test_dir=os.path.dirname(__file__), out=out)
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        ckpt = os.path.join(out, "checkpoint.pt")
+
+        def units() -> int:
+            try:
+                return int(torch.load(ckpt, weights_only=True)["done_units"])
+            except Exception:  # noqa: BLE001  not written yet, or being replaced
+                return -1
+
+        t_end = time.monotonic() + 300
+        while units() < 3 and child.poll() is None and time.monotonic() < t_end:
+            time.sleep(0.02)
+        assert child.poll() is None, "the run ended before it could be killed: " + child.stderr.read().decode()[-2000:]
+        child.send_signal(signal.SIGKILL)
+        child.wait(30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    assert child.returncode == -signal.SIGKILL
+    assert not os.path.exists(os.path.join(out, "policy.pt"))  # it was killed before the end
+    again = Runner(cfg, _toy_demos(), LinearExpertEnv(), out, tensorboard=False, progress=False)
+    again.train(resume=True)
+    assert torch.equal(_params(full), _params(again))
