@@ -614,10 +614,10 @@ Runner(cfg, _toy_demos(), LinearExpertEnv(), {out!r}, tensorboard=False, progres
 
 
 def test_sigkill_mid_iteration_then_resume_is_bit_identical(tmp_path):
-    """A training process SIGKILLed while it runs (after its third checkpoint: 2 BC epochs and a GAIL iteration; inside the next
-    iteration) and then resumed ends with exactly the weights of an uninterrupted run: the
-    checkpoints are atomic (a reader sees the old file or the new one) and every iteration draws
-    its episodes from its own seed."""
+    """A training process SIGKILLed while it runs (after its third checkpoint: 2 BC epochs and a
+    GAIL iteration; inside the next iteration) and then resumed ends with exactly the weights of
+    an uninterrupted run: the checkpoints are atomic (a reader sees the old file or the new one)
+    and every iteration draws its episodes from its own seed."""
     import os
     import signal
     import subprocess
