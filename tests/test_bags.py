@@ -95,6 +95,43 @@ def test_sigkill_then_repair_keeps_everything_before_the_kill(start_node, tmp_pa
     assert custom_data(bag) == {k: str(v) for k, v in META.items()}
 
 
+def test_sigkill_while_topics_flow_loses_at_most_one_flush_period(start_node, tmp_path):
+    """8 topics at 1000 messages per second each; the recorder (flush_period_s 0.3) SIGKILLed 2 s
+    in, while they flow. `bag repair` recovers a gapless prefix of every topic, and what it lost,
+    the messages published before the kill and not recovered, spans at most one flush period
+    (plus 0.2 s for delivery and the publisher's 0.1 s progress lines)."""
+    rate_hz, flush_s = 1000.0, 0.3
+    bag = tmp_path / "killed_flowing"
+    rec = recorder(start_node, bag, flush_period_s=flush_s)
+    pub = subprocess.Popen([sys.executable, str(PUBLISHER), "6000", str(rate_hz)], stdout=subprocess.PIPE, text=True)
+    progress: list[tuple[int, float]] = []
+    try:
+        for line in pub.stdout:
+            body = json.loads(line)
+            if "i" in body:
+                progress.append((body["i"], body["t"]))
+                if body["i"] >= 2000:
+                    break
+        t_kill = time.monotonic()
+        os.killpg(rec.proc.pid, signal.SIGKILL)
+        rec.proc.wait(timeout=10)
+    finally:
+        pub.kill()
+        pub.wait(10)
+    assert progress and progress[-1][0] >= 2000, "the publisher never reached 2 s of messages"
+    assert cli_main(["bag", "repair", str(bag)]) == 0
+    counts = bag_counts(bag)
+    published = max(i for i, t in progress if t <= t_kill) + 1  # message indices 0..i went out
+    for topic in ("/clock", "/joint_states", "/odom", "/scan"):
+        stamps = _stamps(bag, topic)
+        n = len(stamps)
+        assert n > 0 and np.array_equal(stamps, np.arange(n) * 5_000_000), f"{topic}: not a gapless prefix"
+        lost_s = (published - n) / rate_hz
+        print(f"{topic}: {published} published before the kill, {n} recovered, {published - n} lost ({lost_s:.3f} s)")
+        assert lost_s <= flush_s + 0.2, f"{topic}: lost {published - n} messages ({lost_s:.3f} s)"
+    assert counts["/joint_states"] > 1000  # the recorder had been recording
+
+
 def _stamps(bag: Path, topic: str) -> np.ndarray:
     out = []
     with Reader(bag) as r:

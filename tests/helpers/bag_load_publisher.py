@@ -1,9 +1,10 @@
 """Test helper process: publish COUNT messages on each recorded type as fast as possible, count them.
 
-Usage: python bag_load_publisher.py COUNT  (waits until one subscriber matched on every topic, then
-publishes; prints one JSON line {topic: published count, _all_acked: 0|1} once the subscriber acknowledged
-every sample, and exits). The counts are taken on the
-publishing side, so a test can compare them with the bag's.
+Usage: python bag_load_publisher.py COUNT [RATE_HZ]  (waits until one subscriber matched on every
+topic, then publishes; prints one JSON line {topic: published count, _all_acked: 0|1} once the
+subscriber acknowledged every sample, and exits). The counts are taken on the publishing side, so a
+test can compare them with the bag's. With RATE_HZ, message i of every topic goes out at i / RATE_HZ
+s after the start, and a line {"i": i, "t": time.monotonic()} is printed every 100 messages.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def messages(i: int):
 
 def main() -> int:
     count = int(sys.argv[1])
+    rate_hz = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
     rclpy.init()
     node = rclpy.create_node("bag_load_publisher")
     qos = QoSProfile(depth=count + 10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
@@ -56,7 +58,14 @@ def main() -> int:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)  # the recorder creates its subscriptions one discovery poll at a time
     counts = {t: 0 for t in pubs}
+    t0 = time.monotonic()
     for i in range(count):
+        if rate_hz > 0.0:
+            wait = t0 + i / rate_hz - time.monotonic()
+            if wait > 0.0:
+                time.sleep(wait)
+            if i % 100 == 0:
+                print(json.dumps({"i": i, "t": time.monotonic()}), flush=True)
         for topic, msg in messages(i).items():
             pubs[topic].publish(msg)
             counts[topic] += 1
