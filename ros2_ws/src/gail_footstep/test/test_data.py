@@ -266,6 +266,40 @@ def _truncated_dir(tmp_path, src):
     return d
 
 
+def _patched_length(path, src, absurd: str):
+    """src with one length field set to 2^62: the first message record's of an unchunked,
+    uncompressed copy ("message"), or the first chunk's declared uncompressed size ("chunk")."""
+    import struct
+
+    from mcap.writer import CompressionType, Writer
+
+    if absurd == "message":
+        with open(path, "wb") as f:
+            w = Writer(f, compression=CompressionType.NONE, use_chunking=False)
+            w.start(profile="ros2", library="test")
+            ids = {}
+            for topic, msgtype in (("/joint_states", "sensor_msgs/msg/JointState"),
+                                   ("/elevation_map", "sensor_msgs/msg/PointCloud2")):
+                text = sb.TS.generate_msgdef(msgtype, ros_version=2)[0]
+                ids[topic] = w.register_channel(topic, "cdr", w.register_schema(msgtype, "ros2msg", text.encode()))
+            M = sb.TS.types["sensor_msgs/msg/JointState"]
+            msg = M(header=sb.TS.types["std_msgs/msg/Header"](stamp=sb.TS.types["builtin_interfaces/msg/Time"](
+                sec=0, nanosec=0), frame_id=""), name=["a"], position=np.zeros(1), velocity=np.zeros(0),
+                effort=np.zeros(0))
+            w.add_message(ids["/joint_states"], log_time=0, publish_time=0,
+                          data=bytes(sb.TS.serialize_cdr(msg, "sensor_msgs/msg/JointState")))
+            w.finish()
+        data, opcode, field = bytearray(path.read_bytes()), 0x05, 1
+    else:
+        data, opcode, field = bytearray(src.read_bytes()), 0x06, 9 + 16
+    off = 8
+    while data[off] != opcode:
+        off += 9 + struct.unpack_from("<Q", data, off + 1)[0]
+    struct.pack_into("<Q", data, off + field, 2**62)
+    path.write_bytes(bytes(data))
+    return path
+
+
 def _killed_dir(tmp_path, src):
     d = tmp_path / "killed"
     _rewrite_with_recorder(src, d, "mcap")
@@ -280,6 +314,8 @@ def _killed_dir(tmp_path, src):
         ("wrong_type", "topic /odom has type geometry_msgs/msg/PoseStamped"),
         ("truncated", "truncated or corrupt"),
         ("truncated_dir", "truncated or corrupt"),
+        ("absurd_message", "claims 4611686018427387904 bytes"),
+        ("absurd_chunk", "declares 4611686018427387904 uncompressed bytes"),
         ("killed", "gail-footstep bag repair"),
         ("ros1", "ROS 1 bag"),
         ("ros1_dir", "ROS 1 .bag"),
@@ -298,6 +334,8 @@ def test_clear_errors_and_nothing_half_written(case, words, footstep_mcap, tmp_p
         path = _truncated(tmp_path / "trunc.mcap", footstep_mcap)
     elif case == "truncated_dir":
         path = _truncated_dir(tmp_path, footstep_mcap)
+    elif case in ("absurd_message", "absurd_chunk"):
+        path = _patched_length(tmp_path / f"{case}.mcap", footstep_mcap, case.split("_")[1])
     elif case == "killed":
         path = _killed_dir(tmp_path, footstep_mcap)
     elif case == "ros1":
@@ -318,9 +356,9 @@ def test_clear_errors_and_nothing_half_written(case, words, footstep_mcap, tmp_p
     with pytest.raises(BagError) as err:
         read_bag(path)
     assert str(err.value).startswith(str(path)) and words in str(err.value), str(err.value)
-    # The command: exit 1, the same message, and no output file (not even a temporary one);
+    # The command: exit 2, the same message, and no output file (not even a temporary one);
     # a good bag listed first does not lead to a partial file either.
     out = tmp_path / "out" / "d.npz"
-    assert _run_cmd([footstep_mcap, path], out) == 1
+    assert _run_cmd([footstep_mcap, path], out) == 2
     assert words in capsys.readouterr().err
     assert not out.exists() and not any(out.parent.glob("*")) if out.parent.exists() else True

@@ -115,6 +115,38 @@ def classify(path: str | Path) -> str:
     raise BagError(path, f"not a bag (starts with {head[:8]!r}; expected an MCAP file, a .db3 or a rosbag2 directory)")
 
 
+MAX_CHUNK_UNCOMPRESSED = 1 << 31
+"""Largest uncompressed chunk an MCAP file may declare [bytes]: the recorder's chunks are a few MB."""
+
+
+def check_mcap_records(path: Path) -> None:
+    """Walk an MCAP file's top-level records (opcode u8, length u64, body) and raise BagError when
+    one claims more bytes than the file has left, or a chunk declares an uncompressed size over
+    MAX_CHUNK_UNCOMPRESSED: a reader trusting such a length would try to allocate it (a message
+    record claiming 2^62 bytes fails as MemoryError; 20 GB on this 24 GB machine would succeed).
+    Reads 17 bytes per record, so it costs little and its memory is bounded. Messages inside
+    compressed chunks are bounded by their chunk's declared size."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        off = len(MCAP_MAGIC)
+        f.seek(off)
+        while off + 9 <= size:
+            head = f.read(9)
+            op, length = head[0], int.from_bytes(head[1:9], "little")
+            if length > size - off - 9:
+                raise BagError(path, f"record 0x{op:02x} at byte {off} claims {length} bytes, the file has "
+                               f"{size - off - 9} left: truncated or corrupt")
+            if op == 0x06 and length >= 24:  # chunk: start u64, end u64, uncompressed size u64, ...
+                usize = int.from_bytes(f.read(24)[16:24], "little")
+                if usize > MAX_CHUNK_UNCOMPRESSED:
+                    raise BagError(path, f"chunk at byte {off} declares {usize} uncompressed bytes "
+                                   f"(> {MAX_CHUNK_UNCOMPRESSED}): corrupt")
+            if op == 0x02:  # the footer: the magic follows
+                return
+            off += 9 + length
+            f.seek(off)
+
+
 def read_metadata(path: Path) -> dict:
     """suite/world/seed: the recorder's sidecar, else metadata.yaml's custom_data, else {}."""
     path = Path(path)
@@ -210,6 +242,8 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
     t_sets: dict[int, float] = {}  # set index -> its set_complete time (a status may be repeated)
     t_survey: list[float] = []
     counts: dict[str, int] = {}
+    for mcap_file in [path] if kind == "mcap" else sorted(path.glob("*.mcap")) if path.is_dir() else []:
+        check_mcap_records(mcap_file)
     try:
         reader = Reader(path)
         reader.open()
