@@ -123,7 +123,7 @@ def check_mcap_records(path: Path) -> None:
     """Walk an MCAP file's top-level records (opcode u8, length u64, body) and raise BagError when
     one claims more bytes than the file has left, or a chunk declares an uncompressed size over
     MAX_CHUNK_UNCOMPRESSED: a reader trusting such a length would try to allocate it (a message
-    record claiming 2^62 bytes fails as MemoryError; 20 GB on this 24 GB machine would succeed).
+    record claiming 2^62 bytes fails as MemoryError; a claim below the free memory would be allocated).
     Reads 17 bytes per record, so it costs little and its memory is bounded. Messages inside
     compressed chunks are bounded by their chunk's declared size."""
     size = path.stat().st_size
