@@ -29,6 +29,9 @@ CASES = [
     (["record", "--suite", "smoke", "--worlds", "nowhere", "--out", "{tmp}/rec"], "no world 'nowhere'"),
     (["dataset", "--bags", "{tmp}/nobags", "--out", "{tmp}/d.npz"], "nobags: does not exist"),
     (["demo", "--out", "{tmp}/foreign"], "not empty and not an earlier `gail-footstep demo` output"),
+    (["train", "--bags", "{tmp}/junk.pt", "--out", "{tmp}/foreign"], "not an earlier `gail-footstep train` output"),
+    (["results", "--out", "{tmp}/foreign"], "not an earlier `gail-footstep results` output"),
+    (["dagger", "--bags", "{tmp}/junk.pt", "--out", "{tmp}/foreign"], "not an earlier `gail-footstep dagger` output"),
 ]
 
 

@@ -71,3 +71,19 @@ def test_an_unmarked_folder_of_only_the_commands_files_is_adopted(tmp_path):
     (mixed / "climb.gif").write_bytes(b"1")
     (mixed / "notes.txt").write_text("mine")
     assert not adopt_unmarked(mixed, "demo", ("bag", "climb.gif")) and owner(mixed) is None
+
+
+def test_an_old_train_run_folder_is_adopted_and_a_foreign_one_refused(tmp_path):
+    from argparse import Namespace
+
+    from gail_footstep.commands.outdir import claim_for
+
+    run = tmp_path / "run"
+    (run / "tb").mkdir(parents=True)
+    for name in ("config.json", "checkpoint.pt", "policy.pt", "metrics.json"):
+        (run / name).write_text("x")
+    assert owner(claim_for(Namespace(out=str(run)), "train")) == "train"
+    assert (run / "checkpoint.pt").exists()  # adopted, nothing removed (--resume continues it)
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(OutDirError, match="not an earlier `gail-footstep train` output"):
+        claim_for(Namespace(out=str(tmp_path), force=False), "train")

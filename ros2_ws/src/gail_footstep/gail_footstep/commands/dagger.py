@@ -34,6 +34,9 @@ from dataclasses import replace
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gail_footstep.commands.outdir import add_force_argument
+
+    add_force_argument(parser)
     parser.add_argument(
         "--bags", nargs="+", required=True, metavar="PATH", help="bag dirs, .mcap files or dataset .npz files"
     )
@@ -51,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gail_footstep.commands.outdir import claim_for
+
+    claim_for(args, "dagger")
     import numpy as np
     import torch
 

@@ -8,6 +8,7 @@ the user passes --force, and then nothing in it is deleted.
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import shutil
 from pathlib import Path
@@ -57,12 +58,35 @@ def claim(path: str | Path, command: str, force: bool = False, replace: bool = F
 
 def adopt_unmarked(path: str | Path, command: str, names: tuple[str, ...]) -> bool:
     """Mark a folder as `command`'s when it holds nothing but the files that command writes
-    (`names`): its output from before the marker existed. True when it was marked here."""
+    (`names`, fnmatch patterns): its output from before the marker existed. True when it was
+    marked here."""
     out = Path(path)
     if not out.is_dir() or owner(out) is not None:
         return False
     present = {p.name for p in out.iterdir()}
-    if not present or not present <= set(names):
+    if not present or not all(any(fnmatch.fnmatchcase(n, pat) for pat in names) for n in present):
         return False
     (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
     return True
+
+
+OUTPUTS = {
+    "train": ("config.json", "checkpoint.pt", "policy.pt", "metrics.json", "tb", "dataset*.npz", "*.tmp*"),
+    "results": ("*.json", "*.log", "*.png", "heldout*"),
+    "dagger": ("round[0-9]*", "dagger.npz", "dagger.json", "policy.pt", "dataset*.npz"),
+}
+"""What each command writes into its --out, for adopting its output from before the marker."""
+
+
+def add_force_argument(parser) -> None:
+    """--force: write into a non-empty --out that is not this command's (nothing is deleted)."""
+    parser.add_argument(
+        "--force", action="store_true", help="write into a non-empty --out that is not this command's (deletes nothing)"
+    )
+
+
+def claim_for(args, command: str) -> Path:
+    """claim(args.out, command) after adopting the command's unmarked earlier output; the
+    OutDirError is the CLI's one line."""
+    adopt_unmarked(args.out, command, OUTPUTS[command])
+    return claim(args.out, command, force=getattr(args, "force", False))

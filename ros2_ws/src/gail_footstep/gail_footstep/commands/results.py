@@ -38,6 +38,9 @@ DEFAULT_RUNS = ("gail:none", "bc:none", "null:none", "gail:verifier", "bc:verifi
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gail_footstep.commands.outdir import add_force_argument
+
+    add_force_argument(parser)
     parser.add_argument("--suite", default="worlds/test.yaml", help="suite YAML file")
     parser.add_argument("--out", default="outputs/results", help="output directory")
     parser.add_argument("--via", default="inproc", choices=("inproc", "ros"),
@@ -267,8 +270,9 @@ def rewrite_block(path: str, block: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from gail_footstep.commands.outdir import claim_for
+
+    out = claim_for(args, "results")
     runs = [parse_run(r) for r in args.runs]
     learned = sorted({p for p, _ in runs if p not in ("expert", "null")})
     heldout = _heldout_bags(args) if learned else None

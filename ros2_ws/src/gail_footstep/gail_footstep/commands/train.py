@@ -15,6 +15,9 @@ import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gail_footstep.commands.outdir import add_force_argument
+
+    add_force_argument(parser)
     parser.add_argument("--bags", nargs="+", required=True, metavar="PATH",
                         help="bag dirs, .mcap files, dataset .npz files or `collect` folders")
     parser.add_argument("--algo", choices=("gail", "bc"), default="gail")
@@ -85,6 +88,9 @@ def _dataset_npz(paths: list[str], out_dir: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gail_footstep.commands.outdir import claim_for
+
+    claim_for(args, "train")  # a new, empty or earlier run folder (--resume continues it)
     if args.action == "joint":  # issue 7: same Runner, joint-mode pairs and env
         from gail_footstep.commands.train_joint import run_joint
 
