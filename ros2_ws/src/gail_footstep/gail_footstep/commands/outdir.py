@@ -72,7 +72,7 @@ def adopt_unmarked(path: str | Path, command: str, names: tuple[str, ...]) -> bo
 
 OUTPUTS = {
     "train": ("config.json", "checkpoint.pt", "policy.pt", "metrics.json", "tb", "dataset*.npz", "*.tmp*"),
-    "results": ("*.json", "*.log", "*.png", "heldout*"),
+    "results": ("*.json", "*.log", "*.png", "*.md", "*.npz", "heldout*"),
     "dagger": ("round[0-9]*", "dagger.npz", "dagger.json", "policy.pt", "dataset*.npz"),
 }
 """What each command writes into its --out, for adopting its output from before the marker."""
