@@ -64,7 +64,7 @@ def main() -> int:
             wait = t0 + i / rate_hz - time.monotonic()
             if wait > 0.0:
                 time.sleep(wait)
-            if i % 100 == 0:
+            if i % 100 == 0:  # every 0.1 s at 1000 Hz, every 0.5 s at 200 Hz
                 print(json.dumps({"i": i, "t": time.monotonic()}), flush=True)
         for topic, msg in messages(i).items():
             pubs[topic].publish(msg)
