@@ -1,6 +1,9 @@
 """ROS parameters <-> config dataclasses (adapter side): one parameter per field, same name and
 default. Any node of the workspace can use it: `config = declare_config(self, MyConfig)`.
 
+rcl_interfaces is imported only where a parameter is declared, so the field helpers
+(`parameter_fields`, used by `gail-footstep params`) load no ROS message types.
+
 A field whose default is itself a config dataclass (`field(default_factory=Nested)`) is one
 parameter per nested field, named `<field>.<nested field>` (ROS 2's dotted parameter names)."""
 
@@ -8,8 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import fields
-
-from rcl_interfaces.msg import ParameterDescriptor
 
 
 def nested_config(f: dataclasses.Field) -> type | None:
@@ -38,6 +39,8 @@ def declare_values(node, config_cls, prefix: str = "") -> dict:
 
     Raises ValueError naming the parameter when a value cannot be coerced.
     """
+    from rcl_interfaces.msg import ParameterDescriptor
+
     values = {}
     for f in fields(config_cls):
         name = prefix + f.name

@@ -6,14 +6,14 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gail_footstep.commands.outdir import add_force_argument
+
     parser.add_argument(
         "--out",
         default="outputs/demo",
         help="output folder: new, empty, or an earlier demo's (whose files it replaces)",
     )
-    parser.add_argument(
-        "--force", action="store_true", help="write into a non-empty folder that is not the demo's (deletes nothing)"
-    )
+    add_force_argument(parser)
     parser.add_argument("--suite", default="test.yaml", help="suite file or installed name")
     parser.add_argument("--world", help="world name (default: the suite's first up-landing-down world)")
     parser.add_argument(

@@ -23,7 +23,7 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from gail_footstep.commands.outdir import OutDirError, adopt_unmarked, claim
+from gail_footstep.commands.outdir import OutDirError, claim_for
 from gail_footstep.evaluation.metrics import summarize
 from gail_footstep.evaluation.plots import plot_side_profile
 from gail_footstep.nodes.ros_runner import (
@@ -36,10 +36,6 @@ from gail_footstep.nodes.ros_runner import (
 from gail_footstep.nodes.demo_recorder import RecorderNodeConfig
 from sim_bridge.worlds.geometry import TerrainGeometry
 from sim_bridge.worlds.spec import load_suite, resolve_suite_path
-
-
-DEMO_FILES = ("bag", "logs", "evaluation.json", "footsteps.png", "elevation_map.png", "climb.gif")
-"""What the demo writes into OUT (module doc)."""
 
 
 def pick_world(suite, name: str | None):
@@ -61,8 +57,7 @@ def run_demo(args) -> int:
     t0 = time.perf_counter()
     # Before anything runs: a folder that is not the demo's own is refused (OutDirError, one line
     # from the CLI), and nothing in it is deleted.
-    adopt_unmarked(args.out, "demo", DEMO_FILES)
-    out = claim(args.out, "demo", force=args.force, replace=True)
+    out = claim_for(args, "demo", replace=True)
     taken = [name for name in ("bag", "logs") if (out / name).exists()]
     if taken:  # only in a folder taken with --force: the demo overwrites no one's folders
         raise OutDirError(f"--out {out}: {', '.join(taken)} already there and not the demo's")

@@ -45,13 +45,14 @@ def claim(path: str | Path, command: str, force: bool = False, replace: bool = F
             f"--out {out}: not empty and not an earlier `gail-footstep {command}` output (no {MARKER}); "
             "pick a new folder or pass --force (nothing is deleted)"
         )
-    if mine and replace:
+    if mine and replace:  # the marker goes too and is written again below
         for child in out.iterdir():
-            shutil.rmtree(child) if child.is_dir() and not child.is_symlink() else child.unlink()
+            if child.is_dir() and not child.is_symlink():
+                shutil.rmtree(child)
+            else:
+                child.unlink()
     out.mkdir(parents=True, exist_ok=True)
     if owner(out) is None and not any(p.name != MARKER for p in out.iterdir()):
-        (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
-    elif mine and replace:
         (out / MARKER).write_text(json.dumps({"command": command}) + "\n")
     return out
 
@@ -71,6 +72,7 @@ def adopt_unmarked(path: str | Path, command: str, names: tuple[str, ...]) -> bo
 
 
 OUTPUTS = {
+    "demo": ("bag", "logs", "evaluation.json", "footsteps.png", "elevation_map.png", "climb.gif"),
     "train": ("config.json", "checkpoint.pt", "policy.pt", "metrics.json", "tb", "dataset*.npz", "*.tmp*"),
     "results": ("*.json", "*.log", "*.png", "*.md", "*.npz", "heldout*"),
     "dagger": ("round[0-9]*", "dagger.npz", "dagger.json", "policy.pt", "dataset*.npz"),
@@ -85,8 +87,8 @@ def add_force_argument(parser) -> None:
     )
 
 
-def claim_for(args, command: str) -> Path:
-    """claim(args.out, command) after adopting the command's unmarked earlier output; the
-    OutDirError is the CLI's one line."""
+def claim_for(args, command: str, replace: bool = False) -> Path:
+    """claim(args.out, command, replace=replace) after adopting the command's unmarked earlier
+    output; the OutDirError is the CLI's one line."""
     adopt_unmarked(args.out, command, OUTPUTS[command])
-    return claim(args.out, command, force=getattr(args, "force", False))
+    return claim(args.out, command, force=getattr(args, "force", False), replace=replace)
