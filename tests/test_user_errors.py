@@ -27,6 +27,8 @@ CASES = [
     (["evaluate", "--suite", "{tmp}/junk.pt", "--json", "{tmp}/x.json"], "must be a mapping"),
     (["record", "--suite", "nosuch", "--out", "{tmp}/rec"], "suite 'nosuch' not found"),
     (["record", "--suite", "smoke", "--worlds", "nowhere", "--out", "{tmp}/rec"], "no world 'nowhere'"),
+    (["record", "--suite", "smoke", "--out", "{tmp}/foreign"], "not an earlier `gail-footstep record` output"),
+    (["record", "--suite", "smoke", "--out", "{tmp}/recorded"], "manifest.json exists"),
     (["dataset", "--bags", "{tmp}/nobags", "--out", "{tmp}/d.npz"], "nobags: does not exist"),
     (["demo", "--out", "{tmp}/foreign"], "not empty and not an earlier `gail-footstep demo` output"),
     (["train", "--bags", "{tmp}/junk.pt", "--out", "{tmp}/foreign"], "not an earlier `gail-footstep train` output"),
@@ -40,6 +42,8 @@ def test_a_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
     (tmp_path / "junk.pt").write_text("junk\n")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    (tmp_path / "recorded").mkdir()
+    (tmp_path / "recorded" / "manifest.json").write_text("{}")
     res = _run([a.replace("{tmp}", str(tmp_path)) for a in args], tmp_path)
     lines = _lines(res.stderr)
     assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]

@@ -47,7 +47,9 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--suite", required=True, help="suite YAML file")
-    parser.add_argument("--out", required=True, help="output directory (must not hold a manifest yet)")
+    parser.add_argument(
+        "--out", required=True, help="output directory: new, empty, or an earlier record output with no manifest yet"
+    )
     parser.add_argument("--episodes", type=int, default=1, help="episodes per world")
     parser.add_argument("--seed", type=int, default=0, help="first seed")
     parser.add_argument("--worlds", nargs="+", metavar="NAME", help="only these worlds")
@@ -64,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(the shipped policies' bags were recorded at 240, which cut them)")
     parser.add_argument("--random-start", action="store_true",
                         help="--via inproc: draw each episode's start from the suites' start ranges (episode seed)")
+    from gail_footstep.commands.outdir import add_force_argument
+
+    add_force_argument(parser)
 
 
 # The start ranges of tools/make_suites.py: 0.6-1.0 m before the first step edge, |yaw| <= 0.2 rad,
@@ -204,12 +209,12 @@ def run(args: argparse.Namespace) -> int:
     names = list(args.worlds) if args.worlds else list(suite.names)
     for n in names:
         suite.world(n)  # KeyError listing the names
-    out = Path(args.out)
-    manifest_path = out / "manifest.json"
-    if manifest_path.exists():
-        print(f"gail-footstep record: error: {manifest_path} exists; choose a new --out", file=sys.stderr)
-        return 2
-    out.mkdir(parents=True, exist_ok=True)
+    from gail_footstep.commands.outdir import OutDirError, claim_for
+
+    manifest_path = Path(args.out) / "manifest.json"
+    if manifest_path.exists():  # record appends no episodes to a finished recording and replaces no bag
+        raise OutDirError(f"--out {args.out}: {manifest_path.name} exists (a finished recording); choose a new --out")
+    out = claim_for(args, "record")
     run_one = _inproc_runner(args, suite) if args.via == "inproc" else _ros_runner(args, out, tqdm.write)
     manifest = {"suite": str(args.suite), "via": args.via, "map_rate_hz": args.map_rate, "episodes": []}
     jobs = [(wi, name, e) for wi, name in enumerate(names) for e in range(args.episodes)]
