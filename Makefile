@@ -37,11 +37,25 @@ $(STAMP): $(REQS) | $(VPY)
 	$(VPY) -m pip install --quiet --disable-pip-version-check $(addprefix -r ,$(REQS))
 	touch $(STAMP)
 
+# tf2_msgs (ros2_ws/src/tf2_msgs, upstream's message definitions) is built only on the pip path:
+# there is no tf2_msgs wheel, while ros:jazzy has the real package. Building a message package
+# against the wheels needs their CMake files to name this machine's Python and NumPy include
+# directories instead of the wheel build machine's (tools/fix_rosidl_cmake_paths.py, which edits
+# only files inside $(VENV) and prints nothing when they are already right).
+ifeq ($(ROS_WHEELS),1)
+FIX_CMAKE_PATHS := $(VPY) tools/fix_rosidl_cmake_paths.py
+COLCON_SKIP :=
+else
+FIX_CMAKE_PATHS := true
+COLCON_SKIP := --packages-skip tf2_msgs
+endif
+
 build: $(STAMP)
+	@$(FIX_CMAKE_PATHS)
 	@# The wheels never set AMENT_PREFIX_PATH; colcon-ros needs the venv prefix on it.
 	cd $(WS) && AMENT_PREFIX_PATH="$${AMENT_PREFIX_PATH:-$(CURDIR)/$(VENV)}" PATH="$(CURDIR)/$(VENV)/bin:$$PATH" \
 	  flock $(CURDIR)/$(WS)/.build.lock $(CURDIR)/$(VENV)/bin/colcon --log-base log build --symlink-install \
-	  --event-handlers console_cohesion- summary- status- terminal_title- > /dev/null
+	  $(COLCON_SKIP) --event-handlers console_cohesion- summary- status- terminal_title- > /dev/null
 	@echo "workspace built: source $(WS)/install/setup.bash"
 
 setup: build
