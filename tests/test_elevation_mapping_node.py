@@ -114,5 +114,5 @@ def test_map_from_the_simulated_scanner_matches_the_world(start_node, probe, tmp
     on_platform = known & away & (np.abs(m.y) < 0.6)
     assert on_platform.sum() > 100 and np.median(m.elevation[on_platform]) == pytest.approx(0.12, abs=0.005)
     assert np.isnan(m.elevation[m.x < p.x]).all()  # nothing behind the base is in view
-    assert "/mapper_ready: 'ready: /scan and /odom matched'; starting" in sim.output()
+    assert "/mapper_ready: 'ready: /scan and /odom matched, /tf_static received'; starting" in sim.output()
     assert "Traceback" not in mapper.output()

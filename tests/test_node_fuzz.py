@@ -24,9 +24,12 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState, LaserScan, PointCloud2, PointField
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from sim_bridge import topics as T
-from sim_bridge.conversions import stamp
+from sim_bridge.conversions import stamp, tf_message
+from sim_bridge.nodes.qos import profile
+from sim_bridge.robot.frames import FrameTransform
 from sim_bridge.nodes.spinner import Spinner
 from sim_bridge.processes import wait_for
 from sim_bridge.robot.model import JOINT_NAMES, LEG_NAMES
@@ -83,6 +86,10 @@ def _scan(n_ranges, n_angles, frame="laser", value=1.0, t=1.0):
     return m
 
 
+def _tf(parent="base", child="laser", p=(0.3, 0.0, 0.1), q=(0.0, 0.0, 0.0, 1.0)):
+    return tf_message([FrameTransform(parent, child, p, q)], 1.0)
+
+
 BAD = {
     T.JOINT_STATES.name: (JointState, [
         _joints(JOINT_NAMES, [NAN] * 12),
@@ -113,13 +120,16 @@ BAD = {
                                          _cloud(200, 200, data_len=100), _cloud(3, 7)]),
     T.SCAN.name: (LaserScan, [_scan(100, 50), _scan(50, 50, value=NAN), _scan(50, 50, frame="base"),
                               _scan(0, 0)]),
+    T.TF_STATIC.name: (TFMessage, [_tf(p=(NAN, 0.0, 0.1)), _tf(q=(0.0, 0.0, 0.0, 0.0)), _tf(q=(0.0, INF, 0.0, 1.0)),
+                                   _tf(parent=""), TFMessage()]),
 }
 
 NODES = [
     # (package, executable, params, fuzzed topics, outputs checked for NaN)
     ("sim_bridge", "sim_node", {"real_time_factor": 0.0, "laser_enabled": False, "lockstep": False},
      [T.JOINT_COMMANDS.name], [T.JOINT_STATES.name, T.ODOM.name]),
-    ("elevation_map", "elevation_mapping_node", {"use_sim_time": False}, [T.ODOM.name, T.SCAN.name], []),
+    ("elevation_map", "elevation_mapping_node", {"use_sim_time": False}, [T.ODOM.name, T.SCAN.name, T.TF_STATIC.name],
+     []),
     ("gail_footstep", "swing_controller_node", {"use_sim_time": False},
      [T.FOOTSTEP_PLAN.name, T.JOINT_STATES.name, T.ODOM.name, *(t.name for t in T.CONTACT_FORCES)],
      [T.JOINT_COMMANDS.name]),
@@ -146,7 +156,7 @@ class Fuzzer:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("fuzzer", context=self.context)
-        self.pubs = {t: self.node.create_publisher(BAD[t][0], t, 100) for t in topics}
+        self.pubs = {t: self.node.create_publisher(BAD[t][0], t, profile(T.GRAPH[t], 100)) for t in topics}
         self.diag: DiagnosticArray | None = None
         self.lock = threading.Lock()
         self.outputs = {t: [] for t in outputs}
@@ -203,6 +213,9 @@ def test_a_node_survives_malformed_input_and_counts_it(start_node, package, exec
         assert wait_for(lambda: all(p.get_subscription_count() > 0 for p in fuzz.pubs.values()) or not node.alive(),
                         60.0), node.output()[-3000:]
         assert node.alive(), node.output()[-3000:]
+        if T.TF_STATIC.name in fuzz.pubs:  # the laser's good mount first, so that bad scans get past the frame check
+            fuzz.pubs[T.TF_STATIC.name].publish(_tf())
+            time.sleep(0.3)
         sent = fuzz.blast(2.0)
         assert sent > 100
         assert wait_for(lambda: sum(fuzz.counts().values()) > 0, 10.0), node.output()[-3000:]  # none counted
@@ -213,7 +226,7 @@ def test_a_node_survives_malformed_input_and_counts_it(start_node, package, exec
             missing = [t for t in topics if not any(k.startswith(f"{t}:") for k in counts)]
             assert not missing, f"no rejections counted for {missing}: {counts}"
         else:
-            assert {"odom_frame", "scan_frame", "scan_length"} <= set(counts), counts
+            assert {"odom_frame", "scan_frame", "scan_length", "tf_static"} <= set(counts), counts
         with fuzz.lock:
             bad = {t: sum(not _finite(m) for m in msgs) for t, msgs in fuzz.outputs.items()}
         assert not any(bad.values()), f"NaN published: {bad}"

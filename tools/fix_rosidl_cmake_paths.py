@@ -85,6 +85,8 @@ def fix_file(path: Path, prefix: Path, python_include: Path) -> list[tuple[str, 
     except (OSError, UnicodeDecodeError) as exc:
         raise PathFixError(f"{where}: cannot read: {exc}") from exc
     changes: list[tuple[str, str]] = []
+    if "INTERFACE_INCLUDE_DIRECTORIES" not in text:
+        return changes
 
     def sub(m: re.Match) -> str:
         return m.group(1) + _fix_value(m.group(2), prefix, python_include, where, changes) + m.group(3)
@@ -113,7 +115,7 @@ def fix_prefix(prefix: Path, python_include: Path) -> dict[Path, list[tuple[str,
         real = path.resolve()
         if not real.is_relative_to(prefix):
             continue  # a link out of the venv: its target is not the venv's to edit
-        if not path.is_file() or "INTERFACE_INCLUDE_DIRECTORIES" not in path.read_text(errors="replace"):
+        if not path.is_file():
             continue
         changes = fix_file(real, prefix, python_include)
         if changes:

@@ -12,6 +12,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.yaml")),
+        ("share/" + package_name + "/rviz", glob("rviz/*.rviz")),
         ("share/" + package_name + "/policies", glob("policies/*")),
         # `gail-footstep` and the `ros2` stand-in on PATH after sourcing install/setup.bash:
         # colcon adds <prefix>/bin of every package to PATH.

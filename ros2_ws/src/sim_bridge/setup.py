@@ -1,8 +1,19 @@
+import os
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = "sim_bridge"
+
+# The URDF is generated from the one robot model (sim_bridge.robot.model) at every build and
+# installed at share/sim_bridge/urdf/, where robot_description users (RViz, Foxglove) find it.
+_here = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, _here)
+from sim_bridge.robot.urdf import write_urdf  # noqa: E402
+
+URDF = write_urdf(os.path.join(_here, "urdf", "anymal_b_like.urdf"))
+sys.path.remove(_here)
 
 setup(
     name=package_name,
@@ -13,6 +24,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/worlds", glob("worlds/*.yaml")),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/urdf", ["urdf/anymal_b_like.urdf"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

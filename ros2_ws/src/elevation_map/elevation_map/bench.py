@@ -104,13 +104,19 @@ def bench_map_node(n_scans: int = 120, timeout_s: float = 30.0) -> dict[str, flo
     node = rclpy.create_node("bench_map_node")
     latencies: list[float] = []
     try:
-        pub_odom = node.create_publisher(Odometry, T.ODOM.name, 50)
-        pub_scan = node.create_publisher(LaserScan, T.SCAN.name, 10)
+        pub_odom = node.create_publisher(Odometry, T.ODOM.rel, 50)
+        pub_scan = node.create_publisher(LaserScan, T.SCAN.rel, 10)
+        from sim_bridge.nodes.qos import LATCHED
+        from sim_bridge.robot.frames import static_transforms
+        from tf2_msgs.msg import TFMessage
+
+        pub_tf = node.create_publisher(TFMessage, T.TF_STATIC.rel, LATCHED)  # the scanner's mount, as sim_node
+        pub_tf.publish(scv.tf_message(static_transforms(), 0.0))
 
         def on_map(msg: PointCloud2) -> None:
             latencies.append(time.time() - stamp_to_s(msg.header.stamp))
 
-        node.create_subscription(PointCloud2, T.ELEVATION_MAP.name, on_map, 10)
+        node.create_subscription(PointCloud2, T.ELEVATION_MAP.rel, on_map, 10)
         if not wait_for(
             lambda: pub_scan.get_subscription_count() > 0 and node.count_publishers(T.ELEVATION_MAP.name) > 0, timeout_s
         ):

@@ -31,8 +31,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("evaluate", "run a footstep policy on every world of a suite and write metrics JSON (+ plots)"),
     "learning-curve": ("learning_curve", "closed-loop success on a suite against the number of demonstration pairs"),
     "results": ("results", "regenerate the results table: every policy on a suite + open-loop error (make results)"),
+    "viz": ("viz", "relay the live graph to Foxglove (WebSocket server): map, scan, TF, URDF, footsteps"),
     "params": ("params", "list every node's ROS parameters with defaults, units and meaning"),
-    "_ros2": ("ros2_standin", "stand-in for `ros2 run` / `ros2 pkg` on the venv path"),
+    "_ros2": ("ros2_standin", "stand-in for `ros2 run` / `ros2 pkg` / `ros2 launch` on the venv path"),
 }
 
 

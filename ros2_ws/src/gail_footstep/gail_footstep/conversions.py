@@ -153,3 +153,31 @@ def parse_planner_status(msg: String) -> dict | None:
     except ValueError:
         return None
     return body if isinstance(body, dict) and "done" in body else None
+
+
+LEG_COLOURS_RGB = ((0.9, 0.2, 0.2), (0.2, 0.7, 0.2), (0.2, 0.4, 0.9), (0.9, 0.7, 0.1))
+"""Marker colour per leg, LF RF LH RH (the RViz and Foxglove layouts' legend)."""
+FOOT_MARKER_DIAMETER_M = 0.05
+"""Diameter of the footstep spheres (the foot sphere's size) [m]."""
+
+
+def footstep_markers(p_odom: np.ndarray, legs: list[int], t_s: float, ns: str, first_id: int,
+                     frame_id: str = "odom", hollow: bool = False):
+    """visualization_msgs/MarkerArray: one sphere per foot position p_odom (N, 3) of leg legs[i],
+    coloured by leg; ids first_id, first_id + 1, ... in namespace `ns` (the plan's ns keeps ids 0-3
+    and so replaces the previous plan; touchdowns accumulate). hollow: half transparent."""
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    out = MarkerArray()
+    for i, (p, leg) in enumerate(zip(np.asarray(p_odom, dtype=float), legs)):
+        m = Marker()
+        m.header.stamp = stamp(t_s)
+        m.header.frame_id = frame_id
+        m.ns, m.id, m.type, m.action = ns, first_id + i, Marker.SPHERE, Marker.ADD
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = FOOT_MARKER_DIAMETER_M
+        m.color.r, m.color.g, m.color.b = LEG_COLOURS_RGB[leg]
+        m.color.a = 0.4 if hollow else 1.0
+        out.markers.append(m)
+    return out

@@ -298,8 +298,8 @@ def test_sim_start_gate_waits_for_commander_mapper_and_recorder():
     (sim_params) is added, not swapped in; the mapper's can be turned off."""
     from gail_footstep.nodes.ros_runner import NodeSpec, RosEpisodeConfig, expert_planner, sim_start_gate
 
-    assert sim_start_gate(expert_planner(), RosEpisodeConfig()) == "/controller_ready,/mapper_ready"
+    assert sim_start_gate(expert_planner(), RosEpisodeConfig()) == "controller_ready,mapper_ready"
     joint = NodeSpec("gail_footstep", "footstep_policy_node", joint_commands=True)
-    assert sim_start_gate(joint, RosEpisodeConfig()) == "/policy_ready,/mapper_ready"
+    assert sim_start_gate(joint, RosEpisodeConfig()) == "policy_ready,mapper_ready"
     rec = RosEpisodeConfig(sim_params={"start_gate_topic": "/recorder_ready"}, mapper_params={"ready_topic": ""})
-    assert sim_start_gate(expert_planner(), rec) == "/controller_ready,/recorder_ready"
+    assert sim_start_gate(expert_planner(), rec) == "controller_ready,/recorder_ready"

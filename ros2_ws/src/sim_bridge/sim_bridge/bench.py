@@ -116,7 +116,7 @@ def bench_sim_node(window_s: float = 6.0, warmup_s: float = 3.0, timeout_s: floa
     try:
         node = rclpy.create_node("bench_sim_node_clock", context=ctx)
         node.create_subscription(
-            Clock, T.CLOCK.name, lambda m: samples.append((time.monotonic(), m.clock.sec + 1e-9 * m.clock.nanosec)), 100
+            Clock, T.CLOCK.rel, lambda m: samples.append((time.monotonic(), m.clock.sec + 1e-9 * m.clock.nanosec)), 100
         )
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)

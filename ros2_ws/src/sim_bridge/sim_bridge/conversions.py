@@ -14,13 +14,20 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState, LaserScan
 
+from sim_bridge.robot.frames import (
+    BASE_FRAME,
+    LASER_FRAME,
+    ODOM_FRAME,
+    FrameTransform,
+    base_transform,
+    joint_quaternions,
+    joint_transforms,
+)
 from sim_bridge.robot.model import JOINT_NAMES
 
 _JOINT_INDEX = {name: i for i, name in enumerate(JOINT_NAMES)}
 
-
-LASER_FRAME = "laser"
-"""frame_id of /scan: the laser link of the robot model (base -> laser is model.T_base_laser)."""
+__all__ = ["LASER_FRAME"]  # frame_id of /scan: the laser link (base -> laser on /tf_static)
 
 
 def stamp(t_s: float) -> Time:
@@ -77,8 +84,8 @@ def contact_msg(leg: str) -> WrenchStamped:
 
 def odometry_msg() -> Odometry:
     msg = Odometry()
-    msg.header.frame_id = "odom"
-    msg.child_frame_id = "base"
+    msg.header.frame_id = ODOM_FRAME
+    msg.child_frame_id = BASE_FRAME
     return msg
 
 
@@ -114,3 +121,64 @@ def fill_laser_scan(msg: LaserScan, t, ranges: np.ndarray) -> LaserScan:
     # array('f') is what the generated setter stores; building it from bytes skips a Python loop.
     msg.ranges = array.array("f", np.ascontiguousarray(ranges, dtype=np.float32).tobytes())
     return msg
+
+
+def tf_message(edges: list[FrameTransform], t_s: float):
+    """tf2_msgs/TFMessage of `edges`, every transform stamped t_s [s of sim time]."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    msg = TFMessage()
+    for e in edges:
+        ts = TransformStamped()
+        ts.header.stamp = stamp(t_s)
+        ts.header.frame_id = e.parent
+        ts.child_frame_id = e.child
+        ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z = e.translation_m
+        r = ts.transform.rotation
+        r.x, r.y, r.z, r.w = e.rotation_xyzw
+        msg.transforms.append(ts)
+    return msg
+
+
+def tf_state_msg(q_nominal: np.ndarray):
+    """The /tf message sim_node refills each state tick: odom -> base, then the 12 joints in
+    JOINT_NAMES order (their translations are constant; fill_tf_state sets the rest)."""
+    return tf_message([base_transform(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])), *joint_transforms(q_nominal)], 0.0)
+
+
+def fill_tf_state(msg, t, p_base: np.ndarray, q_base_xyzw: np.ndarray, q_joints: np.ndarray):
+    """Refill tf_state_msg's message: every stamp t (builtin Time), the base pose in odom, and each
+    joint's rotation (frames.joint_quaternions)."""
+    base, *joints = msg.transforms
+    for ts in msg.transforms:
+        ts.header.stamp = t
+    tr, r = base.transform.translation, base.transform.rotation
+    tr.x, tr.y, tr.z = (float(x) for x in p_base)
+    r.x, r.y, r.z, r.w = (float(x) for x in q_base_xyzw)
+    for ts, quat in zip(joints, joint_quaternions(q_joints).tolist()):
+        r = ts.transform.rotation
+        r.x, r.y, r.z, r.w = quat
+    return msg
+
+
+def transforms_from_msg(msg) -> tuple[list[FrameTransform], list[str]]:
+    """tf2_msgs/TFMessage -> (the good transforms, one problem line per transform dropped): a
+    transform needs both frame names, finite values and a quaternion of norm 1 +- 1e-3 (it is
+    then normalised)."""
+    good, problems = [], []
+    for ts in msg.transforms:
+        tr, r = ts.transform.translation, ts.transform.rotation
+        p = np.array([tr.x, tr.y, tr.z], dtype=float)
+        q = np.array([r.x, r.y, r.z, r.w], dtype=float)
+        name = f"{ts.header.frame_id or '?'} -> {ts.child_frame_id or '?'}"
+        if not ts.header.frame_id or not ts.child_frame_id:
+            problems.append(f"{name}: a frame name is empty")
+        elif not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+            problems.append(f"{name}: non-finite translation or rotation")
+        elif abs(float(np.linalg.norm(q)) - 1.0) > 1e-3:
+            problems.append(f"{name}: rotation quaternion of norm {float(np.linalg.norm(q)):.4g}, expected 1")
+        else:
+            good.append(FrameTransform(ts.header.frame_id, ts.child_frame_id, tuple(p.tolist()),
+                                       tuple((q / np.linalg.norm(q)).tolist())))
+    return good, problems

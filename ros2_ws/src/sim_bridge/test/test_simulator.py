@@ -65,10 +65,12 @@ def test_start_gate_topics_parse_and_bad_entries_are_named():
         "/controller_ready",
         "/mapper_ready",
     ]
-    with pytest.raises(ValueError, match="'mapper_ready' is not an absolute topic name"):
-        SimNodeConfig(start_gate_topic="/controller_ready,mapper_ready")
-    with pytest.raises(ValueError, match="start_gate_topic"):
-        gate_topics("/a b")
+    assert gate_topics("controller_ready,/a/mapper_ready") == ["controller_ready", "/a/mapper_ready"]  # relative too
+    with pytest.raises(ValueError, match="'mapper ready' is not a topic name"):
+        SimNodeConfig(start_gate_topic="/controller_ready,mapper ready")
+    for bad in ("/a b", "/", "a//b", "a.b"):
+        with pytest.raises(ValueError, match="start_gate_topic"):
+            gate_topics(bad)
 
 
 def test_schedule_chunks_hand_computed():

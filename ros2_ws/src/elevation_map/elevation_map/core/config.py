@@ -130,9 +130,12 @@ class MapperNodeConfig:
     poses have lagged it by this much is dropped [s]."""
     map_frame: str = "odom"
     """frame_id of the published map (the frame of /odom's poses)."""
+    base_frame: str = "base"
+    """The robot's base frame (/odom's child_frame_id): the scanner's pose in it comes from
+    /tf_static, the chain of fixed transforms from this frame to the scan's header.frame_id."""
     log_throttle_s: float = 2.0
     """At most one warning per kind of bad input per this many seconds [s]."""
-    ready_topic: str = "/mapper_ready"
+    ready_topic: str = "mapper_ready"
     """Announce "ready" here (std_msgs/String, transient local) once /scan and /odom have matched
     their publishers, for sim_node's start_gate_topic: the first map then holds the start-up
     survey's scans (without it, one graph run's map knew 0.4 % of its cells at the first set of
@@ -148,9 +151,9 @@ class MapperNodeConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MapperNodeConfig.{name}: must be a finite number > 0, got {value!r}")
-        if not (isinstance(self.ready_topic, str) and (self.ready_topic == "" or self.ready_topic.startswith("/"))):
-            raise ValueError(
-                f"MapperNodeConfig.ready_topic: must be \"\" or an absolute topic name, got {self.ready_topic!r}"
-            )
-        if not (isinstance(self.map_frame, str) and self.map_frame):
-            raise ValueError(f"MapperNodeConfig.map_frame: must be a non-empty string, got {self.map_frame!r}")
+        if not (isinstance(self.ready_topic, str) and (self.ready_topic == "" or (
+                self.ready_topic.strip("/") and not any(c.isspace() for c in self.ready_topic)))):
+            raise ValueError(f"MapperNodeConfig.ready_topic: must be \"\" or a topic name, got {self.ready_topic!r}")
+        for name in ("map_frame", "base_frame"):
+            if not (isinstance(getattr(self, name), str) and getattr(self, name)):
+                raise ValueError(f"MapperNodeConfig.{name}: must be a non-empty string, got {getattr(self, name)!r}")

@@ -1,11 +1,13 @@
 """elevation_mapping_node: /scan + /odom in, a robot-centric elevation map out (thin adapter).
 
-Subscribes  /scan (sensor_msgs/LaserScan, frame `laser` at the robot model's fixed mount
-            sim_bridge.robot.model.ANYMAL_B.T_base_laser()), /odom (nav_msgs/Odometry, base pose in
-            `odom`). The base pose at each scan's stamp is interpolated from the /odom history
-            (position lerp, orientation slerp).
-Publishes   ready_topic (/mapper_ready, std_msgs/String, transient local) once /scan and /odom have
-            matched, for sim_node's start gate (sim_bridge.nodes.start_gate);
+Subscribes  /scan (sensor_msgs/LaserScan, best-effort as sensor data), /odom (nav_msgs/Odometry,
+            base pose in `odom`), /tf_static (tf2_msgs/TFMessage, transient local): the scanner's
+            pose in the base is the chain of fixed transforms from base_frame to the scan's
+            header.frame_id (sim_node publishes base -> laser); a scan whose frame is not on
+            /tf_static is dropped. The base pose at each scan's stamp is interpolated from the
+            /odom history (position lerp, orientation slerp).
+Publishes   ready_topic (mapper_ready, std_msgs/String, transient local) once /scan and /odom have
+            matched and /tf_static has arrived, for sim_node's start gate (sim_bridge.nodes.start_gate);
             /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200 in `odom`, fields x y z
             variance, NaN = unknown; layout in elevation_map.conversions), stamped with the last
             fused scan's stamp, at publish_rate_hz (default 5 Hz of scan time, right after the scan
@@ -25,11 +27,13 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from sim_bridge import topics as T
-from sim_bridge.conversions import LASER_FRAME
+from sim_bridge.conversions import transforms_from_msg
 from sim_bridge.nodes.diagnostics import Rejections
+from sim_bridge.nodes.qos import profile, subscription_profile
 from sim_bridge.params import declare_config, spin_node
-from sim_bridge.robot.model import ANYMAL_B
+from sim_bridge.robot.frames import chain
 from sim_bridge.nodes.start_gate import announce_when_matched
+from tf2_msgs.msg import TFMessage
 
 from elevation_map import conversions as cv
 from elevation_map.core import ElevationMapConfig, MapperNodeConfig
@@ -41,17 +45,22 @@ class ElevationMappingNode(Node):
         super().__init__("elevation_mapping_node")
         self.config = declare_config(self, ElevationMapConfig)
         self.node_config = declare_config(self, MapperNodeConfig)
-        self.pipeline = MappingPipeline(self.config, self.node_config, ANYMAL_B.T_base_laser())
+        self.pipeline = MappingPipeline(self.config, self.node_config, np.eye(4))  # the sensor pose: /tf_static
+        self._static: dict = {}  # child frame -> FrameTransform, from /tf_static
+        self._T_base_sensor: dict[str, np.ndarray] = {}  # scan frame -> T_base_sensor, cached
         self.rejections = Rejections(self)  # /diagnostics: the pipeline's problem counts by kind
         self._last_log_s: dict[str, float] = {}
         self._msg_map: PointCloud2 | None = None
-        self.pub_map = self.create_publisher(PointCloud2, T.ELEVATION_MAP.name, T.ELEVATION_MAP.depth)
+        self.pub_map = self.create_publisher(PointCloud2, T.ELEVATION_MAP.rel, T.ELEVATION_MAP.depth)
         # Deep queues (5 s of each stream): a mapper that lags behind the simulator on a loaded
         # machine catches up instead of losing scans (depth 10 dropped 1-2 s of scans in a graph run).
-        subs = [self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 500),
-                self.create_subscription(LaserScan, T.SCAN.name, self._on_scan, 200)]
+        subs = [self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 500),
+                self.create_subscription(LaserScan, T.SCAN.rel, self._on_scan, subscription_profile(T.SCAN, 200))]
+        self.create_subscription(TFMessage, T.TF_STATIC.rel, self._on_tf_static, profile(T.TF_STATIC))
         if self.node_config.ready_topic:  # sim_node's start gate
-            announce_when_matched(self, self.node_config.ready_topic, subs, "ready: /scan and /odom matched")
+            announce_when_matched(self, self.node_config.ready_topic, subs,
+                                  "ready: /scan and /odom matched, /tf_static received",
+                                  condition=lambda: bool(self._static))
         self.get_logger().info(
             f"mapping {self.config.length_cells} x {self.config.length_cells} cells of {self.config.resolution_m} m "
             f"in '{self.node_config.map_frame}', publishing /elevation_map at {self.node_config.publish_rate_hz} Hz"
@@ -70,12 +79,34 @@ class ElevationMappingNode(Node):
         )
         self._after(problems)
 
+    def _on_tf_static(self, msg) -> None:
+        good, problems = transforms_from_msg(msg)
+        for edge in good:
+            self._static[edge.child] = edge
+        if good:
+            self._T_base_sensor.clear()  # recomputed from the new edges at the next scan
+        self.pipeline.counters["tf_static"] += len(problems)
+        self._after([("tf_static", f"/tf_static: {text}, dropped") for text in problems])
+
+    def _sensor_pose(self, frame: str) -> np.ndarray | None:
+        """T_base_sensor of a scan frame from /tf_static, or None when the frame is not on it."""
+        if frame not in self._T_base_sensor:
+            if frame not in self._static:
+                return None
+            try:
+                self._T_base_sensor[frame] = chain(list(self._static.values()), self.node_config.base_frame, frame)
+            except KeyError:
+                return None
+        return self._T_base_sensor[frame]
+
     def _on_scan(self, msg: LaserScan) -> None:
-        if msg.header.frame_id != LASER_FRAME:
+        T_base_sensor = self._sensor_pose(msg.header.frame_id)
+        if T_base_sensor is None:
             self.pipeline.counters["scan_frame"] += 1
-            self._after([("scan_frame", f"/scan: header.frame_id '{msg.header.frame_id}', expected "
-                                        f"'{LASER_FRAME}', dropped")])
+            self._after([("scan_frame", f"/scan: header.frame_id '{msg.header.frame_id}' is not connected to "
+                                        f"'{self.node_config.base_frame}' on /tf_static, dropped")])
             return
+        self.pipeline.T_base_laser = T_base_sensor
         mismatch = cv.scan_angles_mismatch(msg)
         if mismatch:
             self.pipeline.counters["scan_length"] += 1

@@ -155,7 +155,7 @@ def _ros_runner(args: argparse.Namespace, out: Path, log):
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    topics = [t for t in DEFAULT_TOPICS if args.scan or t != T.SCAN.name]
+    topics = [t.lstrip("/") for t in DEFAULT_TOPICS if args.scan or t != T.SCAN.name]  # in the graph's namespace
     suite_path = os.path.abspath(args.suite) if os.path.exists(args.suite) else str(args.suite)
     first_clock = 1.0 / SimConfig.clock_rate_hz  # sim_node's first /clock: after one clock period
 

@@ -41,10 +41,12 @@ from sim_bridge.nodes.qos import LATCHED
 from sim_bridge.params import declare_config
 
 DEFAULT_TOPICS = T.RECORDED
+"""What a bag of a root-namespace graph holds by default (the names bag readers look for)."""
 
 
-KNOWN_TYPES = {name: topic.type for name, topic in T.GRAPH.items()}
-"""The graph's topic types (sim_bridge.topics): subscribed at start, before they appear."""
+KNOWN_TYPES = {topic.rel: topic.type for topic in T.GRAPH.values()}
+"""The graph's topic types (sim_bridge.topics) by relative name: subscribed at start, before they
+appear, in the recorder's namespace."""
 
 
 def message_class(type_name: str):
@@ -59,23 +61,25 @@ class RecorderNodeConfig:
 
     out: str = "bags/demo"
     """Bag directory to create (must not exist yet)."""
-    topics: tuple[str, ...] = DEFAULT_TOPICS
-    """Topics to record: those in KNOWN_TYPES subscribed at start, the others as they appear."""
+    topics: tuple[str, ...] = tuple(name.lstrip("/") for name in DEFAULT_TOPICS)
+    """Topics to record, relative (resolved in the node's namespace) or absolute: those in KNOWN_TYPES
+    subscribed at start, the others as they appear. The bag stores the resolved names (/joint_states
+    in the root namespace)."""
     suite: str = ""
     """Suite file of the episode (stored in the bag's metadata and sidecar)."""
     world: str = ""
     """World name of the episode (stored likewise)."""
     seed: int = 0
     """Seed of the episode (stored likewise)."""
-    ready_topic: str = T.RECORDER_READY.name
+    ready_topic: str = T.RECORDER_READY.rel
     """Latched std_msgs/String published once every recorded topic has a matched publisher; sim_node
     with start_gate_topic set to it starts stepping only then ("" = do not announce)."""
 
     def __post_init__(self) -> None:
         if not self.out:
             raise ValueError("out: a bag directory is required")
-        if not self.topics or not all(t.startswith("/") for t in self.topics):
-            raise ValueError(f"topics: expected absolute topic names, got {list(self.topics)}")
+        if not self.topics or not all(t and t.strip("/") for t in self.topics):
+            raise ValueError(f"topics: expected topic names, got {list(self.topics)}")
 
 
 class DemoRecorder(Node):
@@ -83,7 +87,8 @@ class DemoRecorder(Node):
         super().__init__("demo_recorder")
         node_config = declare_config(self, RecorderNodeConfig)
         self._config = declare_config(self, RecorderConfig)
-        self._wanted = list(node_config.topics)
+        known = {self.resolve_topic_name(rel): type_name for rel, type_name in KNOWN_TYPES.items()}
+        self._wanted = [self.resolve_topic_name(t) for t in node_config.topics]  # fully qualified
         self._out = node_config.out
         self._metadata = {"suite": node_config.suite, "world": node_config.world, "seed": node_config.seed}
         self._recorder: BagRecorder | None = None
@@ -95,8 +100,8 @@ class DemoRecorder(Node):
             self._ready_pub = self.create_publisher(String, node_config.ready_topic, LATCHED)
         self._ready_sent = False
         for topic in self._wanted:
-            if topic in KNOWN_TYPES:
-                self._subscribe(topic, KNOWN_TYPES[topic])
+            if topic in known:
+                self._subscribe(topic, known[topic])
         # Both timers on steady (wall) time: with use_sim_time a timer on the node's clock does not
         # fire before the first /clock, and sim_node's start gate waits for this node's "ready"
         # before it publishes one (the gate then timed out after 30 s).

@@ -58,11 +58,11 @@ class ExpertPlannerNode(Node):
         )
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = None
-        self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.name, T.FOOTSTEP_PLAN.depth)
-        self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.name, LATCHED)
-        self.create_subscription(String, T.GAIT_STATUS.name, self._on_status, STATUS_QOS)
-        self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 10)
-        self.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 10)
+        self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.rel, T.FOOTSTEP_PLAN.depth)
+        self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.rel, LATCHED)
+        self.create_subscription(String, T.GAIT_STATUS.rel, self._on_status, STATUS_QOS)
+        self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 10)
+        self.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 10)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
         self.get_logger().info(f"expert planner on world '{world.name}' (goal x = {self.planner.goal_x:.2f} m)")
 

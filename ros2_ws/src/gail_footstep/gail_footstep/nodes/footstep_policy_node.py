@@ -59,7 +59,7 @@ from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
 from sim_bridge.worlds.geometry import TerrainGeometry
 
 
-POLICY_READY_TOPIC = T.POLICY_READY.name
+POLICY_READY_TOPIC = T.POLICY_READY.rel
 """Joint mode: std_msgs/String "ready ..." (latched) once the state subscriptions are matched."""
 
 
@@ -84,20 +84,20 @@ class FootstepPolicyNode(Node):
         self.policy = self.joint.policy if self.joint else FootstepPolicy(payload, safety=self.config.safety)
         self.forces = np.zeros(4)
         if self.joint:
-            self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.name, T.JOINT_COMMANDS.depth)
+            self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.rel, T.JOINT_COMMANDS.depth)
             for i, topic in enumerate(T.CONTACT_FORCES):  # the better stack's contact flags
-                self.create_subscription(WrenchStamped, topic.name, lambda m, i=i: self._on_force(i, m), 10)
+                self.create_subscription(WrenchStamped, topic.rel, lambda m, i=i: self._on_force(i, m), 10)
         world = resolve_world(self.node_config.suite, self.node_config.world)
         self.goal_x = course_goal_x(TerrainGeometry.from_spec(world))  # the expert's done rule
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = self.map = None
         self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0, "policy_error": 0}
-        self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.name, T.FOOTSTEP_PLAN.depth)
-        self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.name, LATCHED)
-        self.create_subscription(String, T.GAIT_STATUS.name, self._on_status, STATUS_QOS)
-        subs = [self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 10),
-                self.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 10)]
-        self.create_subscription(PointCloud2, T.ELEVATION_MAP.name, self._on_map, T.ELEVATION_MAP.depth)
+        self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.rel, T.FOOTSTEP_PLAN.depth)
+        self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.rel, LATCHED)
+        self.create_subscription(String, T.GAIT_STATUS.rel, self._on_status, STATUS_QOS)
+        subs = [self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 10),
+                self.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 10)]
+        self.create_subscription(PointCloud2, T.ELEVATION_MAP.rel, self._on_map, T.ELEVATION_MAP.depth)
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
         if self.joint:  # sim_node's start gate (sim_bridge/nodes/start_gate.py)
             announce_when_matched(self, POLICY_READY_TOPIC, subs, "ready: /joint_states and /odom matched")

@@ -149,6 +149,9 @@ class RosEpisodeConfig:
     """Extra -p parameters of elevation_mapping_node (e.g. `publish_rate_hz` when recording)."""
     log_dir: str | None = None
     """Directory for the node logs (None: the system temp dir)."""
+    namespace: str = ""
+    """ROS namespace of the whole graph, e.g. "/robot_a" ("" = the root): episodes in different
+    namespaces run side by side in one domain (sim_bridge.processes.NodeProcess)."""
 
     def __post_init__(self) -> None:
         for name in ("max_sim_time_s", "startup_timeout_s", "wall_timeout_s"):
@@ -156,6 +159,8 @@ class RosEpisodeConfig:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
         if not self.real_time_factor >= 0.0:
             raise ValueError(f"real_time_factor: must be >= 0, got {self.real_time_factor}")
+        if self.namespace and not (self.namespace.startswith("/") and self.namespace.strip("/")):
+            raise ValueError(f"namespace: expected an absolute namespace such as /robot_a, got {self.namespace!r}")
 
 
 class GraphFailure(RuntimeError):
@@ -165,8 +170,9 @@ class GraphFailure(RuntimeError):
 class _Monitor:
     """The evaluate process's node: state samples -> EpisodeMonitor (see the module docstring)."""
 
-    def __init__(self, context: Context, geometry, monitor: MonitorConfig, joint_mode: bool = False):
-        self.node = rclpy.create_node("episode_monitor", context=context)
+    def __init__(self, context: Context, geometry, monitor: MonitorConfig, joint_mode: bool = False,
+                 namespace: str = ""):
+        self.node = rclpy.create_node("episode_monitor", context=context, namespace=namespace)
         self.mon = EpisodeMonitor(geometry, monitor)
         # Joint mode: no controller, so no ready status and no touchdown events (module doc).
         self.touchdowns = ContactTouchdowns(monitor.contact_threshold_n) if joint_mode else None
@@ -181,14 +187,14 @@ class _Monitor:
         self.t_traversed: float | None = None
         self.status_count = 0
         n = self.node
-        n.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 50)
-        n.create_subscription(Odometry, T.ODOM.name, self._on_odom, 50)
+        n.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 50)
+        n.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 50)
         for i, topic in enumerate(T.CONTACT_FORCES):
-            n.create_subscription(WrenchStamped, topic.name, lambda m, i=i: self._on_contact(i, m), 50)
-        n.create_subscription(String, T.SIM_STATUS.name, self._on_sim_status, profile(T.SIM_STATUS))
-        n.create_subscription(String, T.GAIT_STATUS.name, self._on_gait_status, profile(T.GAIT_STATUS))
-        n.create_subscription(String, T.PLANNER_STATUS.name, self._on_planner_status, profile(T.PLANNER_STATUS))
-        n.create_subscription(JointState, T.JOINT_COMMANDS.name, self._on_command, 50)
+            n.create_subscription(WrenchStamped, topic.rel, lambda m, i=i: self._on_contact(i, m), 50)
+        n.create_subscription(String, T.SIM_STATUS.rel, self._on_sim_status, profile(T.SIM_STATUS))
+        n.create_subscription(String, T.GAIT_STATUS.rel, self._on_gait_status, profile(T.GAIT_STATUS))
+        n.create_subscription(String, T.PLANNER_STATUS.rel, self._on_planner_status, profile(T.PLANNER_STATUS))
+        n.create_subscription(JointState, T.JOINT_COMMANDS.rel, self._on_command, 50)
         self.command_lags_s: list[float] = []
 
     def _on_command(self, msg):
@@ -346,16 +352,16 @@ def run_episode_ros(
     spinner = None
     restore_term = _raise_on_sigterm()
     try:
-        mon = _Monitor(context, geometry, monitor, joint_mode=planner.joint_commands)
+        mon = _Monitor(context, geometry, monitor, joint_mode=planner.joint_commands, namespace=config.namespace)
         executor.add_node(mon.node)
         spinner = Spinner(executor, name="episode_monitor").start()
         for s in specs:
-            procs.append(_start(s, {"use_sim_time": True, **s.params}, config.log_dir))
+            procs.append(_start(s, {"use_sim_time": True, **s.params}, config.log_dir, config.namespace))
         wanted = {s.node_name for s in specs if s.node_name}
         _wait(
             lambda: wanted <= set(mon.node.get_node_names()), config.startup_timeout_s, procs, f"nodes {sorted(wanted)}"
         )
-        procs.append(_start(sim_spec, sim_spec.params, config.log_dir))
+        procs.append(_start(sim_spec, sim_spec.params, config.log_dir, config.namespace))
         _wait(lambda: mon.t_ready is not None, config.startup_timeout_s, procs, ready_what)
         log(f"[ros] {world.name}: graph up after {time.perf_counter() - wall0:.1f} s wall, "
             f"{'policy driving' if planner.joint_commands else 'controller ready'} at sim t = {mon.t_ready:.2f} s")
@@ -427,8 +433,8 @@ def _policy_ready_topic() -> str:
     return POLICY_READY_TOPIC
 
 
-def _start(spec: NodeSpec, params: dict, log_dir: str | None) -> NodeProcess:
-    proc = NodeProcess(spec.package, spec.executable, params, log_dir=log_dir)
+def _start(spec: NodeSpec, params: dict, log_dir: str | None, namespace: str = "") -> NodeProcess:
+    proc = NodeProcess(spec.package, spec.executable, params, log_dir=log_dir, namespace=namespace)
     if spec.nice:
         # The `ros2 run` stand-in execs the node in this pid; threads created later inherit the value.
         try:

@@ -8,7 +8,9 @@ Publishes   /joint_commands (sensor_msgs/JointState, 12 position targets, stampe
             sim time), /gait_status (std_msgs/String, compact JSON, reliable, depth 100; the keys in
             gail_footstep.conversions.gait_status_msg: t, ready, phase, swing_leg, set_index, busy,
             set_complete, completed_sets, last_completed_set, touchdowns, plans_refused, events),
-            /controller_ready (std_msgs/String, latched, once the state subscriptions matched).
+            /controller_ready (std_msgs/String, latched, once the state subscriptions matched),
+            /footstep_markers (visualization_msgs/MarkerArray: the accepted plan's targets and
+            every touchdown, for RViz and Foxglove).
 Rate        one control tick per state stamp of sim_node (100 Hz of sim time, at least
             control_period_s apart), driven by message arrivals, not by a timer: the tick runs when
             /joint_states, /odom and the four contacts of one stamp are in (closed_loop.InputSync),
@@ -29,6 +31,7 @@ from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
 
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
@@ -44,7 +47,7 @@ from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge.worlds.geometry import TerrainGeometry
 
-CONTROLLER_READY_TOPIC = T.CONTROLLER_READY.name
+CONTROLLER_READY_TOPIC = T.CONTROLLER_READY.rel
 """std_msgs/String, latched: the controller's state subscriptions have matched sim_node's
 publishers (nodes.ros_runner makes it sim_node's start gate in footstep mode)."""
 
@@ -70,14 +73,16 @@ class SwingControllerNode(Node):
         self.t_last_status = -np.inf
         self.rejections = Rejections(self, log_throttle_s=nc.log_throttle_s)
 
-        self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.name, T.JOINT_COMMANDS.depth)
-        self.pub_status = self.create_publisher(cv.String, T.GAIT_STATUS.name, STATUS_QOS)
-        self.create_subscription(PoseArray, T.FOOTSTEP_PLAN.name, self._on_plan, T.FOOTSTEP_PLAN.depth)
-        state_subs = [self.create_subscription(JointState, T.JOINT_STATES.name, self._on_joints, 10),
-                      self.create_subscription(Odometry, T.ODOM.name, self._on_odom, 10)]
+        self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.rel, T.JOINT_COMMANDS.depth)
+        self.pub_status = self.create_publisher(cv.String, T.GAIT_STATUS.rel, STATUS_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, T.FOOTSTEP_MARKERS.rel, T.FOOTSTEP_MARKERS.depth)
+        self.touchdowns_drawn = 0
+        self.create_subscription(PoseArray, T.FOOTSTEP_PLAN.rel, self._on_plan, T.FOOTSTEP_PLAN.depth)
+        state_subs = [self.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 10),
+                      self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 10)]
         for i, topic in enumerate(T.CONTACT_FORCES):
             state_subs.append(
-                self.create_subscription(WrenchStamped, topic.name, lambda m, i=i: self._on_contact(i, m), 10)
+                self.create_subscription(WrenchStamped, topic.rel, lambda m, i=i: self._on_contact(i, m), 10)
             )
         # sim_node's start gate (sim_bridge/nodes/start_gate.py): once every state subscription has matched.
         announce_when_matched(self, CONTROLLER_READY_TOPIC, state_subs,
@@ -96,6 +101,9 @@ class SwingControllerNode(Node):
             ok, problem = self.ctrl.set_plan(targets)
             if ok:
                 self.get_logger().info(f"/footstep_plan: set {self.ctrl.plan_index} accepted")
+                t = cv.stamp_to_s(msg.header.stamp)
+                self.pub_markers.publish(cv.footstep_markers(targets, list(range(len(LEG_NAMES))), t, "plan", 0,
+                                                             self.node_config.frame_id, hollow=True))
                 return
         self.plans_refused += 1
         self.pending_events.append({"event": "plan_refused", "reason": problem})
@@ -139,7 +147,12 @@ class SwingControllerNode(Node):
         events = self.pending_events + list(events)
         self.pending_events = []
         for ev in events:
-            if ev["event"] == "set_complete":
+            if ev["event"] == "touchdown":
+                self.pub_markers.publish(cv.footstep_markers(
+                    [ev["p_world_foot"]], [LEG_NAMES.index(ev["leg"])], t, "touchdowns", self.touchdowns_drawn,
+                    self.node_config.frame_id))
+                self.touchdowns_drawn += 1
+            elif ev["event"] == "set_complete":
                 self.get_logger().info(f"set {ev['set']} complete at t = {ev['t']:.2f} s")
             elif ev["event"] == "survey":
                 self.get_logger().info(

@@ -16,5 +16,14 @@ def profile(topic: Topic, depth: int | None = None) -> QoSProfile:
     )
 
 
+def subscription_profile(topic: Topic, depth: int | None = None) -> QoSProfile:
+    """profile(), but best-effort for sensor topics (topic.sensor), as rclpy's qos_profile_sensor_data:
+    a best-effort subscription matches a best-effort lidar driver and a reliable publisher alike."""
+    qos = profile(topic, depth)
+    if topic.sensor:
+        qos.reliability = ReliabilityPolicy.BEST_EFFORT
+    return qos
+
+
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 """Reliable, transient local, depth 1: a late subscriber still gets the last message."""

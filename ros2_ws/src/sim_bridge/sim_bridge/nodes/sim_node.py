@@ -6,12 +6,16 @@ Publishes (stamps are sim time; /clock never goes backwards, also not across /re
   /contact_forces/<LEG>      geometry_msgs/WrenchStamped state_rate_hz, force.z = normal force [N]
   /odom                      nav_msgs/Odometry          state_rate_hz, odom -> base, twist in base
   /scan                      sensor_msgs/LaserScan      scan_rate_hz (40 Hz), frame laser
+  /tf                        tf2_msgs/TFMessage         state_rate_hz: odom -> base and the 12 joints
+  /tf_static                 tf2_msgs/TFMessage         once, latched: base -> laser, <LEG>_SHANK -> <LEG>_FOOT
+  /robot_description         std_msgs/String            once, latched: the URDF (as robot_state_publisher)
   /sim_status                std_msgs/String            on events ("ready ...", "reset ...", "fell: ...");
                                                         transient local, so late joiners get the last
 Subscribes /joint_commands (sensor_msgs/JointState position targets by joint name, any subset);
            start_gate_topic when set (std_msgs/String, transient local; one or more topics,
            comma-separated): the first step waits until each has delivered a message.
-Service /reset (std_srvs/Trigger): back to the world's start pose in the nominal stance.
+Service reset (std_srvs/Trigger): back to the world's start pose in the nominal stance.
+Every name is relative to the node's namespace (sim_bridge.topics).
 Parameters: every field of SimConfig and SimNodeConfig, under the same name and default.
 
 The physics runs in the main thread on wall time (paced to real_time_factor); ROS callbacks run in
@@ -41,13 +45,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, LaserScan
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from sim_bridge import conversions as cv
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
-from sim_bridge.robot.model import LEG_NAMES
+from sim_bridge.robot.frames import static_transforms
+from sim_bridge.robot.model import ANYMAL_B, LEG_NAMES
+from sim_bridge.robot.urdf import build_urdf
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge.nodes.start_gate import LATCHED
 
@@ -81,27 +88,34 @@ class SimNode(Node):
         # A deep history: a reliable subscriber that lags (the bag recorder with the physics as fast
         # as it goes) can still get every sample resent; depth 10 lost up to 2.7 s of /clock.
         depth = QUEUE_DEPTH
-        self.pub_clock = self.create_publisher(Clock, T.CLOCK.name, depth)
-        self.pub_joints = self.create_publisher(JointState, T.JOINT_STATES.name, depth)
-        self.pub_contacts = [self.create_publisher(WrenchStamped, t.name, depth) for t in T.CONTACT_FORCES]
-        self.pub_odom = self.create_publisher(Odometry, T.ODOM.name, depth)
-        self.pub_scan = self.create_publisher(LaserScan, T.SCAN.name, depth)
-        self.pub_status = self.create_publisher(String, T.SIM_STATUS.name, LATCHED)
-        self.create_subscription(JointState, T.JOINT_COMMANDS.name, self._on_command, T.JOINT_COMMANDS.depth)
+        self.pub_clock = self.create_publisher(Clock, T.CLOCK.rel, depth)
+        self.pub_joints = self.create_publisher(JointState, T.JOINT_STATES.rel, depth)
+        self.pub_contacts = [self.create_publisher(WrenchStamped, t.rel, depth) for t in T.CONTACT_FORCES]
+        self.pub_odom = self.create_publisher(Odometry, T.ODOM.rel, depth)
+        self.pub_scan = self.create_publisher(LaserScan, T.SCAN.rel, depth)
+        self.pub_status = self.create_publisher(String, T.SIM_STATUS.rel, LATCHED)
+        self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, depth)
+        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.rel, LATCHED)
+        self.pub_description = self.create_publisher(String, T.ROBOT_DESCRIPTION.rel, LATCHED)
+        self.create_subscription(JointState, T.JOINT_COMMANDS.rel, self._on_command, T.JOINT_COMMANDS.depth)
         self.start_gate = threading.Event()
-        self._gate_waiting = gate_topics(self.node_config.start_gate_topic)  # topics not heard from yet
+        # topics not heard from yet, fully qualified (relative names resolve in this node's namespace)
+        self._gate_waiting = [self.resolve_topic_name(t) for t in gate_topics(self.node_config.start_gate_topic)]
         self._gate_lock = threading.Lock()
         for topic in self._gate_waiting:
             self.create_subscription(String, topic, lambda msg, topic=topic: self._on_start_gate(topic, msg), LATCHED)
         if not self._gate_waiting:
             self.start_gate.set()
-        self.create_service(Trigger, "/reset", self._on_reset)
+        self.create_service(Trigger, "reset", self._on_reset)
 
         self.msg_clock = Clock()
         self.msg_joints = cv.joint_state_msg()
         self.msg_contacts = [cv.contact_msg(leg) for leg in LEG_NAMES]
         self.msg_odom = cv.odometry_msg()
         self.msg_scan = cv.laser_scan_msg(self.sim.laser_config, self.sim_config.scan_rate_hz)
+        self.msg_tf = cv.tf_state_msg(ANYMAL_B.nominal_joint_positions())
+        self.pub_tf_static.publish(cv.tf_message(static_transforms(), 0.0))
+        self.pub_description.publish(String(data=build_urdf()))
         c = self.sim_config
         self.get_logger().info(
             f"physics {1.0 / c.time_step_s:g} Hz, real_time_factor {self.node_config.real_time_factor:g} "
@@ -213,7 +227,8 @@ class SimNode(Node):
 
     def _publish_state(self, t) -> None:
         sim = self.sim
-        self.pub_joints.publish(cv.fill_joint_state(self.msg_joints, t, *sim.joint_state()))
+        q_joints, qd_joints, tau_joints = sim.joint_state()
+        self.pub_joints.publish(cv.fill_joint_state(self.msg_joints, t, q_joints, qd_joints, tau_joints))
         for pub, msg, f in zip(self.pub_contacts, self.msg_contacts, sim.foot_contact_forces()):
             msg.header.stamp = t
             msg.wrench.force.z = float(f)
@@ -222,6 +237,7 @@ class SimNode(Node):
         p, q = sim.base_pose()
         v, w = sim.base_twist()
         self.pub_odom.publish(cv.fill_odometry(self.msg_odom, t, p, q, v, w, T[:3, :3]))
+        self.pub_tf.publish(cv.fill_tf_state(self.msg_tf, t, p, q, q_joints))
         fell, reason = sim.fall_status()
         if fell and not self._fall_reported:
             self._fall_reported = True

@@ -19,14 +19,16 @@ from std_msgs.msg import String
 from sim_bridge.nodes.qos import LATCHED
 
 
-def announce_when_matched(node, topic: str, subscriptions: list, text: str, period_s: float = 0.05):
+def announce_when_matched(node, topic: str, subscriptions: list, text: str, period_s: float = 0.05,
+                          condition=None):
     """Publish String(text) once on `topic` (latched) when every subscription has >= 1 matched
-    publisher, checked every period_s of wall time; returns the publisher."""
+    publisher and condition() (when given) is true, checked every period_s of wall time; returns
+    the publisher."""
     pub = node.create_publisher(String, topic, LATCHED)
     timer = None
 
     def poll() -> None:
-        if all(sub.get_publisher_count() >= 1 for sub in subscriptions):
+        if all(sub.get_publisher_count() >= 1 for sub in subscriptions) and (condition is None or condition()):
             pub.publish(String(data=text))
             timer.cancel()
 

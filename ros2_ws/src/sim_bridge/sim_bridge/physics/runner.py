@@ -57,14 +57,15 @@ class SimNodeConfig:
 
 def gate_topics(spec: str) -> list[str]:
     """The topics of a start_gate_topic value: comma-separated, blanks ignored, duplicates once,
-    in order; "" = none. Raises ValueError naming the entry that is not an absolute topic name."""
+    in order; "" = none. Names are relative (resolved in sim_node's namespace) or absolute. Raises
+    ValueError naming the entry that is not a topic name."""
     topics: list[str] = []
     for part in spec.split(","):
         name = part.strip()
         if not name:
             continue
-        if not name.startswith("/") or any(c.isspace() for c in name):
-            raise ValueError(f"start_gate_topic: {name!r} is not an absolute topic name (e.g. /controller_ready)")
+        if not name.strip("/") or "//" in name or not all(c.isalnum() or c in "/_~" for c in name):
+            raise ValueError(f"start_gate_topic: {name!r} is not a topic name (e.g. controller_ready)")
         if name not in topics:
             topics.append(name)
     return topics
