@@ -182,3 +182,56 @@ def transforms_from_msg(msg) -> tuple[list[FrameTransform], list[str]]:
             good.append(FrameTransform(ts.header.frame_id, ts.child_frame_id, tuple(p.tolist()),
                                        tuple((q / np.linalg.norm(q)).tolist())))
     return good, problems
+
+
+class TfStatePacker:
+    """The /tf message of tf_state_msg as serialized CDR bytes, refilled in place.
+
+    rclpy converts a TFMessage of 13 TransformStamped to its C form in about 1 ms, which at the
+    state rate of a simulator running several times real time is a large share of a core. The
+    frame names and the layout never change, so this serialises one template whose every number
+    is a distinct sentinel, finds each number's byte offset, and afterwards writes only the numbers
+    (a few tens of microseconds); Publisher.publish sends bytes as they are (publish_raw).
+    """
+
+    def __init__(self, q_nominal: np.ndarray):
+        from rclpy.serialization import serialize_message
+
+        msg = tf_state_msg(q_nominal)
+        n = len(msg.transforms)
+        for i, ts in enumerate(msg.transforms):  # sentinels: distinct, and not found elsewhere in the bytes
+            ts.header.stamp.sec, ts.header.stamp.nanosec = 1_234_500 + i, 987_600 + i
+            tr, r = ts.transform.translation, ts.transform.rotation
+            tr.x, tr.y, tr.z, r.x, r.y, r.z, r.w = (1e5 + 7 * i + k + 0.25 for k in range(7))
+        raw = serialize_message(msg)
+        self._buf = bytearray(raw)
+        self._f8 = np.frombuffer(self._buf, dtype="<f8", offset=4, count=(len(raw) - 4) // 8)
+        self._i4 = np.frombuffer(self._buf, dtype="<u4", count=len(raw) // 4)
+        self._values = np.array([[self._index(raw, "<d", 1e5 + 7 * i + k + 0.25, 4, 8) for k in range(7)]
+                                 for i in range(n)])
+        self._stamps = np.array([[self._index(raw, "<i", 1_234_500 + i, 0, 4),
+                                  self._index(raw, "<I", 987_600 + i, 0, 4)] for i in range(n)])
+        self._fields = np.zeros((n, 7))  # per transform: translation x y z, rotation x y z w
+        constant = tf_state_msg(q_nominal).transforms[1:]  # the joints' translations never change
+        self._fields[1:, :3] = [[ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z]
+                                for ts in constant]
+
+    @staticmethod
+    def _index(raw: bytes, fmt: str, value, start: int, size: int) -> int:
+        import struct
+
+        pattern = struct.pack(fmt, value)
+        at = raw.find(pattern)
+        if at < 0 or raw.find(pattern, at + 1) >= 0 or (at - start) % size:
+            raise RuntimeError(f"TfStatePacker: sentinel {value} not found once at an aligned offset")
+        return (at - start) // size
+
+    def pack(self, t, p_base: np.ndarray, q_base_xyzw: np.ndarray, q_joints: np.ndarray) -> bytes:
+        """The serialized /tf message for stamp t (builtin Time), the base pose and the joint angles."""
+        f = self._fields
+        f[0, :3], f[0, 3:] = p_base, q_base_xyzw
+        f[1:, 3:] = joint_quaternions(q_joints)
+        self._f8[self._values] = f
+        self._i4[self._stamps[:, 0]] = np.uint32(int(t.sec) & 0xFFFFFFFF)
+        self._i4[self._stamps[:, 1]] = np.uint32(int(t.nanosec))
+        return bytes(self._buf)

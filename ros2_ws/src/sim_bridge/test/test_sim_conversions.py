@@ -73,3 +73,28 @@ def test_laser_scan_ranges_round_trip():
     assert np.array_equal(np.asarray(msg.ranges, dtype=np.float32), r)
     assert msg.scan_time == pytest.approx(0.025)
     assert msg.header.frame_id == "laser"
+
+
+def test_the_packed_tf_bytes_are_the_filled_message():
+    from rclpy.serialization import deserialize_message
+    from rosbags.typesys import Stores, get_typestore
+    from tf2_msgs.msg import TFMessage
+
+    from sim_bridge.robot.model import ANYMAL_B
+
+    q0 = ANYMAL_B.nominal_joint_positions()
+    packer = cv.TfStatePacker(q0)
+    rng = np.random.default_rng(3)
+    for t_s in (0.0, 12.345, 4000.5):  # the template's numbers are all replaced, every time
+        q = q0 + rng.normal(0.0, 0.3, 12)
+        p = rng.normal(0.0, 2.0, 3)
+        quat = rng.normal(0.0, 1.0, 4)
+        quat /= np.linalg.norm(quat)
+        t = cv.stamp(t_s)
+        raw = packer.pack(t, p, quat, q)
+        expected = cv.fill_tf_state(cv.tf_state_msg(q0), t, p, quat, q)
+        assert deserialize_message(raw, TFMessage) == expected
+        decoded = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "tf2_msgs/msg/TFMessage")  # independent
+        assert [ts.child_frame_id for ts in decoded.transforms] == [ts.child_frame_id for ts in expected.transforms]
+        assert decoded.transforms[0].transform.translation.x == p[0]
+        assert decoded.transforms[5].header.stamp.nanosec == t.nanosec

@@ -113,7 +113,7 @@ class SimNode(Node):
         self.msg_contacts = [cv.contact_msg(leg) for leg in LEG_NAMES]
         self.msg_odom = cv.odometry_msg()
         self.msg_scan = cv.laser_scan_msg(self.sim.laser_config, self.sim_config.scan_rate_hz)
-        self.msg_tf = cv.tf_state_msg(ANYMAL_B.nominal_joint_positions())
+        self.tf_packer = cv.TfStatePacker(ANYMAL_B.nominal_joint_positions())  # /tf as bytes (its docstring)
         self.pub_tf_static.publish(cv.tf_message(static_transforms(), 0.0))
         self.pub_description.publish(String(data=build_urdf()))
         c = self.sim_config
@@ -237,7 +237,7 @@ class SimNode(Node):
         p, q = sim.base_pose()
         v, w = sim.base_twist()
         self.pub_odom.publish(cv.fill_odometry(self.msg_odom, t, p, q, v, w, T[:3, :3]))
-        self.pub_tf.publish(cv.fill_tf_state(self.msg_tf, t, p, q, q_joints))
+        self.pub_tf.publish(self.tf_packer.pack(t, p, q, q_joints))
         fell, reason = sim.fall_status()
         if fell and not self._fall_reported:
             self._fall_reported = True
