@@ -55,7 +55,9 @@ class Observer:
         self.commands: list[tuple[float, np.ndarray]] = []
         self.publishers: set[str] = set()
         self.nodes: set[str] = set()
-        self.node.create_subscription(JointState, "/joint_commands", self._on_cmd, 100)
+        # 20 s of commands: an observer starved by a loaded machine takes them late instead of
+        # losing them (depth 100 lost 3 of 454 with three test suites on 2 cores).
+        self.node.create_subscription(JointState, "/joint_commands", self._on_cmd, 2000)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()

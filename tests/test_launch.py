@@ -29,6 +29,7 @@ def test_the_shipped_launch_files_describe_the_graphs():
     assert "use_sim_time" not in sim.params  # sim_node is the clock
     assert all(n.params["use_sim_time"] is True for n in (mapper, controller, policy))  # set once, in robot.launch
     assert sim.params == {"suite": "s", "world": "w"} and policy.params["policy"] == "gail"
+    assert "suite" not in policy.params and policy.params["goal_x_m"] == float("inf")  # the policy reads no world
     assert all(n.param_files == (PARAMS,) for n in demo)
     record = load(os.path.join(LAUNCH, "record.launch.yaml"), {"out": "/tmp/x"})
     assert [n.executable for n in record] == ["sim_node", "elevation_mapping_node", "swing_controller_node",

@@ -63,13 +63,9 @@ class SwingControllerNodeConfig:
 
 
 @dataclass(frozen=True)
-class ExpertPlannerNodeConfig:
-    """What expert_planner_node adds to ExpertConfig and CrawlConfig."""
+class PlannerNodeConfig:
+    """What every footstep planner node (the expert's and the policy's) takes."""
 
-    suite: str = "test.yaml"
-    """Suite YAML (path, or installed name resolved by sim_bridge.worlds.spec.resolve_suite_path)."""
-    world: str = ""
-    """World name in the suite ("" = the suite's first)."""
     frame_id: str = "odom"
     """Frame of the published /footstep_plan [-]."""
     retry_s: float = 2.0
@@ -81,6 +77,17 @@ class ExpertPlannerNodeConfig:
             raise ValueError(f"retry_s: must be finite and > 0, got {self.retry_s}")
         if not self.frame_id:
             raise ValueError("frame_id: must not be empty")
+
+
+@dataclass(frozen=True)
+class ExpertPlannerNodeConfig(PlannerNodeConfig):
+    """What expert_planner_node adds: the world whose exact geometry the demonstrator plans on (only
+    sim_node and the expert read the world; the robot's own nodes see the map)."""
+
+    suite: str = "test.yaml"
+    """Suite YAML (path, or installed name resolved by sim_bridge.worlds.spec.resolve_suite_path)."""
+    world: str = ""
+    """World name in the suite ("" = the suite's first)."""
 
 
 class InputSync:

@@ -5,6 +5,7 @@ launch:
   - arg: {name: world, default: "up00_r160t277s3", description: "world name in the suite"}
   - arg: {name: policy, default: "gail", description: "a shipped policy name or a .pt path"}
   - arg: {name: safety, default: "none", description: "none (the policy alone) or verifier"}
+  - arg: {name: goal_x, default: ".inf", description: "base x in odom past which the policy is done [m]"}
   - arg: {name: params_file, default: "$(find-pkg-share gail_footstep)/config/graph.yaml"}
   - node:
       pkg: sim_bridge
@@ -21,4 +22,5 @@ launch:
             - {name: world, value: "$(var world)"}
             - {name: policy, value: "$(var policy)"}
             - {name: safety, value: "$(var safety)"}
+            - {name: goal_x, value: "$(var goal_x)"}
             - {name: params_file, value: "$(var params_file)"}

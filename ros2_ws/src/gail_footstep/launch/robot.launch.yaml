@@ -4,7 +4,8 @@ launch:
   - arg: {name: use_sim_time, default: "true", description: "follow /clock (the simulator's time)"}
   - arg: {name: policy, default: "gail", description: "a shipped policy name or a .pt path"}
   - arg: {name: safety, default: "none", description: "none (the policy alone) or verifier"}
-  - arg: {name: suite, default: "test.yaml", description: "suite of the world (the controller's swing apexes)"}
+  - arg: {name: goal_x, default: ".inf", description: "base x in odom past which the policy is done [m]"}
+  - arg: {name: suite, default: "test.yaml", description: "the controller's terrain for swing apexes (not the policy's)"}
   - arg: {name: world, default: "up00_r160t277s3", description: "world name in the suite"}
   - arg: {name: params_file, default: "$(find-pkg-share gail_footstep)/config/graph.yaml"}
   - set_parameter: {name: use_sim_time, value: "$(var use_sim_time)"}
@@ -27,3 +28,4 @@ launch:
         - {from: "$(var params_file)"}
         - {name: policy, value: "$(var policy)"}
         - {name: safety, value: "$(var safety)"}
+        - {name: goal_x_m, value: "$(var goal_x)"}

@@ -293,6 +293,39 @@ def test_policy_node_plans_once_per_slow_set_and_traces_it(tmp_path):
         rclpy.try_shutdown()
 
 
+def test_policy_node_reads_no_world_and_stops_at_its_goal_parameter():
+    """footstep_policy_node has no suite or world parameter (its terrain is the map); with the base
+    past goal_x_m it plans nothing and reports done. The runner gives a policy the course's goal
+    and the expert the world."""
+    from gail_footstep.closed_loop import course_goal_x
+    from gail_footstep.nodes.footstep_policy_node import FootstepPolicyNode
+    from gail_footstep.nodes.ros_runner import expert_planner, planner_params, policy_planner
+    from sim_bridge.physics.runner import resolve_world
+    from sim_bridge.worlds.geometry import TerrainGeometry
+
+    rclpy.init(args=["--ros-args", "-p", "policy:=gail", "-p", "goal_x_m:=0.5"])
+    try:
+        node = FootstepPolicyNode()
+        assert not node.has_parameter("suite") and not node.has_parameter("world")
+        assert node.get_parameter("goal_x_m").value == 0.5
+        plans, statuses = [], []
+        node.pub_plan.publish = plans.append
+        node.pub_status.publish = statuses.append
+        node.q = np.asarray(ANYMAL_B.nominal_joint_positions(), dtype=float)
+        node.p_base, node.q_base = np.array([0.9, 0.0, 0.5]), np.array([0.0, 0.0, 0.0, 1.0])
+        node.map = (np.zeros((200, 200)), (0.9, 0.0), 10.0)
+        node._on_status(_gait_status(10.0), {"received_timestamp": 1})
+        assert not plans and node.trigger.done
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    geometry = TerrainGeometry.from_spec(resolve_world(SMOKE, ""))
+    where = {"suite": SMOKE, "world": "smoke_updown"}
+    assert planner_params(policy_planner("gail"), where, geometry) == {"goal_x_m": course_goal_x(geometry),
+                                                                       "policy": "gail"}
+    assert planner_params(expert_planner(), where, geometry) == where
+
+
 def test_sim_start_gate_waits_for_commander_mapper_and_recorder():
     """sim_node's first step waits for the joints' commander and the mapper; a recorder's gate
     (sim_params) is added, not swapped in; the mapper's can be turned off."""

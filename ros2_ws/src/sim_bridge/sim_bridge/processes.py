@@ -11,6 +11,7 @@ stops every node it started even when the test fails.
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -19,12 +20,14 @@ import time
 
 
 def param_override(key: str, value) -> str:
-    """`key:=value` for -p: booleans as true/false, an empty string as '' (rcl reads the value as
-    YAML, and `key:=` alone does not parse)."""
+    """`key:=value` for -p: booleans as true/false, an empty string as '', inf and nan as YAML's .inf
+    and .nan (rcl reads the value as YAML: `key:=` alone does not parse, `inf` is a string)."""
     if isinstance(value, bool):
         value = "true" if value else "false"
     elif value == "":
         value = "''"
+    elif isinstance(value, float) and not math.isfinite(value):  # YAML's spelling, or rcl reads a string
+        value = ".nan" if math.isnan(value) else (".inf" if value > 0 else "-.inf")
     return f"{key}:={value}"
 
 

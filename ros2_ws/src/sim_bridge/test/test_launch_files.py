@@ -94,3 +94,10 @@ def test_an_undeclared_argument_is_refused(files):
     assert parse_launch_arguments(["a:=1", "b:="]) == {"a": "1", "b": ""}
     with pytest.raises(LaunchFileError, match="expected name:=value"):
         parse_launch_arguments(["world=up"])
+
+
+def test_parameter_overrides_spell_values_as_rcl_reads_them():
+    from sim_bridge.processes import param_override
+
+    assert [param_override("a", v) for v in (True, "", float("inf"), -float("inf"), 0.5, "x")] == [
+        "a:=true", "a:=''", "a:=.inf", "a:=-.inf", "a:=0.5", "a:=x"]

@@ -67,9 +67,13 @@ def config_classes(module_name: str) -> list[type]:
 
 @functools.lru_cache(maxsize=None)
 def field_docs(cls: type) -> dict[str, str]:
-    """Field name -> the string literal right after its annotation in the class body."""
-    body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
+    """Field name -> the string literal right after its annotation in the class body (a base
+    dataclass's fields from its own body)."""
     docs = {}
+    for base in reversed(cls.__mro__[1:]):
+        if dataclasses.is_dataclass(base):
+            docs.update(field_docs(base))
+    body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
     for stmt, nxt in zip(body, body[1:] + [None]):
         if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
             if isinstance(nxt, ast.Expr) and isinstance(getattr(nxt, "value", None), ast.Constant):

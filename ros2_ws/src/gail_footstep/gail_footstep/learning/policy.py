@@ -13,6 +13,8 @@ ran before it.
 
 from __future__ import annotations
 
+import math
+
 import os
 from dataclasses import dataclass
 
@@ -100,8 +102,8 @@ class FootstepPolicy:
 
 @dataclass(frozen=True)
 class PolicyNodeConfig:
-    """footstep_policy_node's own parameters (the rest: ExpertPlannerNodeConfig's suite, world,
-    frame_id, retry_s, given by evaluation to every planner node)."""
+    """footstep_policy_node's own parameters (the rest: closed_loop.PlannerNodeConfig's frame_id
+    and retry_s). The node reads no world: its terrain is /elevation_map, its goal goal_x_m."""
 
     policy: str = ""
     """A policy file (RUN/policy.pt) or a shipped name resolved in share/gail_footstep/policies [-]."""
@@ -110,6 +112,9 @@ class PolicyNodeConfig:
     safety: str = "verifier"
     """The safety layer (learning.safety): "verifier" (a veto-only check of the policy's own
     proposals on the robot's map; the feet held when none passes) or "none" (the policy alone) [-]."""
+    goal_x_m: float = math.inf
+    """The base x in odom past which the policy is done and says so on /planner_status (the
+    evaluation passes the course's goal, closed_loop.course_goal_x); inf = never [m]."""
     trace_dir: str = ""
     """Footstep mode: write one set_NNNNN.npz per published set here (the map, its centre and stamp,
     the base pose, the feet, the targets and the safety layer's outcome), for replaying the graph's
@@ -118,6 +123,8 @@ class PolicyNodeConfig:
     def __post_init__(self) -> None:
         if not self.policy:
             raise ValueError("policy: must name a policy file or a shipped policy")
+        if math.isnan(self.goal_x_m):
+            raise ValueError("goal_x_m: must be a number or inf, got nan")
         if not (np.isfinite(self.map_timeout_s) and self.map_timeout_s > 0.0):
             raise ValueError(f"map_timeout_s: must be finite and > 0, got {self.map_timeout_s}")
         from gail_footstep.learning.safety import SAFETY_MODES

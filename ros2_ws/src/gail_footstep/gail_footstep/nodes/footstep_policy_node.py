@@ -7,7 +7,7 @@ Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in
             RH) when closed_loop.PlanTrigger says a plan is due (a /gait_status received before
             the last plan was published never triggers: while act() computes, idle statuses
             queue up), and /planner_status (done once the
-            base is past the course's goal; the same rule as the expert's, used only to stop).
+            base is past goal_x_m; the evaluation passes the expert's rule, used only to stop).
 Joint mode  (the policy file says action = "joint", issue 7): instead of /footstep_plan it publishes
             /joint_commands (sensor_msgs/JointState, 12 position targets) on every /joint_states
             tick, stamped with it: a new Delta q decision at 10 Hz, linearly interpolated between
@@ -23,8 +23,9 @@ Rules       no map yet, or one older than map_timeout_s against the status time 
             before it is published.
 Trace       trace_dir (footstep mode): one set_NNNNN.npz per published set (PolicyNodeConfig.trace_dir),
             written after the plan is published; a failed write is logged once and tracing stops.
-Parameters  policy, map_timeout_s, safety, trace_dir (PolicyNodeConfig); suite, world, frame_id, retry_s
-            (ExpertPlannerNodeConfig). Run with use_sim_time.
+Parameters  policy, map_timeout_s, safety, goal_x_m, trace_dir (PolicyNodeConfig); frame_id, retry_s
+            (PlannerNodeConfig). No world: the terrain is the map, the goal a parameter. Run with
+            use_sim_time.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from std_msgs.msg import String
 
 from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep import conversions as cv
-from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, course_goal_x, feet_in_odom
+from gail_footstep.closed_loop import PlannerNodeConfig, PlanTrigger, feet_in_odom
 from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, policy_mode
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
@@ -52,11 +53,9 @@ from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge import topics as T
 from sim_bridge.nodes.start_gate import LATCHED, announce_when_matched
 from sim_bridge.params import declare_config, spin_node
-from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.kinematics import fk_all
 from sim_bridge.robot.model import ANYMAL_B
 from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
-from sim_bridge.worlds.geometry import TerrainGeometry
 
 
 POLICY_READY_TOPIC = T.POLICY_READY.rel
@@ -70,7 +69,7 @@ class FootstepPolicyNode(Node):
         # One intra-op thread: the nets are small, and the graph's other nodes share the cores
         # (torch's default of one thread per core only adds contention here).
         torch.set_num_threads(1)
-        self.node_config = declare_config(self, ExpertPlannerNodeConfig)
+        self.node_config = declare_config(self, PlannerNodeConfig)
         self.config = declare_config(self, PolicyNodeConfig)
         try:
             from ament_index_python.packages import get_package_share_directory
@@ -87,8 +86,7 @@ class FootstepPolicyNode(Node):
             self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.rel, T.JOINT_COMMANDS.depth)
             for i, topic in enumerate(T.CONTACT_FORCES):  # the better stack's contact flags
                 self.create_subscription(WrenchStamped, topic.rel, lambda m, i=i: self._on_force(i, m), 10)
-        world = resolve_world(self.node_config.suite, self.node_config.world)
-        self.goal_x = course_goal_x(TerrainGeometry.from_spec(world))  # the expert's done rule
+        self.goal_x = self.config.goal_x_m
         self.trigger = PlanTrigger(self.node_config.retry_s)
         self.q = self.p_base = self.q_base = self.map = None
         self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0, "policy_error": 0}
@@ -104,7 +102,7 @@ class FootstepPolicyNode(Node):
         self.trace_dir = self.config.trace_dir if self.joint is None else ""
         if self.trace_dir:
             os.makedirs(self.trace_dir, exist_ok=True)
-        self.get_logger().info(f"footstep policy {path} ({self.policy.algo}) on world '{world.name}'"
+        self.get_logger().info(f"footstep policy {path} ({self.policy.algo}), goal x {self.goal_x:g} m in odom"
                                + (f"; tracing every set to {self.trace_dir}" if self.trace_dir else ""))
 
     def _on_odom(self, msg: Odometry) -> None:

@@ -58,7 +58,7 @@ from std_msgs.msg import String
 
 from elevation_map.core import MapperNodeConfig
 from gail_footstep import conversions as cv
-from gail_footstep.closed_loop import InputSync, feet_in_odom
+from gail_footstep.closed_loop import InputSync, course_goal_x, feet_in_odom
 from gail_footstep.evaluation.metrics import ContactTouchdowns, EpisodeMonitor, MonitorConfig
 from sim_bridge.processes import NodeProcess, wait_for
 from sim_bridge import topics as T
@@ -85,11 +85,15 @@ class NodeSpec:
     joint_commands: bool = False
     """The node publishes /joint_commands itself (a joint-mode policy): the graph runs without
     swing_controller_node and the episode clock starts at its first decision (/planner_status)."""
+    privileged: bool = False
+    """The planner reads the world's exact geometry (the scripted expert, the demonstrator): it is
+    given suite and world. Any other planner is given only the course's goal (goal_x_m)."""
 
 
 def expert_planner(**params) -> NodeSpec:
     """The scripted expert as the graph's planner (suite and world are added by the runner)."""
-    return NodeSpec("gail_footstep", "expert_planner_node", dict(params), node_name="expert_planner_node")
+    return NodeSpec("gail_footstep", "expert_planner_node", dict(params), node_name="expert_planner_node",
+                    privileged=True)
 
 
 def policy_planner(policy: str, **params) -> NodeSpec:
@@ -320,7 +324,7 @@ def run_episode_ros(
             config.background_nice,
         ),
         *([] if planner.joint_commands else [controller]),
-        NodeSpec(planner.package, planner.executable, {**where, **planner.params}, planner.node_name),
+        NodeSpec(planner.package, planner.executable, planner_params(planner, where, geometry), planner.node_name),
         *extra_nodes,
     ]
     ready_what = (
@@ -392,6 +396,12 @@ def run_episode_ros(
         restore_term()
     with mon.lock:
         return mon.mon.record(time.perf_counter() - wall0), mon.mon
+
+
+def planner_params(planner: NodeSpec, where: dict, geometry) -> dict:
+    """The planner's -p parameters: the world (suite, world) for the privileged expert, only the
+    course's goal for any other planner (it sees the terrain on /elevation_map), then its own."""
+    return {**(where if planner.privileged else {"goal_x_m": course_goal_x(geometry)}), **planner.params}
 
 
 def _raise_on_sigterm():
