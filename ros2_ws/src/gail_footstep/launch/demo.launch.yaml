@@ -1,8 +1,8 @@
 # The demo graph: the simulator and the robot's nodes, the learned policy planning alone.
 #   ros2 launch gail_footstep demo.launch.yaml suite:=smoke world:=smoke_updown
 launch:
-  - arg: {name: suite, default: "test.yaml", description: "suite file or shipped suite name"}
-  - arg: {name: world, default: "up00_r160t277s3", description: "world name in the suite"}
+  - arg: {name: suite, default: "smoke", description: "suite file or shipped suite name"}
+  - arg: {name: world, default: "smoke_updown", description: "world name in the suite"}
   - arg: {name: policy, default: "gail", description: "a shipped policy name or a .pt path"}
   - arg: {name: safety, default: "none", description: "none (the policy alone) or verifier"}
   - arg: {name: goal_x, default: ".inf", description: "base x in odom past which the policy is done [m]"}

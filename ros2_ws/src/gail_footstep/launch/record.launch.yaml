@@ -2,8 +2,8 @@
 # (the demonstrator) and demo_recorder writing a rosbag2 (MCAP) bag to `out`.
 #   ros2 launch gail_footstep record.launch.yaml suite:=smoke world:=smoke_updown out:=bags/smoke
 launch:
-  - arg: {name: suite, default: "test.yaml", description: "suite file or shipped suite name"}
-  - arg: {name: world, default: "up00_r160t277s3", description: "world name in the suite"}
+  - arg: {name: suite, default: "smoke", description: "suite file or shipped suite name"}
+  - arg: {name: world, default: "smoke_updown", description: "world name in the suite"}
   - arg: {name: out, default: "bags/demo", description: "bag directory to create (must not exist)"}
   - arg: {name: params_file, default: "$(find-pkg-share gail_footstep)/config/graph.yaml"}
   - node:

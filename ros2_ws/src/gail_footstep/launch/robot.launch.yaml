@@ -5,8 +5,8 @@ launch:
   - arg: {name: policy, default: "gail", description: "a shipped policy name or a .pt path"}
   - arg: {name: safety, default: "none", description: "none (the policy alone) or verifier"}
   - arg: {name: goal_x, default: ".inf", description: "base x in odom past which the policy is done [m]"}
-  - arg: {name: suite, default: "test.yaml", description: "the controller's terrain for swing apexes (not the policy's)"}
-  - arg: {name: world, default: "up00_r160t277s3", description: "world name in the suite"}
+  - arg: {name: suite, default: "smoke", description: "the controller's terrain for swing apexes (not the policy's)"}
+  - arg: {name: world, default: "smoke_updown", description: "world name in the suite"}
   - arg: {name: params_file, default: "$(find-pkg-share gail_footstep)/config/graph.yaml"}
   - set_parameter: {name: use_sim_time, value: "$(var use_sim_time)"}
   - node:

@@ -232,7 +232,7 @@ def load(path: str | os.PathLike, args: dict[str, str] | None = None) -> list[No
 
 
 def parse_launch_arguments(items: list[str]) -> dict[str, str]:
-    """['world:=up00', 'policy:=gail'] -> {'world': 'up00', 'policy': 'gail'}."""
+    """['world:=flat', 'policy:=gail'] -> {'world': 'flat', 'policy': 'gail'}."""
     out = {}
     for item in items:
         name, sep, value = item.partition(":=")
