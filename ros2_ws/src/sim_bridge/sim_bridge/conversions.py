@@ -20,6 +20,7 @@ from sim_bridge.robot.frames import (
     ODOM_FRAME,
     FrameTransform,
     base_transform,
+    joint_edges,
     joint_quaternions,
     joint_transforms,
 )
@@ -212,9 +213,7 @@ class TfStatePacker:
         self._stamps = np.array([[self._index(raw, "<i", 1_234_500 + i, 0, 4),
                                   self._index(raw, "<I", 987_600 + i, 0, 4)] for i in range(n)])
         self._fields = np.zeros((n, 7))  # per transform: translation x y z, rotation x y z w
-        constant = tf_state_msg(q_nominal).transforms[1:]  # the joints' translations never change
-        self._fields[1:, :3] = [[ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z]
-                                for ts in constant]
+        self._fields[1:, :3] = [v for _, _, v in joint_edges()]  # the joints' translations never change
 
     @staticmethod
     def _index(raw: bytes, fmt: str, value, start: int, size: int) -> int:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_bridge.robot.model import ANYMAL_B, JOINT_NAMES, JOINT_TYPES, LEG_NAMES, RobotModel
-from sim_bridge.robot.transforms import matrix_to_quat
+from sim_bridge.robot.transforms import make_T, matrix_to_quat, quat_to_matrix
 
 ODOM_FRAME = "odom"
 BASE_FRAME = "base"
@@ -44,8 +44,6 @@ class FrameTransform:
 
     def matrix(self) -> np.ndarray:
         """T_parent_child, 4 x 4."""
-        from sim_bridge.robot.transforms import make_T, quat_to_matrix
-
         return make_T(np.asarray(self.translation_m), quat_to_matrix(np.asarray(self.rotation_xyzw)))
 
 
