@@ -1,4 +1,5 @@
-"""The closed loop's ROS-free logic: node configs, input synchronisation, the plan trigger.
+"""The closed loop's ROS-free logic: node configs, input synchronisation, the plan trigger, the
+controller's terrain from the robot's own map.
 
 swing_controller_node, expert_planner_node and the evaluation monitor (nodes/ros_runner.py)
 are thin adapters over these; they are unit-tested here without spinning.
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gail_footstep.feasibility.map_terrain import MapTerrain, MapTerrainConfig
 from sim_bridge.robot.kinematics import nominal_foot_positions
 from sim_bridge.robot.model import ANYMAL_B, NUM_LEGS, RobotModel
 
@@ -46,16 +48,15 @@ class SwingControllerNodeConfig:
     odom/contacts of its stamp did not all arrive [s of sim time]."""
     status_period_s: float = 0.1
     """/gait_status is published at least this often, and at once on every event [s of sim time]."""
-    suite: str = ""
-    """Suite YAML (path or installed name) of the world, for the terrain height the controller uses
-    for riser checks and swing apexes; "" (with world "") = no terrain knowledge."""
-    world: str = ""
-    """World name in that suite ("" = the suite's first when suite is set)."""
+    map_timeout_s: float = 1.5
+    """A set accepted when the newest /elevation_map is older than this (sim time) runs with no
+    terrain: swing apexes at the swing config's height over the start and target, no riser
+    check (MapTerrainSource) [s]."""
     log_throttle_s: float = 1.0
     """At most one log line per kind of bad input per this many wall seconds [s]."""
 
     def __post_init__(self) -> None:
-        for name in ("control_period_s", "max_input_skew_s", "status_period_s", "log_throttle_s"):
+        for name in ("control_period_s", "max_input_skew_s", "status_period_s", "map_timeout_s", "log_throttle_s"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f"{name}: must be finite and > 0, got {getattr(self, name)}")
         if not self.frame_id:
@@ -170,3 +171,45 @@ class PlanTrigger:
 def feet_in_odom(p_odom_base: np.ndarray, R_odom_base: np.ndarray, p_base_feet: np.ndarray) -> np.ndarray:
     """p_odom_foot = p_odom_base + R_odom_base p_base_foot, for (4, 3) foot centres."""
     return np.asarray(p_odom_base, dtype=float) + np.asarray(p_base_feet, dtype=float) @ np.asarray(R_odom_base).T
+
+
+class MapTerrainSource:
+    """The step controller's terrain (its height_fn: riser checks, swing apexes, the base's height
+    floor) from the robot's own elevation map, never from the world: at every accepted set the
+    staircase of feasibility.MapTerrain is fitted to the newest map and the stance feet, the same
+    fit the safety verifier replays the crawl on. A map older than max_age_s, or one the fit
+    cannot read (fewer than two known rows, no tread), gives None: the set runs without terrain.
+
+    Under the fit, z(x, y) is piecewise constant in x and the end treads continue past the known
+    rows, so a flight the laser has not seen yet reads as the last seen tread (a descent's lower
+    treads are "higher" than they are until they are mapped: the swing apexes err high)."""
+
+    def __init__(self, max_age_s: float = 1.5, config: MapTerrainConfig = MapTerrainConfig(),
+                 model: RobotModel = ANYMAL_B):
+        self.max_age_s, self.config, self.model = float(max_age_s), config, model
+        self.map: tuple | None = None
+        self.fits = 0
+        """Sets that got a terrain [-]."""
+        self.misses: dict[str, int] = {"no_map": 0, "stale_map": 0, "no_fit": 0}
+        """Sets that ran without one, by reason [-]."""
+
+    def update(self, elevation: np.ndarray, centre_xy, resolution_m: float, stamp_s: float) -> None:
+        """The newest map: elevation (N, N) [m, NaN unknown] centred at centre_xy in odom [m]."""
+        self.map = (elevation, (float(centre_xy[0]), float(centre_xy[1])), float(resolution_m), float(stamp_s))
+
+    def height_fn(self, p_odom_stance: np.ndarray, t_s: float):
+        """(height_fn or None, reason): the fitted terrain's height_at for a set starting at sim
+        time t_s with these stance feet (4, 3); reason is "" or one of self.misses' keys."""
+        if self.map is None:
+            reason = "no_map"
+        elif t_s - self.map[3] > self.max_age_s:
+            reason = "stale_map"
+        else:
+            elevation, centre, res, _ = self.map
+            terrain = MapTerrain.from_map(elevation, centre, p_odom_stance, res, self.config, self.model)
+            if terrain is not None:
+                self.fits += 1
+                return terrain.height_at, ""
+            reason = "no_fit"
+        self.misses[reason] += 1
+        return None, reason

@@ -18,8 +18,6 @@ launch:
       - include:
           file: "$(find-pkg-share gail_footstep)/launch/robot.launch.yaml"
           arg:
-            - {name: suite, value: "$(var suite)"}
-            - {name: world, value: "$(var world)"}
             - {name: policy, value: "$(var policy)"}
             - {name: safety, value: "$(var safety)"}
             - {name: goal_x, value: "$(var goal_x)"}

@@ -26,8 +26,6 @@ launch:
           exec: swing_controller_node
           param:
             - {from: "$(var params_file)"}
-            - {name: suite, value: "$(var suite)"}
-            - {name: world, value: "$(var world)"}
       - node:
           pkg: gail_footstep
           exec: expert_planner_node

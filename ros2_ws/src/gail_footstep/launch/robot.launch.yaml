@@ -1,12 +1,11 @@
 # The robot's own nodes: the elevation mapper, the swing controller and the learned footstep
-# planner. Nothing here runs the simulator; demo.launch.yaml adds it. use_sim_time is set once, here.
+# planner. None reads the world: their terrain is /elevation_map. Nothing here runs the simulator;
+# demo.launch.yaml adds it. use_sim_time is set once, here.
 launch:
   - arg: {name: use_sim_time, default: "true", description: "follow /clock (the simulator's time)"}
   - arg: {name: policy, default: "gail", description: "a shipped policy name or a .pt path"}
   - arg: {name: safety, default: "none", description: "none (the policy alone) or verifier"}
   - arg: {name: goal_x, default: ".inf", description: "base x in odom past which the policy is done [m]"}
-  - arg: {name: suite, default: "smoke", description: "the controller's terrain for swing apexes (not the policy's)"}
-  - arg: {name: world, default: "smoke_updown", description: "world name in the suite"}
   - arg: {name: params_file, default: "$(find-pkg-share gail_footstep)/config/graph.yaml"}
   - set_parameter: {name: use_sim_time, value: "$(var use_sim_time)"}
   - node:
@@ -19,8 +18,6 @@ launch:
       exec: swing_controller_node
       param:
         - {from: "$(var params_file)"}
-        - {name: suite, value: "$(var suite)"}
-        - {name: world, value: "$(var world)"}
   - node:
       pkg: gail_footstep
       exec: footstep_policy_node

@@ -201,3 +201,26 @@ def test_the_level_the_feet_stand_on_is_a_tread_before_the_map_has_scanned_it():
     floor = [tr for tr in terrain.treads if tr.z == pytest.approx(0.0, abs=1e-9)]
     # (the up-edge at the far end of the first tread row [1.50, 1.52): rise_offset_cells 1)
     assert len(floor) == 1 and floor[0].x_start <= feet[2, 0] and floor[0].x_end == pytest.approx(1.52)
+
+
+def test_the_controllers_terrain_source_fits_the_newest_map_and_refuses_a_stale_one():
+    # closed_loop.MapTerrainSource (swing_controller_node's terrain): floor 0 up to x 1.30, a
+    # 0.18 m tread beyond (no smear row), the feet on the floor; the map stamped at 10 s.
+    from gail_footstep.closed_loop import MapTerrainSource
+
+    x = -1.0 + (np.arange(200) + 0.5) * 0.02
+    E = np.repeat(np.where(x < 1.30, 0.0, 0.18)[:, None], 200, axis=1)
+    feet = np.array([[1.0, 0.25, R], [1.0, -0.25, R], [0.2, 0.25, R], [0.2, -0.25, R]])
+    src = MapTerrainSource(max_age_s=1.5)
+    assert src.height_fn(feet, 10.0) == (None, "no_map")
+    src.update(E, (1.0, 0.0), 0.02, 10.0)
+    fn, miss = src.height_fn(feet, 11.0)
+    # the up-edge a cell into the first 0.18 row [1.30, 1.32): at 1.32; z independent of y
+    assert miss == "" and fn(1.31, 0.4) == pytest.approx(0.0) and fn(1.33, -0.3) == pytest.approx(0.18)
+    np.testing.assert_allclose(fn(np.array([0.5, 1.5, 5.0]), np.zeros(3)), [0.0, 0.18, 0.18])  # the end tread continues
+    assert src.height_fn(feet, 11.6) == (None, "stale_map")  # 1.6 s > 1.5 s old
+    # nothing known: the rows under the stance feet take their contact height, a floor at 0
+    src.update(np.full((200, 200), np.nan), (1.0, 0.0), 0.02, 12.0)
+    fn, miss = src.height_fn(feet + np.array([0.0, 0.0, 0.05]), 12.0)
+    np.testing.assert_allclose(fn(np.array([0.0, 1.5, 3.0]), np.zeros(3)), [0.05, 0.05, 0.05])
+    assert src.fits == 2 and src.misses == {"no_map": 1, "stale_map": 1, "no_fit": 0}

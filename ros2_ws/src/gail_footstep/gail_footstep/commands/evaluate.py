@@ -3,7 +3,7 @@
     gail-footstep evaluate --suite worlds/test.yaml --policy expert --json OUT [--plots DIR]
                            [--via inproc|ros|fast] [--worlds NAME ...] [--max-sim-time S]
                            [--real-time-factor R] [--episodes N [--seed S]] [--jobs N]
-                           [--log-dir DIR] [--trace-dir DIR]
+                           [--log-dir DIR] [--trace-dir DIR] [--controller-terrain world|map]
 
 --via inproc (the default here, for speed) runs the cores in this process
 (gail_footstep.evaluation.inproc); --via ros starts, per world, sim_node, elevation_mapping_node,
@@ -16,6 +16,11 @@ expert or a policy file; --via inproc with a policy file runs it with an in-proc
 (gail_footstep.learning.envs.physics). All feed the same EpisodeMonitor, so the per-world records and the
 summary have the same keys and definitions. JSON: {"suite", "policy",
 "via", "worlds": [per-world records], "summary": {...}} (gail_footstep.evaluation.metrics).
+
+The swing controller's terrain (riser checks, swing apexes, the base's height floor): through
+the graph always the robot's map (swing_controller_node fits a staircase to /elevation_map at
+each set); in process the exact geometry unless --controller-terrain map (then the in-process map,
+fitted the same way; the expert then runs in the in-process mapper's loop too).
 
 --episodes N runs each world N times, episode 0 from the suite's start pose and episodes 1..N-1
 from start poses jittered by up to 5 cm and 0.05 rad (evaluation/episodes.py, seeded by --seed):
@@ -74,6 +79,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trace-dir", metavar="DIR",
                         help="--via ros, a footstep policy: the policy node's per-set trace in DIR/<world>/")
     parser.add_argument(
+        "--controller-terrain", choices=("world", "map"), default="world",
+        help="--via inproc: the swing controller's terrain, the exact geometry or (as swing_controller_node "
+             "always does) a staircase fitted to the robot's map at each set",
+    )
+    parser.add_argument(
         "--no-lockstep", action="store_true",
         help="--via ros: let sim_node free-run instead of waiting for each control tick's command",
     )
@@ -91,7 +101,7 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
     if args.via == "fast":
         return _fast_runner(args)
     if args.via == "inproc":
-        if args.policy != "expert":
+        if args.policy != "expert" or args.controller_terrain == "map":
             return _inproc_policy_runner(args)
         from gail_footstep.evaluation.inproc import EpisodeConfig, run_episode_inproc
 
@@ -179,11 +189,15 @@ def _inproc_policy_runner(args: argparse.Namespace):
     (gail_footstep.learning.envs.physics.run_episode_physics)."""
     import torch
 
-    from gail_footstep.learning.envs.physics import PhysicsEnvConfig, run_episode_physics
+    from gail_footstep.learning.envs.physics import ExpertFootsteps, PhysicsEnvConfig, run_episode_physics
     from gail_footstep.learning.joint_policy import JointPolicy, policy_mode
     from gail_footstep.learning.policy import FootstepPolicy, resolve_policy_path
     from gail_footstep.learning.runners.checkpoint import load_policy
 
+    terrain = getattr(args, "controller_terrain", "world")
+    config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time, controller_terrain=terrain)
+    if args.policy == "expert":  # the expert on the exact geometry, the controller on the map
+        return lambda world: run_episode_physics(world, ExpertFootsteps(world), config)
     torch.set_num_threads(1)
     payload = load_policy(resolve_policy_path(args.policy))
     if policy_mode(payload) == "joint":  # issue 7: the file says its mode
@@ -192,7 +206,6 @@ def _inproc_policy_runner(args: argparse.Namespace):
         joint_config = JointEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
         return lambda world: run_episode_joint(world, JointPolicy(payload), joint_config)
     policy = FootstepPolicy(payload, safety=args.safety)
-    config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time)
     return lambda world: run_episode_physics(world, policy, config)
 
 

@@ -5,6 +5,11 @@ directly: every control tick (control_rate_hz) the controller reads the simulato
 positions, base pose and contact forces and sets the joint targets; when a set of steps completes
 the policy is asked for the next four footholds. No laser or elevation map is needed by the expert,
 so the scanner is switched off here (the ROS graph runs the mapper anyway).
+
+The controller's terrain (its riser checks, swing apexes and base-height floor) is the world's
+exact geometry here (EpisodeConfig.controller_terrain "world"); swing_controller_node has only the
+robot's map, and "map" gives the controller no terrain in this loop: its caller fits one to its
+own map at every set (learning.envs.physics, closed_loop.MapTerrainSource), as the node does.
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.transforms import yaw_from_quat
 
 
+CONTROLLER_TERRAINS = ("world", "map")
+
+
 @dataclass(frozen=True)
 class EpisodeConfig:
     """Limits of one evaluation episode."""
@@ -33,8 +41,13 @@ class EpisodeConfig:
     """An episode ends after this much sim time at the latest [s]."""
     hold_after_done_s: float = 1.0
     """Sim time the robot keeps standing after the policy is done or the base traversed [s]."""
+    controller_terrain: str = "world"
+    """The step controller's terrain: "world" (the exact geometry) or "map" (none from this
+    loop: the caller sets ctrl.height_fn from its map at each set, as swing_controller_node) [-]."""
 
     def __post_init__(self) -> None:
+        if self.controller_terrain not in CONTROLLER_TERRAINS:
+            raise ValueError(f"controller_terrain: must be one of {CONTROLLER_TERRAINS}, got {self.controller_terrain!r}")
         if not self.control_rate_hz > 0.0:
             raise ValueError(f"control_rate_hz: must be > 0, got {self.control_rate_hz}")
         if not self.max_sim_time_s > 0.0:
@@ -62,7 +75,8 @@ def episode_ticks(
     sim = Simulator(world, sim_config)
     try:
         geometry = sim.geometry
-        ctrl = StepController(controller, swing, crawl, height_fn=geometry.height_at)
+        world_terrain = episode.controller_terrain == "world"
+        ctrl = StepController(controller, swing, crawl, height_fn=geometry.height_at if world_terrain else None)
         mon = EpisodeMonitor(geometry, monitor)
         n_sub = max(1, int(round(1.0 / (episode.control_rate_hz * sim_config.time_step_s))))
         scan_period = sim_config.period_steps("scan_rate_hz") if on_scan is not None else 0

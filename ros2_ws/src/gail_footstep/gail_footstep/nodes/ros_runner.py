@@ -3,7 +3,7 @@
     rec, mon = run_episode_ros(suite_path, world_name, RosEpisodeConfig(), planner=expert_planner())
 
 The graph (sim_bridge.processes.NodeProcess, `ros2 run` per node, always stopped):
-  elevation_mapping_node, swing_controller_node (given the world for its terrain height), the
+  elevation_mapping_node, swing_controller_node (its terrain is /elevation_map), the
   footstep planner (a NodeSpec: expert_planner_node by default; footstep_policy_node with
   `policy:=PATH`), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
   (real_time_factor as configured, 0 = as fast as it goes). Every node but sim_node runs with
@@ -313,7 +313,7 @@ def run_episode_ros(
     where = {"suite": suite_path, "world": world.name}
     planner = planner or expert_planner()
     controller = NodeSpec(
-        "gail_footstep", "swing_controller_node", {**where, **config.controller_params}, "swing_controller_node"
+        "gail_footstep", "swing_controller_node", dict(config.controller_params), "swing_controller_node"
     )
     specs = [
         NodeSpec(

@@ -3,7 +3,9 @@ gail_footstep.gait.controller.StepController).
 
 Subscribes  /footstep_plan (geometry_msgs/PoseArray: four foot-centre targets in `odom`, order
             LF RF LH RH), /joint_states (sensor_msgs/JointState), /odom (nav_msgs/Odometry),
-            /contact_forces/<LEG> (geometry_msgs/WrenchStamped, force.z = normal force [N]).
+            /contact_forces/<LEG> (geometry_msgs/WrenchStamped, force.z = normal force [N]),
+            /elevation_map (sensor_msgs/PointCloud2: the terrain for riser checks and swing apexes,
+            a staircase fitted to it at each accepted set, closed_loop.MapTerrainSource).
 Publishes   /joint_commands (sensor_msgs/JointState, 12 position targets, stamped with the tick's
             sim time), /gait_status (std_msgs/String, compact JSON, reliable, depth 100; the keys in
             gail_footstep.conversions.gait_status_msg: t, ready, phase, swing_leg, set_index, busy,
@@ -17,8 +19,8 @@ Rate        one control tick per state stamp of sim_node (100 Hz of sim time, at
             so it keeps up with real_time_factor 0 and uses the state of one physics instant.
             /gait_status at every tick with events and at least every status_period_s.
 Parameters  one per field of ControllerConfig, SwingConfig, CrawlConfig and SwingControllerNodeConfig
-            (same names and defaults). suite/world give the terrain height for riser checks and
-            swing apexes (the runner passes the episode's world); "" = none. Run with use_sim_time.
+            (same names and defaults). No world: the terrain is the robot's own map. Run with
+            use_sim_time.
 Bad input   a malformed plan (wrong count, NaN/inf, wrong frame_id) or one arriving while a set
             runs is refused: logged (throttled, naming the field), counted in plans_refused, reported
             as a "plan_refused" event; the robot holds its stance and commands keep flowing.
@@ -30,11 +32,12 @@ import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
 
 from gail_footstep import conversions as cv
-from gail_footstep.closed_loop import InputSync, SwingControllerNodeConfig
+from elevation_map.conversions import pointcloud2_to_map
+from gail_footstep.closed_loop import InputSync, MapTerrainSource, SwingControllerNodeConfig
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
@@ -43,9 +46,7 @@ from gail_footstep.nodes.qos import STATUS_QOS
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
-from sim_bridge.physics.runner import resolve_world
 from sim_bridge.robot.model import LEG_NAMES
-from sim_bridge.worlds.geometry import TerrainGeometry
 
 CONTROLLER_READY_TOPIC = T.CONTROLLER_READY.rel
 """std_msgs/String, latched: the controller's state subscriptions have matched sim_node's
@@ -58,11 +59,9 @@ class SwingControllerNode(Node):
         self.node_config = declare_config(self, SwingControllerNodeConfig)
         controller, swing, crawl = (declare_config(self, c) for c in (ControllerConfig, SwingConfig, CrawlConfig))
         nc = self.node_config
-        height_fn, terrain = None, "none"
-        if nc.suite or nc.world:
-            world = resolve_world(nc.suite, nc.world)
-            height_fn, terrain = TerrainGeometry.from_spec(world).height_at, f"world '{world.name}'"
-        self.ctrl = StepController(controller, swing, crawl, height_fn=height_fn)
+        self.ctrl = StepController(controller, swing, crawl)
+        self.terrain = MapTerrainSource(nc.map_timeout_s)
+        self.t_tick = 0.0
         self.sync = InputSync(nc.control_period_s, nc.max_input_skew_s)
         self.q = None
         self.p_base = self.q_base = None
@@ -78,6 +77,7 @@ class SwingControllerNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, T.FOOTSTEP_MARKERS.rel, T.FOOTSTEP_MARKERS.depth)
         self.touchdowns_drawn = 0
         self.create_subscription(PoseArray, T.FOOTSTEP_PLAN.rel, self._on_plan, T.FOOTSTEP_PLAN.depth)
+        self.create_subscription(PointCloud2, T.ELEVATION_MAP.rel, self._on_map, T.ELEVATION_MAP.depth)
         state_subs = [self.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 10),
                       self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 10)]
         for i, topic in enumerate(T.CONTACT_FORCES):
@@ -89,7 +89,8 @@ class SwingControllerNode(Node):
                               "ready: /joint_states, /odom and /contact_forces/* matched")
         self.get_logger().info(
             f"swing controller: a tick per state stamp (>= {nc.control_period_s} s of sim time), plans in "
-            f"'{nc.frame_id}', terrain: {terrain}; /gait_status JSON at events and every {nc.status_period_s} s"
+            f"'{nc.frame_id}', terrain: /elevation_map fitted at each set; /gait_status JSON at events and every "
+            f"{nc.status_period_s} s"
         )
 
     # ------------------------------------------------------------------ inputs
@@ -98,6 +99,13 @@ class SwingControllerNode(Node):
         if targets is None:
             self.rejections.counts[f"{T.FOOTSTEP_PLAN.name}: malformed"] += 1
         if targets is not None:
+            if not self.ctrl.busy and self.ctrl.p_world_stance is not None:
+                self.ctrl.height_fn, miss = self.terrain.height_fn(self.ctrl.p_world_stance, self.t_tick)
+                if miss:
+                    self.get_logger().warning(
+                        f"/elevation_map: {miss.replace('_', ' ')} at t = {self.t_tick:.2f} s: this set runs without "
+                        f"terrain (swing apexes over start and target only) [{self.terrain.misses[miss]} sets]",
+                        throttle_duration_sec=self.node_config.log_throttle_s)
             ok, problem = self.ctrl.set_plan(targets)
             if ok:
                 self.get_logger().info(f"/footstep_plan: set {self.ctrl.plan_index} accepted")
@@ -111,6 +119,20 @@ class SwingControllerNode(Node):
             f"/footstep_plan: refused ({problem}); holding the stance [{self.plans_refused} refused so far]",
             throttle_duration_sec=self.node_config.log_throttle_s,
         )
+
+    def _on_map(self, msg: PointCloud2) -> None:
+        try:
+            m = pointcloud2_to_map(msg)
+        except ValueError as exc:
+            self.rejections.reject(T.ELEVATION_MAP.name, "malformed", str(exc))
+            return
+        if m.frame_id != self.node_config.frame_id:
+            self.rejections.reject(T.ELEVATION_MAP.name, "frame_id",
+                                   f"frame_id '{m.frame_id}', expected '{self.node_config.frame_id}'")
+            return
+        n = m.elevation.shape[0]
+        centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
+        self.terrain.update(m.elevation, centre, m.resolution_m, m.stamp_s)
 
     def _on_joints(self, msg: JointState) -> None:
         q, problem = cv.joint_positions(msg)
@@ -141,7 +163,7 @@ class SwingControllerNode(Node):
     def _maybe_tick(self, t_ns: int | None) -> None:
         if t_ns is None:
             return
-        t = 1e-9 * t_ns
+        t = self.t_tick = 1e-9 * t_ns
         q_cmd, events = self.ctrl.update(t, self.q, self.p_base, self.q_base, self.forces.copy())
         self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
         events = self.pending_events + list(events)

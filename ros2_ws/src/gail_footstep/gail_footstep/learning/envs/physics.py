@@ -7,7 +7,9 @@ base pose (the ROS mapper interpolates /odom to the scan stamp: the same pose up
 interpolation). Per step:
 1. action (8,) -> targets (footholds.decode_action: x from the action, y from the steering rule,
    z from the map; as FootstepPolicy / the policy node, with no safety layer);
-2. the controller executes the set in physics until the next set is due or the episode ends;
+2. the controller executes the set in physics until the next set is due or the episode ends; with
+   controller_terrain "map" its terrain is a staircase fitted to the env's map at the set's start
+   (closed_loop.MapTerrainSource, as swing_controller_node), with "world" the exact geometry;
 3. observation = observation.policy_view of the map, base and measured feet at that moment.
 Reward: base progress along x [m]. terminated: a fall (evaluation.metrics rules). truncated: the
 base traversed, a stall, the sim-time limit or max_sets. reset() stands warm_up_s before the
@@ -22,6 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from elevation_map.core import ElevationMap, ElevationMapConfig
+from gail_footstep.closed_loop import MapTerrainSource
 from gail_footstep.evaluation.inproc import EpisodeConfig, episode_ticks
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.learning.envs.fast import footstep_spaces
@@ -30,6 +33,7 @@ from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
 from gail_footstep.learning.observation import ACTION_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.physics.simulator import SimConfig
 from sim_bridge.robot.transforms import yaw_from_quat
+from sim_bridge.worlds.geometry import TerrainGeometry
 
 
 @dataclass(frozen=True)
@@ -45,9 +49,13 @@ class PhysicsEnvConfig(PhysicsEpisodeConfig):
     """How an action's z is taken from the map (footholds.TargetHeightConfig, shared with
     FootstepPolicy) [-]."""
     view: ViewConfig = field(default_factory=ViewConfig)
+    controller_terrain: str = "world"
+    """The step controller's terrain: "world" (the exact geometry) or "map" (fitted to this env's
+    map at each set, as swing_controller_node does; evaluation.inproc.EpisodeConfig) [-]."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        EpisodeConfig(controller_terrain=self.controller_terrain)  # validates it
         if int(self.max_sets) < 1:
             raise ValueError(f"max_sets: must be >= 1, got {self.max_sets}")
         if not self.max_abs_action_m > 0.0:
@@ -63,11 +71,15 @@ class PhysicsFootstepEnv(PhysicsEnvBase):
         self.config, self.expert_config = config, expert
         self.observation_space, self.action_space = footstep_spaces(config.view, config.max_abs_action_m)
         self._ticks = None
+        self.terrain: MapTerrainSource | None = None
 
     # ------------------------------------------------------------------ loop
 
     def _send(self, targets) -> bool:
         """Advance the episode to the next due set; False when it ended (self.record set)."""
+        if self.terrain is not None and targets is not None:  # the controller's terrain for this set
+            self.terrain.update(self.map.elevation, self.map_centre_xy(), self.map_config.resolution_m, self.sim.time_s)
+            self.ctrl.height_fn, _ = self.terrain.height_fn(self.ctrl.p_world_stance, self.sim.time_s)
         try:
             self.sim, self.ctrl, self.mon = self._ticks.send(targets)
             return True
@@ -105,7 +117,8 @@ class PhysicsFootstepEnv(PhysicsEnvBase):
         self.n_sets = 0
         self.map = ElevationMap(self.map_config)
         sim_config = replace(SimConfig(), seed=int(self.np_random.integers(2**31)))
-        ep = EpisodeConfig(max_sim_time_s=self.config.max_sim_time_s)
+        ep = EpisodeConfig(max_sim_time_s=self.config.max_sim_time_s, controller_terrain=self.config.controller_terrain)
+        self.terrain = MapTerrainSource() if self.config.controller_terrain == "map" else None
         self._ticks = episode_ticks(world, ep, sim_config=sim_config, on_scan=self._fuse_scan)
         self.sim, self.ctrl, self.mon = next(self._ticks)
         self.planner = ExpertPlanner(self.sim.geometry, self.expert_config)
@@ -166,3 +179,15 @@ def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConf
         return record, env.mon
     finally:
         env.close()
+
+
+class ExpertFootsteps:
+    """The scripted expert with FootstepPolicy's act() signature, for run_episode_physics: it
+    plans on the world's exact geometry (the demonstrator), the controller under it on the map
+    when PhysicsEnvConfig.controller_terrain is "map"."""
+
+    def __init__(self, world, expert: ExpertConfig = ExpertConfig()):
+        self.planner = ExpertPlanner(TerrainGeometry.from_spec(world), expert)
+
+    def act(self, map_elevation, map_centre_xy, p_base, yaw_rad, p_feet):
+        return self.planner.plan(np.asarray(p_feet, dtype=float), np.asarray(p_base, dtype=float), float(yaw_rad))
