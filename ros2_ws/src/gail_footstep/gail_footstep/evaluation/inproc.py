@@ -47,7 +47,9 @@ class EpisodeConfig:
 
     def __post_init__(self) -> None:
         if self.controller_terrain not in CONTROLLER_TERRAINS:
-            raise ValueError(f"controller_terrain: must be one of {CONTROLLER_TERRAINS}, got {self.controller_terrain!r}")
+            raise ValueError(
+                f"controller_terrain: must be one of {CONTROLLER_TERRAINS}, got {self.controller_terrain!r}"
+            )
         if not self.control_rate_hz > 0.0:
             raise ValueError(f"control_rate_hz: must be > 0, got {self.control_rate_hz}")
         if not self.max_sim_time_s > 0.0:
