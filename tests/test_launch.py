@@ -28,9 +28,16 @@ def test_the_shipped_launch_files_describe_the_graphs():
     sim, mapper, controller, policy = demo
     assert "use_sim_time" not in sim.params  # sim_node is the clock
     assert all(n.params["use_sim_time"] is True for n in (mapper, controller, policy))  # set once, in robot.launch
-    assert sim.params == {"suite": "s", "world": "w"} and policy.params["policy"] == "gail"
-    assert "suite" not in policy.params and policy.params["goal_x_m"] == float("inf")  # the policy reads no world
+    assert sim.params == {"suite": "s", "world": "w", "start_gate_topic": "controller_ready,mapper_ready"}
+    assert policy.params["policy"] == "gail" and policy.params["goal_x_m"] == float("inf")
+    # only sim_node reads the world here: the mapper, the controller and the policy see the map
+    assert not any({"suite", "world"} & set(n.params) for n in (mapper, controller, policy))
     assert all(n.param_files == (PARAMS,) for n in demo)
+    expert = load(os.path.join(LAUNCH, "demo.launch.yaml"), {"world": "w", "suite": "s", "expert": "true"})
+    assert [n.executable for n in expert][-1] == "expert_planner_node"  # the demonstrator reads the world
+    assert expert[-1].params == {"use_sim_time": True, "suite": "s", "world": "w"}
+    joint = load(os.path.join(LAUNCH, "demo.launch.yaml"), {"joint_mode": "true", "start_gate": "policy_ready"})
+    assert [n.executable for n in joint] == ["sim_node", "elevation_mapping_node", "footstep_policy_node"]
     record = load(os.path.join(LAUNCH, "record.launch.yaml"), {"out": "/tmp/x"})
     assert [n.executable for n in record] == ["sim_node", "elevation_mapping_node", "swing_controller_node",
                                               "expert_planner_node", "demo_recorder"]

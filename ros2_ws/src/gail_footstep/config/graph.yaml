@@ -4,7 +4,6 @@
   ros__parameters:
     real_time_factor: 1.0          # [-] paced at real time, to watch it live
     lockstep: true                 # each state tick waits for the controller's command
-    start_gate_topic: "controller_ready,mapper_ready"
 /**/elevation_mapping_node:
   ros__parameters:
     publish_rate_hz: 5.0           # [Hz] maps per second of scan time

@@ -3,6 +3,7 @@ and swing_controller_node's callbacks (malformed plans refused, commands keep fl
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -336,3 +337,41 @@ def test_sim_start_gate_waits_for_commander_mapper_and_recorder():
     assert sim_start_gate(joint, RosEpisodeConfig()) == "policy_ready,mapper_ready"
     rec = RosEpisodeConfig(sim_params={"start_gate_topic": "/recorder_ready"}, mapper_params={"ready_topic": ""})
     assert sim_start_gate(expert_planner(), rec) == "controller_ready,/recorder_ready"
+
+
+def test_the_runners_graph_is_the_demo_launch_files_with_the_episodes_parameters_on_top():
+    """nodes.ros_runner.graph_specs reads launch/demo.launch.yaml: its nodes in its order, its
+    parameters file and use_sim_time, expert:= and joint_mode:= choosing the nodes; the runner's
+    values win over the file's (graph.yaml paces sim_node at 1.0, the runner at 0)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    from gail_footstep.closed_loop import course_goal_x
+    from gail_footstep.nodes.ros_runner import (NodeSpec, RosEpisodeConfig, expert_planner, graph_specs,
+                                                policy_planner)
+    from sim_bridge.physics.runner import resolve_world
+    from sim_bridge.worlds.geometry import TerrainGeometry
+
+    geometry = TerrainGeometry.from_spec(resolve_world(SMOKE, ""))
+    where = {"suite": SMOKE, "world": "smoke_updown"}
+    params_file = os.path.join(get_package_share_directory("gail_footstep"), "config", "graph.yaml")
+    config = RosEpisodeConfig(controller_params={"support_margin_m": 0.05})
+    expert = graph_specs(expert_planner(), config, where, geometry)
+    assert [s.executable for s in expert] == ["sim_node", "elevation_mapping_node", "swing_controller_node",
+                                              "expert_planner_node"]
+    sim, mapper, controller, planner = expert
+    assert sim.params["real_time_factor"] == 0.0 and sim.params["lockstep"] is True and sim.node_name == ""
+    assert sim.params["start_gate_topic"] == "controller_ready,mapper_ready" and sim.params["world"] == "smoke_updown"
+    assert all(s.ros_args == ("--params-file", params_file) for s in expert)
+    assert "use_sim_time" not in sim.params and all(s.params["use_sim_time"] is True for s in expert[1:])
+    assert controller.params == {"use_sim_time": True, "support_margin_m": 0.05}  # no world for the controller
+    assert planner.params == {"use_sim_time": True, **where} and mapper.nice == sim.nice == 10
+    policy = graph_specs(policy_planner("gail", safety="verifier"), config, where, geometry)
+    assert [s.executable for s in policy][-1] == "footstep_policy_node"
+    assert policy[-1].params == {"use_sim_time": True, "policy": "gail", "safety": "verifier",
+                                 "goal_x_m": course_goal_x(geometry)}
+    joint = graph_specs(NodeSpec("gail_footstep", "footstep_policy_node", {"policy": "gail-joint"},
+                                 joint_commands=True), config, where, geometry)
+    assert [s.executable for s in joint] == ["sim_node", "elevation_mapping_node", "footstep_policy_node"]
+    assert joint[0].params["start_gate_topic"] == "policy_ready,mapper_ready"
+    with pytest.raises(ValueError, match="neither of demo.launch.yaml's planners"):
+        graph_specs(NodeSpec("my_pkg", "my_planner"), config, where, geometry)

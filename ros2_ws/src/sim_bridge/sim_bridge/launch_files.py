@@ -6,11 +6,13 @@ read the same files with `load()`, which interprets the subset of the format the
 
     launch:
       - arg: {name, default, description}          declared arguments; `name:=value` overrides
-      - node: {pkg, exec, name, namespace, param, remap, ros_args}
+      - node: {pkg, exec, name, namespace, param, remap, if, unless}
           param: [{name, value} | {from: params.yaml}]
           remap: [{from, to}]
       - group: [push_ros_namespace: {namespace}, set_parameter: {name, value}, ...entities]
-      - include: {file, arg: [{name, value}]}       arguments pass into the included file
+      - include: {file, arg: [{name, value}], if, unless}   arguments pass into the included file
+    if / unless: the entity is skipped unless / when the (substituted) value is true ("true" or
+    "1"; "false" or "0" is false, anything else an error), as launch's conditions
     substitutions in any string: $(var NAME), $(find-pkg-share PKG), $(dirname), $(env NAME)
 
 A parameter value is read as YAML, as launch_ros does ("true" -> True, "0.5" -> 0.5). A group's
@@ -136,8 +138,21 @@ def _mapping(entity, kind: str, scope: _Scope, allowed: set[str]) -> dict:
     return entity
 
 
+def _condition(e: dict, kind: str, scope: _Scope) -> bool:
+    """Whether an entity with optional `if` / `unless` keys is launched."""
+    keep = True
+    for key, want in (("if", True), ("unless", False)):
+        if key in e:
+            text = _subst(e[key], scope).strip().lower()
+            if text not in ("true", "1", "false", "0"):
+                raise LaunchFileError(_where(scope, f"{kind} {key}: expected true or false, got {text!r}"))
+            keep = keep and ((text in ("true", "1")) == want)
+    return keep
+
+
 def _node(entity, scope: _Scope) -> NodeLaunch:
-    e = _mapping(entity, "node", scope, {"pkg", "exec", "name", "namespace", "param", "remap", "output"})
+    e = _mapping(entity, "node", scope,
+                 {"pkg", "exec", "name", "namespace", "param", "remap", "output", "if", "unless"})
     for key in ("pkg", "exec"):
         if key not in e:
             raise LaunchFileError(_where(scope, f"node: '{key}' is required"))
@@ -184,7 +199,9 @@ def _entities(entities, scope: _Scope, out: list[NodeLaunch], depth: int) -> Non
                     raise LaunchFileError(_where(scope, f"argument '{a['name']}' has no default and was not given"))
                 scope.args[a["name"]] = _subst(a["default"], scope)
         elif kind == "node":
-            out.append(_node(body, scope))
+            node = _node(body, scope)
+            if _condition(body, "node", scope):
+                out.append(node)
         elif kind == "group":
             inner = _Scope(scope.path, scope.args, scope.namespace, dict(scope.set_params), scope.declared)
             _entities(body, inner, out, depth)
@@ -195,7 +212,9 @@ def _entities(entities, scope: _Scope, out: list[NodeLaunch], depth: int) -> Non
             p = _mapping(body, kind, scope, {"name", "value"})
             scope.set_params[_subst(p["name"], scope)] = _value(p["value"], scope)
         elif kind == "include":
-            inc = _mapping(body, kind, scope, {"file", "arg"})
+            inc = _mapping(body, kind, scope, {"file", "arg", "if", "unless"})
+            if not _condition(inc, kind, scope):
+                continue
             path = Path(_subst(inc["file"], scope))
             if depth > 8:
                 raise LaunchFileError(_where(scope, f"include {path}: nested more than 8 deep"))

@@ -88,6 +88,20 @@ def test_a_file_outside_the_subset_is_one_error_naming_the_file(tmp_path, text, 
     assert str(err.value).startswith(str(path)) and needle in str(err.value), str(err.value)
 
 
+def test_if_and_unless_keep_or_skip_a_node_or_an_include(files):
+    (files / "cond.launch.yaml").write_text("""launch:
+  - arg: {name: expert, default: "false"}
+  - node: {pkg: gail_footstep, exec: expert_planner_node, if: "$(var expert)"}
+  - node: {pkg: gail_footstep, exec: footstep_policy_node, unless: "$(var expert)"}
+  - include: {file: "$(dirname)/inner.launch.yaml", if: "$(var expert)"}
+""")
+    assert [n.executable for n in load(files / "cond.launch.yaml")] == ["footstep_policy_node"]
+    assert [n.executable for n in load(files / "cond.launch.yaml", {"expert": "1"})] == [
+        "expert_planner_node", "elevation_mapping_node"]
+    with pytest.raises(LaunchFileError, match="node if: expected true or false, got 'yes'"):
+        load(files / "cond.launch.yaml", {"expert": "yes"})
+
+
 def test_an_undeclared_argument_is_refused(files):
     with pytest.raises(LaunchFileError, match=r"arguments \['wrold'\] are not declared"):
         load(files / "outer.launch.yaml", {"wrold": "typo"})

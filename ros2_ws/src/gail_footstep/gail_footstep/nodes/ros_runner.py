@@ -2,7 +2,8 @@
 
     rec, mon = run_episode_ros(suite_path, world_name, RosEpisodeConfig(), planner=expert_planner())
 
-The graph (sim_bridge.processes.NodeProcess, `ros2 run` per node, always stopped):
+The graph (sim_bridge.processes.NodeProcess, `ros2 run` per node, always stopped) is
+launch/demo.launch.yaml's (graph_specs), with the episode's parameters on top:
   elevation_mapping_node, swing_controller_node (its terrain is /elevation_map), the
   footstep planner (a NodeSpec: expert_planner_node by default; footstep_policy_node with
   `policy:=PATH`), any `extra_nodes` (e.g. demo_recorder with `out:=BAG`), and last sim_node
@@ -88,6 +89,8 @@ class NodeSpec:
     privileged: bool = False
     """The planner reads the world's exact geometry (the scripted expert, the demonstrator): it is
     given suite and world. Any other planner is given only the course's goal (goal_x_m)."""
+    ros_args: tuple = ()
+    """--ros-args before the -p values (a launch file's --params-file, node name, remaps)."""
 
 
 def expert_planner(**params) -> NodeSpec:
@@ -312,37 +315,12 @@ def run_episode_ros(
     geometry = TerrainGeometry.from_spec(world)
     where = {"suite": suite_path, "world": world.name}
     planner = planner or expert_planner()
-    controller = NodeSpec(
-        "gail_footstep", "swing_controller_node", dict(config.controller_params), "swing_controller_node"
-    )
-    specs = [
-        NodeSpec(
-            "elevation_map",
-            "elevation_mapping_node",
-            dict(config.mapper_params),
-            "elevation_mapping_node",
-            config.background_nice,
-        ),
-        *([] if planner.joint_commands else [controller]),
-        NodeSpec(planner.package, planner.executable, planner_params(planner, where, geometry), planner.node_name),
-        *extra_nodes,
-    ]
+    sim_spec, *specs = graph_specs(planner, config, where, geometry)
+    specs += list(extra_nodes)
     ready_what = (
         "the policy's first decision (/planner_status)"
         if planner.joint_commands
         else "the controller's first ready /gait_status"
-    )
-    sim_spec = NodeSpec(
-        "sim_bridge", "sim_node",
-        {
-            **where,
-            "real_time_factor": config.real_time_factor,
-            "lockstep": config.lockstep,
-            "laser_enabled": config.laser_enabled,
-            **config.sim_params,
-            "start_gate_topic": sim_start_gate(planner, config),
-        },
-        nice=config.background_nice,
     )
     context = Context()
     # No rclpy signal handler: Ctrl-C must raise KeyboardInterrupt here (rclpy's would only shut
@@ -398,6 +376,52 @@ def run_episode_ros(
         return mon.mon.record(time.perf_counter() - wall0), mon.mon
 
 
+DEMO_LAUNCH = ("gail_footstep", "demo.launch.yaml")
+"""The launch file the runner's graphs come from: <share>/gail_footstep/launch/demo.launch.yaml."""
+
+
+def graph_specs(planner: NodeSpec, config: RosEpisodeConfig, where: dict, geometry,
+                launch_file: str | None = None) -> list[NodeSpec]:
+    """The graph of launch/demo.launch.yaml (sim_node first, then the robot's nodes, in the file's
+    order), read with sim_bridge.launch_files as `ros2 launch` would run it, for this episode:
+    the file's nodes, parameters file, use_sim_time and conditions (expert:= for the expert,
+    joint_mode:= drops the swing controller), then the runner's -p values on top (the episode's
+    pacing, lockstep, start gate, the planner's own and config's controller/mapper/sim params).
+    launch_file: another file of the same arguments (default: the installed demo file)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    from sim_bridge.launch_files import load
+
+    if planner.executable not in ("expert_planner_node", "footstep_policy_node"):
+        raise ValueError(f"planner: {planner.executable} is neither of demo.launch.yaml's planners "
+                         "(expert_planner_node, footstep_policy_node)")
+    path = launch_file or os.path.join(get_package_share_directory(DEMO_LAUNCH[0]), "launch", DEMO_LAUNCH[1])
+    params = planner_params(planner, where, geometry)
+    args = {"suite": where["suite"], "world": where["world"],
+            "expert": str(planner.executable == "expert_planner_node").lower(),
+            "joint_mode": str(planner.joint_commands).lower()}
+    if "policy" in params:
+        args["policy"] = str(params["policy"])
+    overrides = {
+        "sim_node": {**where, "real_time_factor": config.real_time_factor, "lockstep": config.lockstep,
+                     "laser_enabled": config.laser_enabled, **config.sim_params,
+                     "start_gate_topic": sim_start_gate(planner, config)},
+        "elevation_mapping_node": dict(config.mapper_params),
+        "swing_controller_node": dict(config.controller_params),
+        planner.executable: params,
+    }
+    nice = {"sim_node": config.background_nice, "elevation_mapping_node": config.background_nice}
+    specs = [
+        NodeSpec(n.package, n.executable, {**n.params, **overrides.get(n.executable, {})},
+                 "" if n.executable == "sim_node" else (n.name or n.executable), nice.get(n.executable, 0),
+                 ros_args=tuple(n.ros_args()))
+        for n in load(path, args)
+    ]
+    if [s.executable for s in specs[:1]] != ["sim_node"]:
+        raise ValueError(f"{path}: expected sim_node as the first node, got {[s.executable for s in specs]}")
+    return specs
+
+
 def planner_params(planner: NodeSpec, where: dict, geometry) -> dict:
     """The planner's -p parameters: the world (suite, world) for the privileged expert, only the
     course's goal for any other planner (it sees the terrain on /elevation_map), then its own."""
@@ -444,7 +468,8 @@ def _policy_ready_topic() -> str:
 
 
 def _start(spec: NodeSpec, params: dict, log_dir: str | None, namespace: str = "") -> NodeProcess:
-    proc = NodeProcess(spec.package, spec.executable, params, log_dir=log_dir, namespace=namespace)
+    proc = NodeProcess(spec.package, spec.executable, params, ros_args=list(spec.ros_args), log_dir=log_dir,
+                       namespace=namespace)
     if spec.nice:
         # The `ros2 run` stand-in execs the node in this pid; threads created later inherit the value.
         try:
