@@ -234,6 +234,33 @@ def test_node_refuses_malformed_plans_holds_stance_and_keeps_commanding(controll
     assert node.ctrl.busy and sent["status"][-1]["phase"] == "shift" and sent["status"][-1]["set_index"] == 0
 
 
+def test_node_takes_its_terrain_from_the_map_at_each_set_and_none_from_a_stale_one(controller_node):
+    """swing_controller_node reads no world: at an accepted set its height_fn is the staircase
+    fitted to the newest /elevation_map (floor 0 up to x 1.6, a 0.17 m tread beyond); a map
+    older than map_timeout_s (1.5 s) leaves the set without terrain."""
+    from builtin_interfaces.msg import Time
+
+    from elevation_map.conversions import map_to_pointcloud2
+
+    node, sent = controller_node
+    assert not node.has_parameter("suite") and not node.has_parameter("world")
+    q0 = ANYMAL_B.nominal_joint_positions()
+    p_base = np.array([1.0, 0.0, 0.5])
+    _state(node, 0.01, q0, p_base)
+    feet = feet_in_odom(p_base, np.eye(3), fk_all(q0, ANYMAL_B))
+    x = -1.0 + (np.arange(200) + 0.5) * 0.02  # cell centres, the map's x_min -1.0 (centre x 1.0)
+    E = np.repeat(np.where(x < 1.6, 0.0, 0.17)[:, None], 200, axis=1).astype(np.float32)
+    node._on_map(map_to_pointcloud2(E, np.zeros_like(E), -1.0, -2.0, 0.02, Time(sec=0)))
+    node._on_plan(cv.plan_msg(feet + [0.05, 0.0, 0.0], 0.01))
+    fn = node.ctrl.height_fn
+    assert node.ctrl.busy and fn is not None  # the up-edge a cell into the row [1.60, 1.62): at 1.62
+    np.testing.assert_allclose(fn(np.array([1.0, 1.61, 1.63, 3.0]), np.zeros(4)), [0.0, 0.0, 0.17, 0.17], atol=1e-6)
+    node.ctrl.plan = None  # the set ended (no touchdown comes in this fake state: ended by hand)
+    _state(node, 2.0, q0, p_base)  # the map is now 2.0 s old
+    node._on_plan(cv.plan_msg(feet, 2.0))
+    assert node.ctrl.height_fn is None and node.terrain.misses["stale_map"] == 1 and node.terrain.fits == 1
+
+
 # ---------------------------------------------------------------------- footstep_policy_node
 SMOKE = __import__("os").path.join(
     __import__("os").path.dirname(__file__), "..", "..", "..", "..", "worlds", "smoke.yaml"
