@@ -34,11 +34,12 @@ def _crouch(q_nominal: np.ndarray, t_s: float) -> np.ndarray:
     return q
 
 
-def bench_sim_core(sim_seconds: float = 10.0, repeats: int = 3) -> dict[str, float]:
+def bench_sim_core(sim_seconds: float = 10.0, repeats: int = 3, suite: str = "", world: str = "") -> dict[str, float]:
     """sim_rtf: sim seconds per wall second of the physics core with every sensor read at its
-    rate (what sim_node reads), one core, headless; median of `repeats` runs."""
+    rate (what sim_node reads), one core, headless; median of `repeats` runs; on `world` of
+    `suite` (default: the test suite's first)."""
     config = SimConfig()
-    sim = Simulator(resolve_world("", ""), config)
+    sim = Simulator(resolve_world(suite, world), config)
     schedule = output_schedule(config)
     q0 = sim.joint_targets()
     rtfs, rtfs_cpu = [], []

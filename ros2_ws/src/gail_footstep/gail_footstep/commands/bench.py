@@ -23,6 +23,7 @@ GROUPS: list[tuple[str, str]] = [
     ("map_node", "elevation_map.bench:bench_map_node"),
     ("bags", "gail_footstep.commands.bench_bags:bench_bags"),
     ("learning", "gail_footstep.learning.bench:bench_learning"),
+    ("graph", "gail_footstep.commands.bench_graph:bench_graph"),
 ]
 
 

@@ -28,6 +28,8 @@ Bad input   a malformed plan (wrong count, NaN/inf, wrong frame_id) or one arriv
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -46,11 +48,19 @@ from gail_footstep.nodes.qos import STATUS_QOS
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
+from sim_bridge.profiling import StageTimes
 from sim_bridge.robot.model import LEG_NAMES
 
 CONTROLLER_READY_TOPIC = T.CONTROLLER_READY.rel
 """std_msgs/String, latched: the controller's state subscriptions have matched sim_node's
 publishers (nodes.ros_runner makes it sim_node's start gate in footstep mode)."""
+
+
+TICK_STAGES = ("state_dds", "inputs", "compute", "command_publish")
+"""swing_controller_node's stages of one tick (its profile on /diagnostics): the DDS hop of the
+state message that completes the tick (sim_node's publish -> here), decoding the six state
+inputs, StepController.update, and building and publishing the command (the status and markers,
+which follow it, are not timed)."""
 
 
 class SwingControllerNode(Node):
@@ -71,6 +81,8 @@ class SwingControllerNode(Node):
         self.bad_joint_states = 0
         self.t_last_status = -np.inf
         self.rejections = Rejections(self, log_throttle_s=nc.log_throttle_s)
+        self.profile = StageTimes(TICK_STAGES)  # the lockstep tick profile (docs/BENCHMARKS.md), on /diagnostics
+        self.rejections.profile = self.profile
 
         self.pub_cmd = self.create_publisher(JointState, T.JOINT_COMMANDS.rel, T.JOINT_COMMANDS.depth)
         self.pub_status = self.create_publisher(cv.String, T.GAIT_STATUS.rel, STATUS_QOS)
@@ -78,12 +90,14 @@ class SwingControllerNode(Node):
         self.touchdowns_drawn = 0
         self.create_subscription(PoseArray, T.FOOTSTEP_PLAN.rel, self._on_plan, T.FOOTSTEP_PLAN.depth)
         self.create_subscription(PointCloud2, T.ELEVATION_MAP.rel, self._on_map, T.ELEVATION_MAP.depth)
-        state_subs = [self.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 10),
-                      self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 10)]
+        # Two-argument callbacks: rclpy then passes each message's MessageInfo (its DDS timestamps).
+        state_subs = [
+            self.create_subscription(JointState, T.JOINT_STATES.rel, lambda m, info: self._on_joints(m, info), 10),
+            self.create_subscription(Odometry, T.ODOM.rel, lambda m, info: self._on_odom(m, info), 10),
+        ]
         for i, topic in enumerate(T.CONTACT_FORCES):
-            state_subs.append(
-                self.create_subscription(WrenchStamped, topic.rel, lambda m, i=i: self._on_contact(i, m), 10)
-            )
+            state_subs.append(self.create_subscription(
+                WrenchStamped, topic.rel, lambda m, info, i=i: self._on_contact(i, m, info), 10))
         # sim_node's start gate (sim_bridge/nodes/start_gate.py): once every state subscription has matched.
         announce_when_matched(self, CONTROLLER_READY_TOPIC, state_subs,
                               "ready: /joint_states, /odom and /contact_forces/* matched")
@@ -134,38 +148,56 @@ class SwingControllerNode(Node):
         centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
         self.terrain.update(m.elevation, centre, m.resolution_m, m.stamp_s)
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, msg: JointState, info: dict | None = None) -> None:
+        t0 = time.perf_counter()
         q, problem = cv.joint_positions(msg)
         if q is None:
             self.bad_joint_states += 1
             self.rejections.reject(T.JOINT_STATES.name, "malformed", problem)
             return
         self.q = q
-        self._maybe_tick(self.sync.update("joints", _ns(msg.header.stamp)))
+        self._input_done("joints", msg, info, t0)
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, msg: Odometry, info: dict | None = None) -> None:
+        t0 = time.perf_counter()
         pose, problem = cv.checked_odom_pose(msg, self.node_config.frame_id)
         if pose is None:
             self.rejections.reject(T.ODOM.name, "malformed", problem)
             return
         self.p_base, self.q_base = pose
-        self._maybe_tick(self.sync.update("odom", _ns(msg.header.stamp)))
+        self._input_done("odom", msg, info, t0)
 
-    def _on_contact(self, leg: int, msg: WrenchStamped) -> None:
+    def _on_contact(self, leg: int, msg: WrenchStamped, info: dict | None = None) -> None:
+        t0 = time.perf_counter()
         force, problem = cv.contact_force(msg, LEG_NAMES[leg])
         if force is None:
             self.rejections.reject(T.CONTACT_FORCES[leg].name, "malformed", problem)
             return
         self.forces[leg] = force
-        self._maybe_tick(self.sync.update(leg, _ns(msg.header.stamp)))
+        self._input_done(leg, msg, info, t0)
+
+    def _input_done(self, key, msg, info: dict | None, t0: float) -> None:
+        """One state input decoded (since t0, perf_counter): the tick when it completes a stamp;
+        the input that completes it gives the state's DDS hop (sim_node's publish -> here)."""
+        self.profile.add("inputs", time.perf_counter() - t0)
+        t_ns = self.sync.update(key, _ns(msg.header.stamp))
+        if t_ns is not None and info:
+            sent, received = info.get("source_timestamp") or 0, info.get("received_timestamp") or 0
+            if 0 < sent <= received:
+                self.profile.add("state_dds", 1e-9 * (received - sent))
+        self._maybe_tick(t_ns)
 
     # ------------------------------------------------------------------ the tick
     def _maybe_tick(self, t_ns: int | None) -> None:
         if t_ns is None:
             return
         t = self.t_tick = 1e-9 * t_ns
+        t0 = time.perf_counter()
         q_cmd, events = self.ctrl.update(t, self.q, self.p_base, self.q_base, self.forces.copy())
+        t1 = time.perf_counter()
         self.pub_cmd.publish(cv.joint_command_msg(q_cmd, t))
+        self.profile.add("compute", t1 - t0)
+        self.profile.add("command_publish", time.perf_counter() - t1)
         events = self.pending_events + list(events)
         self.pending_events = []
         for ev in events:
@@ -188,6 +220,7 @@ class SwingControllerNode(Node):
                 self.ctrl.status(), t, self.ctrl.p_world_stance is not None, events, self.plans_refused
             )
             self.pub_status.publish(status)
+        self.profile.tick()
 
 
 def _ns(stamp) -> int:

@@ -4,7 +4,9 @@ last good state, logs the drop (throttled per topic and reason) and counts it on
 /diagnostics (diagnostic_msgs/DiagnosticArray, as ROS 2's diagnostic_updater publishes it): once per
 period_s of wall time, one DiagnosticStatus named after the node, level OK while nothing was
 rejected in the last period and WARN otherwise, with one KeyValue per "<topic>: <reason>" holding
-the count since the node started.
+the count since the node started. A node that times its loop (sim_bridge.profiling.StageTimes,
+`profile`) adds a second status, "<node>/tick_profile", level OK, with its ticks and each stage's
+mean and p95 [ms per tick].
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ class Rejections:
         self.counts: Counter[str] = Counter()
         self._last_published: Counter[str] = Counter()
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.profile = None
+        """A sim_bridge.profiling.StageTimes to report beside the counts (None: none)."""
         # Steady (wall) time: with use_sim_time and no /clock yet a node-clock timer never fires.
         self._timer = node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -45,6 +49,11 @@ class Rejections:
         status.message = f"{self.total()} messages rejected" if self.counts else "all input accepted"
         status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
         msg = DiagnosticArray(status=[status])
+        if self.profile is not None:
+            msg.status.append(DiagnosticStatus(
+                name=f"{self.node.get_name()}/tick_profile", hardware_id="gail_footstep", level=DiagnosticStatus.OK,
+                message=f"{self.profile.ticks} ticks timed",
+                values=[KeyValue(key=k, value=v) for k, v in self.profile.key_values()]))
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self._pub.publish(msg)
         self._last_published = Counter(self.counts)

@@ -50,6 +50,7 @@ from tf2_msgs.msg import TFMessage
 from sim_bridge import conversions as cv
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config
+from sim_bridge.profiling import StageTimes
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
 from sim_bridge.robot.frames import static_transforms
@@ -61,6 +62,14 @@ from sim_bridge.nodes.start_gate import LATCHED
 
 QUEUE_DEPTH = 2000
 """Publisher history [messages]: 10 s of /clock at 200 Hz."""
+
+
+TICK_STAGES = ("physics", "laser", "clock_scan_publish", "state_publish", "lockstep_wait",
+               "command_dds")
+"""sim_node's stages of one state tick (its profile on /diagnostics): the physics steps since the
+last tick, the laser's ray casting when a scan is due, publishing /clock and /scan when due, the
+state (/joint_states, contacts, /odom, /tf), waiting for the tick's command, and the command's
+DDS hop from the controller's publish (which lies within the wait)."""
 
 
 class SimNode(Node):
@@ -79,6 +88,10 @@ class SimNode(Node):
         self._commanded = self._applied = self.sim.joint_targets()
         self._bad_commands = 0
         self.rejections = Rejections(self)
+        # The lockstep tick profile (docs/BENCHMARKS.md): wall time per state tick of each stage;
+        # command_dds is the controller's publish -> this node's callback (the DDS hop back).
+        self.profile = StageTimes(TICK_STAGES)
+        self.rejections.profile = self.profile
         self._fall_reported = False
         # Lockstep: the stamp [ns] of the newest good command, and a condition to wait on it.
         self._command_stamp_ns = -1
@@ -125,7 +138,12 @@ class SimNode(Node):
         self._status(f"ready: world '{world.name}', seed {self.sim.seed}")
 
     # ------------------------------------------------------------------ callbacks (executor thread)
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, msg: JointState, info: dict) -> None:
+        """info: rclpy's MessageInfo (source_timestamp: the publisher's, received_timestamp: the
+        middleware's reception here, both ns of the system clock)."""
+        sent, received = info.get("source_timestamp") or 0, info.get("received_timestamp") or 0
+        if 0 < sent <= received:
+            self.profile.add("command_dds", 1e-9 * (received - sent))
         q, problem = cv.merge_joint_command(msg.name, msg.position, self._commanded)
         if q is None:
             self._bad_commands += 1
@@ -185,17 +203,30 @@ class SimNode(Node):
             self._applied = self._commanded
             sim.set_joint_targets(self._applied)
         n, due = self.schedule.next_chunk(sim.step_count)
+        prof, t0 = self.profile, time.perf_counter()
         sim.step(n)
         t = cv.stamp(self._t_offset_s + sim.time_s)
+        t1 = time.perf_counter()
+        prof.add("physics", t1 - t0)
         if "clock" in due:
             self.msg_clock.clock = t
             self.pub_clock.publish(self.msg_clock)
+        laser_s = 0.0
         if "scan" in due:
-            self.pub_scan.publish(cv.fill_laser_scan(self.msg_scan, t, sim.laser_scan()))
+            ranges = sim.laser_scan()
+            laser_s = time.perf_counter() - t1
+            self.pub_scan.publish(cv.fill_laser_scan(self.msg_scan, t, ranges))
+        t2 = time.perf_counter()
+        prof.add("laser", laser_s)
+        prof.add("clock_scan_publish", t2 - t1 - laser_s)
         if "state" in due:
             self._publish_state(t)
+            t3 = time.perf_counter()
+            prof.add("state_publish", t3 - t2)
             if self.node_config.lockstep:
                 self._wait_for_command(t.sec * 1_000_000_000 + t.nanosec)
+                prof.add("lockstep_wait", time.perf_counter() - t3)
+            prof.tick()
         return self.pacer.wait_s(sim.time_s)
 
     def _wait_for_command(self, t_ns: int) -> None:
@@ -282,6 +313,10 @@ def main(args=None):
         pass
     finally:
         if node is not None:
+            try:
+                node.get_logger().info(f"tick profile [ms per state tick, wall]: {node.profile.line()}")
+            except Exception:  # logging after shutdown: the profile is on /diagnostics too
+                pass
             node.sim.close()
             node.destroy_node()
         rclpy.try_shutdown()
