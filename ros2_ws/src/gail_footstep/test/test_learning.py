@@ -302,6 +302,37 @@ def test_physics_env_passes_checker():
         env.close()
 
 
+@pytest.mark.slow
+def test_physics_env_on_the_map_gives_the_controller_the_maps_staircase_not_the_world():
+    """controller_terrain "map" (the graph's way): at each set the controller's height_fn is the
+    staircase fitted to the env's own map (no world geometry); "world" keeps the exact geometry."""
+    from gail_footstep.evaluation.inproc import EpisodeConfig
+    from gail_footstep.learning.envs.physics import ExpertFootsteps, PhysicsEnvConfig, PhysicsFootstepEnv
+
+    env = PhysicsFootstepEnv(PhysicsEnvConfig(suite_path="worlds/smoke.yaml", controller_terrain="map"))
+    try:
+        env.reset(seed=0)
+        expert = ExpertFootsteps(env.worlds[0])
+        for _ in range(3):
+            env.step_targets(expert.act(None, None, env.p_base, env.yaw_rad, env.feet))
+        fn = env.ctrl.height_fn
+        assert fn is not None and getattr(fn, "__self__", None) is not env.geometry and env.terrain.fits >= 3
+        # under the feet the fitted surface is the world's within the map's noise
+        x, y = np.array([float(np.mean(env.feet[:, 0]))]), np.zeros(1)
+        z_world = float(np.asarray(env.geometry.height_at(x, y)).reshape(-1)[0])
+        assert abs(float(np.asarray(fn(x, y)).reshape(-1)[0]) - z_world) < 0.02
+    finally:
+        env.close()
+    world = PhysicsFootstepEnv(PhysicsEnvConfig(suite_path="worlds/smoke.yaml", warm_up_s=0.05))
+    try:
+        world.reset(seed=0)
+        assert world.ctrl.height_fn.__self__ is world.geometry and world.terrain is None
+    finally:
+        world.close()
+    with pytest.raises(ValueError, match="controller_terrain"):
+        EpisodeConfig(controller_terrain="exact")
+
+
 # ----------------------------------------------------------------------------- runner
 def _toy_demos(control: bool = False, episodes: int = 32) -> DemoSet:
     d = collect_expert_pairs(LinearExpertEnv(), episodes, seed=100)
