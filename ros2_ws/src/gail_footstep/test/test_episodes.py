@@ -75,10 +75,17 @@ def test_a_jittered_episode_goes_to_the_graph_as_a_one_world_suite(tmp_path):
     assert copy.world("up00_r160t277s3").segments == w0.segments
 
 
-def test_jobs_need_a_positive_count_and_no_ros_graph():
+def test_jobs_need_a_positive_count_and_ros_graphs_a_domain_each(monkeypatch):
+    from gail_footstep.commands.evaluate import ros_domain_for_worker
+
     with pytest.raises(SystemExit, match="--jobs must be >= 1"):
         evaluate.run(_args(jobs=0))
-    with pytest.raises(SystemExit, match="--jobs needs --via inproc or fast"):
+    # the parent keeps its domain; worker k of N takes base + k; none may pass 101
+    assert [ros_domain_for_worker(40, k, 3) for k in range(4)] == [40, 41, 42, 43]
+    with pytest.raises(ValueError, match="passes 101"):
+        ros_domain_for_worker(99, 1, 3)
+    monkeypatch.setenv("ROS_DOMAIN_ID", "100")
+    with pytest.raises(SystemExit, match="evaluate: --jobs 2 --via ros: ROS_DOMAIN_ID 100 \\+ 2 workers passes 101"):
         evaluate.run(_args(jobs=2, via="ros"))
 
 
@@ -146,3 +153,28 @@ def test_a_policy_evaluation_counts_the_safety_layers_sets(tmp_path):
     assert none["sets"]["unchecked"] == sum(none["sets"].values()) >= 2 and none["footholds_changed"] == 0
     assert out["none"]["summary"]["footholds_changed_fraction"] == 0.0
     assert rec["touchdowns"] > 0 and out["none"]["worlds"][0]["touchdowns"] > 0
+
+
+@pytest.mark.system
+def test_parallel_graphs_give_the_serial_records(tmp_path, monkeypatch):
+    """evaluate --via ros --jobs 2: two graphs at once, each in its own ROS domain, give the records
+    of --jobs 1 (the expert, 2 episodes of 8 s of sim, lockstep) up to the graph's own spread: the
+    planner and the mapper are not in the lockstep (a plan starts at the tick it arrives, the
+    controller's terrain is the map that arrived last), so two runs differ by a touchdown at most
+    and by millimetres of progress (2.8 mm in one measured pair); crosstalk between the graphs
+    would double every state message and plan."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(60 + os.getpid() % 30))
+    out = {}
+    for jobs in (1, 2):
+        path = tmp_path / f"ros_jobs{jobs}.json"
+        args = _args(jobs=jobs, episodes=2, max_sim_time=8.0, via="ros")
+        args.json, args.worlds = str(path), ["up00_r160t277s3"]
+        assert evaluate.run(args) == 0
+        out[jobs] = json.loads(path.read_text())["worlds"]
+    assert [(r["name"], r["episode"]) for r in out[2]] == [("up00_r160t277s3", 0), ("up00_r160t277s3", 1)]
+    for serial, parallel in zip(out[1], out[2]):
+        for key in ("traversed", "fell", "stalled", "start"):
+            assert serial[key] == parallel[key], (key, serial[key], parallel[key])
+        assert serial["touchdowns"] > 0 and abs(serial["touchdowns"] - parallel["touchdowns"]) <= 1
+        assert parallel["forward_progress_m"] == pytest.approx(serial["forward_progress_m"], abs=0.03)
+

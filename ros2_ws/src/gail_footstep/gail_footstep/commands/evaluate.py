@@ -29,9 +29,11 @@ jittered episode's nodes read a one-world copy of the suite with that start. Eac
 carries "episode" and "start" ([x, y, yaw]); the summary's rates are over all N x worlds
 episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 
---jobs N (--via inproc or fast) runs N episodes at once, each in a process of its own (spawned;
-every episode builds its own simulator, so a record does not depend on which process ran it or
-on what ran before it there); the JSON lists the records in the same order as with --jobs 1.
+--jobs N runs N episodes at once, each in a process of its own (spawned; every episode builds its
+own simulator, so a record does not depend on which process ran it or on what ran before it
+there); the JSON lists the records in the same order as with --jobs 1. Through the graph (--via
+ros) each worker's graphs run in a ROS domain of their own (ros_domain_for_worker), so N graphs
+run at once on one machine without hearing each other.
 
 --safety verifier|none (a policy): its proposals through the veto-only verifier (learning.safety),
 or the policy alone. Each record of a policy carries "safety" (the layer's counts: sets passed,
@@ -71,7 +73,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episodes per world (episode 0: the suite's start; others jittered)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
     parser.add_argument("--jobs", type=int, default=1,
-                        help="--via inproc or fast: episodes run at once, one process each (records keep their order)")
+                        help="episodes run at once, one process each (records keep their order; --via ros: a ROS "
+                             "domain per process)")
     parser.add_argument("--safety", choices=("none", "verifier"), default="verifier",
                         help="a policy's safety layer (learning.safety): the veto-only verifier, or none (the policy "
                              "alone)")
@@ -111,6 +114,8 @@ def _episode_runner(args: argparse.Namespace, suite_path: str):
 
     from gail_footstep.nodes.ros_runner import RosEpisodeConfig, run_episode_ros
 
+    if getattr(args, "ros_domain", None) is not None:  # a pool worker: the domain its index gives it
+        os.environ["ROS_DOMAIN_ID"] = str(args.ros_domain)
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     config = RosEpisodeConfig(max_sim_time_s=args.max_sim_time)
@@ -209,6 +214,21 @@ def _inproc_policy_runner(args: argparse.Namespace):
     return lambda world: run_episode_physics(world, policy, config)
 
 
+MAX_ROS_DOMAIN = 101
+"""The largest ROS_DOMAIN_ID whose Fast DDS ports stay below the ephemeral range on Linux."""
+
+
+def ros_domain_for_worker(base: int, worker: int, jobs: int) -> int:
+    """The ROS domain of pool worker `worker` (1..jobs; 0: the parent) of an evaluate whose own
+    domain is `base`: base + worker, so that no two graphs of one evaluate share a domain.
+    ValueError when base + jobs passes MAX_ROS_DOMAIN or base is negative."""
+    if base < 0 or base + jobs > MAX_ROS_DOMAIN:
+        raise ValueError(f"ROS_DOMAIN_ID {base} + {jobs} workers passes {MAX_ROS_DOMAIN}: set a lower ROS_DOMAIN_ID")
+    if not 0 <= worker <= jobs:
+        raise ValueError(f"worker {worker}: expected 0..{jobs}")
+    return base + worker
+
+
 _WORKER: dict = {}
 
 
@@ -217,6 +237,13 @@ def _worker_init(arg_dict: dict) -> None:
     from sim_bridge.worlds.spec import load_suite
 
     args = argparse.Namespace(**arg_dict)
+    if args.via == "ros" and getattr(args, "ros_domain_base", None) is not None:
+        import multiprocessing
+
+        # (k,) in the k-th worker process this parent started (k counts on over pools), () in the parent
+        identity = multiprocessing.current_process()._identity
+        worker = (identity[0] - 1) % args.jobs + 1 if identity else 0
+        args.ros_domain = ros_domain_for_worker(args.ros_domain_base, worker, args.jobs)
     suite = load_suite(args.suite)
     _WORKER.update(args=args, suite=suite, names=list(suite.names),
                    run=_episode_runner(args, os.path.abspath(args.suite)))
@@ -273,9 +300,12 @@ def run(args: argparse.Namespace) -> int:
                          "the policy node's per-set trace)")
     if args.trace_dir and args.policy == "expert":
         raise SystemExit("evaluate: --trace-dir needs --policy PATH (footstep_policy_node writes the trace)")
-    if args.jobs > 1 and args.via == "ros":
-        raise SystemExit("evaluate: --jobs needs --via inproc or fast (the ROS graphs of one evaluate share its "
-                         "ROS_DOMAIN_ID: graphs run at once would hear each other)")
+    if args.jobs > 1 and args.via == "ros":  # a domain per worker, from this process's own (or a free-looking one)
+        try:
+            args.ros_domain_base = int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 90))
+            ros_domain_for_worker(args.ros_domain_base, args.jobs, args.jobs)
+        except ValueError as exc:
+            raise SystemExit(f"evaluate: --jobs {args.jobs} --via ros: {exc}") from None
     if args.policy != "expert":  # a missing or unreadable policy file fails here, before any episode
         from gail_footstep.learning.policy import resolve_policy_path
         from gail_footstep.learning.runners.checkpoint import load_policy
