@@ -113,3 +113,24 @@ def test_climbs_three_steps_through_the_graph_like_inproc(tmp_path):
     print(f"inproc: {inproc}")
     for key in ("traversed", "ascended", "descended", "fell"):
         assert rec[key] == inproc[key], key
+
+
+@pytest.mark.system
+def test_graph_benchmark_profiles_every_stage_of_a_lockstep_tick():
+    """gail-footstep bench --only graph: the graph's sim-time rate beside the physics alone, and
+    each node's per-tick stage times from its /diagnostics profile (a stage missing means a node
+    stopped reporting it)."""
+    from gail_footstep.commands.bench_graph import bench_graph
+    from gail_footstep.nodes.swing_controller_node import TICK_STAGES as CONTROLLER_STAGES
+    from sim_bridge.nodes.sim_node import TICK_STAGES as SIM_STAGES
+
+    figures = bench_graph(sim_seconds=8.0)
+    expected = {f"tick_sim_node_{s}_ms" for s in SIM_STAGES} | {
+        f"tick_swing_controller_node_{s}_ms" for s in CONTROLLER_STAGES}
+    assert expected <= set(figures), sorted(expected - set(figures))
+    assert 0.0 < figures["graph_rtf"] and 0.0 < figures["graph_physics_rtf"]
+    assert figures["graph_rtf_ratio"] == pytest.approx(figures["graph_rtf"] / figures["graph_physics_rtf"])
+    assert figures["tick_wall_ms"] == pytest.approx(10.0 / figures["graph_rtf"])
+    # the physics steps of a tick and the controller's compute take time; the DDS hops are timed
+    assert figures["tick_sim_node_physics_ms"] > 0.0 and figures["tick_swing_controller_node_compute_ms"] > 0.0
+    assert figures["tick_sim_node_command_dds_ms"] > 0.0 and figures["tick_swing_controller_node_state_dds_ms"] > 0.0
