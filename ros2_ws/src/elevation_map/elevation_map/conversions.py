@@ -36,6 +36,12 @@ class MapArrays(NamedTuple):
     frame_id: str
     stamp_s: float
 
+    @property
+    def centre_xy(self) -> tuple[float, float]:
+        """The map's centre (x, y) [m]: the minimum corner plus half the side."""
+        return (self.x_min + 0.5 * self.elevation.shape[0] * self.resolution_m,
+                self.y_min + 0.5 * self.elevation.shape[1] * self.resolution_m)
+
 
 def stamp_to_s(t: Time) -> float:
     """builtin_interfaces/Time -> seconds."""

@@ -307,14 +307,13 @@ def test_physics_env_on_the_map_gives_the_controller_the_maps_staircase_not_the_
     """controller_terrain "map" (the graph's way): at each set the controller's height_fn is the
     staircase fitted to the env's own map (no world geometry); "world" keeps the exact geometry."""
     from gail_footstep.evaluation.inproc import EpisodeConfig
-    from gail_footstep.learning.envs.physics import ExpertFootsteps, PhysicsEnvConfig, PhysicsFootstepEnv
+    from gail_footstep.learning.envs.physics import PhysicsEnvConfig, PhysicsFootstepEnv
 
     env = PhysicsFootstepEnv(PhysicsEnvConfig(suite_path="worlds/smoke.yaml", controller_terrain="map"))
     try:
         env.reset(seed=0)
-        expert = ExpertFootsteps(env.worlds[0])
         for _ in range(3):
-            env.step_targets(expert.act(None, None, env.p_base, env.yaw_rad, env.feet))
+            env.step_targets(env.planner.plan(env.feet, env.p_base, env.yaw_rad))
         fn = env.ctrl.height_fn
         assert fn is not None and getattr(fn, "__self__", None) is not env.geometry and env.terrain.fits >= 3
         # under the feet the fitted surface is the world's within the map's noise

@@ -194,15 +194,15 @@ def _inproc_policy_runner(args: argparse.Namespace):
     (gail_footstep.learning.envs.physics.run_episode_physics)."""
     import torch
 
-    from gail_footstep.learning.envs.physics import ExpertFootsteps, PhysicsEnvConfig, run_episode_physics
+    from gail_footstep.learning.envs.physics import PhysicsEnvConfig, run_episode_physics
     from gail_footstep.learning.joint_policy import JointPolicy, policy_mode
     from gail_footstep.learning.policy import FootstepPolicy, resolve_policy_path
     from gail_footstep.learning.runners.checkpoint import load_policy
 
-    terrain = getattr(args, "controller_terrain", "world")
-    config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time, controller_terrain=terrain)
-    if args.policy == "expert":  # the expert on the exact geometry, the controller on the map
-        return lambda world: run_episode_physics(world, ExpertFootsteps(world), config)
+    config = PhysicsEnvConfig(suite_path=args.suite, max_sim_time_s=args.max_sim_time,
+                              controller_terrain=args.controller_terrain)
+    if args.policy == "expert":  # the env's expert on the exact geometry, the controller on the map
+        return lambda world: run_episode_physics(world, None, config)
     torch.set_num_threads(1)
     payload = load_policy(resolve_policy_path(args.policy))
     if policy_mode(payload) == "joint":  # issue 7: the file says its mode

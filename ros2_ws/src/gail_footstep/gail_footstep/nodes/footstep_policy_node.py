@@ -155,9 +155,7 @@ class FootstepPolicyNode(Node):
             self.counts["bad_map"] += 1
             self.rejections.reject(T.ELEVATION_MAP.name, "malformed", str(exc))
             return
-        n = m.elevation.shape[0]
-        centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
-        self.map = (m.elevation, centre, m.stamp_s)
+        self.map = (m.elevation, m.centre_xy, m.stamp_s)
 
     def _on_status(self, msg: String, info: dict) -> None:
         """info: the subscription's MessageInfo (rclpy passes it to a callback that needs two arguments);

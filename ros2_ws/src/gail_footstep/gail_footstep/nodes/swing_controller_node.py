@@ -144,9 +144,7 @@ class SwingControllerNode(Node):
             self.rejections.reject(T.ELEVATION_MAP.name, "frame_id",
                                    f"frame_id '{m.frame_id}', expected '{self.node_config.frame_id}'")
             return
-        n = m.elevation.shape[0]
-        centre = (m.x_min + 0.5 * n * m.resolution_m, m.y_min + 0.5 * n * m.resolution_m)
-        self.terrain.update(m.elevation, centre, m.resolution_m, m.stamp_s)
+        self.terrain.update(m.elevation, m.centre_xy, m.resolution_m, m.stamp_s)
 
     def _on_joints(self, msg: JointState, info: dict | None = None) -> None:
         t0 = time.perf_counter()

@@ -25,7 +25,7 @@ import numpy as np
 
 from elevation_map.core import ElevationMap, ElevationMapConfig
 from gail_footstep.closed_loop import MapTerrainSource
-from gail_footstep.evaluation.inproc import EpisodeConfig, episode_ticks
+from gail_footstep.evaluation.inproc import CONTROLLER_TERRAINS, EpisodeConfig, episode_ticks
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.learning.envs.fast import footstep_spaces
 from gail_footstep.learning.envs.physics_base import PhysicsEnvBase, PhysicsEpisodeConfig
@@ -33,7 +33,6 @@ from gail_footstep.learning.footholds import TargetHeightConfig, decode_action
 from gail_footstep.learning.observation import ACTION_DIM, ViewConfig, action_from_targets, feet_vector, policy_view
 from sim_bridge.physics.simulator import SimConfig
 from sim_bridge.robot.transforms import yaw_from_quat
-from sim_bridge.worlds.geometry import TerrainGeometry
 
 
 @dataclass(frozen=True)
@@ -55,7 +54,10 @@ class PhysicsEnvConfig(PhysicsEpisodeConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        EpisodeConfig(controller_terrain=self.controller_terrain)  # validates it
+        if self.controller_terrain not in CONTROLLER_TERRAINS:
+            raise ValueError(
+                f"controller_terrain: must be one of {CONTROLLER_TERRAINS}, got {self.controller_terrain!r}"
+            )
         if int(self.max_sets) < 1:
             raise ValueError(f"max_sets: must be >= 1, got {self.max_sets}")
         if not self.max_abs_action_m > 0.0:
@@ -164,14 +166,18 @@ def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConf
     """(record, EpisodeMonitor) of a learned FootstepPolicy on one WorldSpec in physics, through
     exactly the node's path (FootstepPolicy.act on the env's own map, with its safety layer);
     `gail-footstep evaluate --via inproc --policy PATH`. The record's "safety" holds the layer's
-    counts (learning.safety.SafetyStats)."""
+    counts (learning.safety.SafetyStats). policy None: the env's scripted expert plans (on the
+    exact geometry; the controller under it on the map with controller_terrain "map")."""
     env = PhysicsFootstepEnv(replace(config, max_sets=10**6), worlds=[world])
     env.reset(seed=0, options={"world": world.name})
     if hasattr(policy, "reset"):
         policy.reset()
     try:
         while env._ticks is not None:
-            t = policy.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
+            if policy is None:
+                t = env.planner.plan(env.feet, env.p_base, env.yaw_rad)
+            else:
+                t = policy.act(env.map.elevation, env.map_centre_xy(), env.p_base, env.yaw_rad, env.feet)
             env.step_targets(t)
         record = dict(env.record)
         if hasattr(policy, "stats"):
@@ -179,15 +185,3 @@ def run_episode_physics(world, policy, config: PhysicsEnvConfig = PhysicsEnvConf
         return record, env.mon
     finally:
         env.close()
-
-
-class ExpertFootsteps:
-    """The scripted expert with FootstepPolicy's act() signature, for run_episode_physics: it
-    plans on the world's exact geometry (the demonstrator), the controller under it on the map
-    when PhysicsEnvConfig.controller_terrain is "map"."""
-
-    def __init__(self, world, expert: ExpertConfig = ExpertConfig()):
-        self.planner = ExpertPlanner(TerrainGeometry.from_spec(world), expert)
-
-    def act(self, map_elevation, map_centre_xy, p_base, yaw_rad, p_feet):
-        return self.planner.plan(np.asarray(p_feet, dtype=float), np.asarray(p_base, dtype=float), float(yaw_rad))
