@@ -69,9 +69,12 @@ def test_the_standin_launches_the_demo_file_and_its_graph_is_the_files(tmp_path)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
 
-    def output() -> str:
+    def whole_log() -> str:
         with open(tmp_path / "launch.log", errors="replace") as f:
-            return f.read()[-4000:]
+            return f.read()
+
+    def output() -> str:
+        return whole_log()[-4000:]
 
     try:
         def graph_up() -> bool:
@@ -96,8 +99,9 @@ def test_the_standin_launches_the_demo_file_and_its_graph_is_the_files(tmp_path)
         rc = stop_group(launcher, grace_s=20.0)
         log.close()
     assert rc == 0, output()
-    text = output()
-    assert text.count("process started") == 4, text
+    text = whole_log()
+    assert text.count("process started") == 4, output()
+    assert "Traceback" not in text, output()
     # every node the launcher started is gone with it
     pids = [int(line.split("pid [")[1].split("]")[0]) for line in text.splitlines() if "process started" in line]
     alive = []

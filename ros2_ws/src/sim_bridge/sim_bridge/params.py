@@ -68,7 +68,12 @@ def spin_node(node_factory, name: str, args=None, startup_errors=(ValueError, Ke
     """The `main()` of a node (ROS 2 demos' pattern): rclpy.init, build the node, spin until
     Ctrl-C or an external shutdown, destroy it, shut down. A construction error of the kinds in
     `startup_errors` (bad parameters, a bad suite or policy file) is one FATAL line naming the node
-    and exit code 1, not a traceback."""
+    and exit code 1, not a traceback.
+
+    A SIGINT that lands while rclpy converts a taken message to Python surfaces as rclpy's
+    RuntimeError ("Unable to convert call argument '0'"), not as KeyboardInterrupt: rclpy's signal
+    handler has shut the context down by then, so a RuntimeError with the context down is that
+    shutdown, and any other RuntimeError propagates."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -83,6 +88,9 @@ def spin_node(node_factory, name: str, args=None, startup_errors=(ValueError, Ke
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -65,3 +65,29 @@ def test_a_bad_nested_value_names_the_dotted_parameter():
         declare_config(_FakeNode({"inner.margin_m": "wide"}), _Outer)
     with pytest.raises(ValueError, match="inner.calls: must be >= 0"):
         declare_config(_FakeNode({"inner.calls": -1}), _Outer)
+
+
+SPIN_SCRIPT = """
+import sys, rclpy
+from sim_bridge.params import spin_node
+
+def factory():
+    node = rclpy.create_node("spin_node_probe")
+    def fail():
+        if sys.argv[1] == "after_shutdown":
+            rclpy.shutdown()  # what rclpy's SIGINT handler does before the interrupted take raises
+        raise RuntimeError("Unable to convert call argument '0' to Python object")
+    node.create_timer(0.01, fail)
+    return node
+
+sys.exit(spin_node(factory, "spin_node_probe", []))
+"""
+
+
+@pytest.mark.parametrize("case, code", [("after_shutdown", 0), ("while_running", 1)])
+def test_spin_node_takes_a_runtime_error_after_shutdown_as_the_shutdown_and_any_other_as_a_crash(case, code):
+    import subprocess
+    import sys
+    done = subprocess.run([sys.executable, "-c", SPIN_SCRIPT, case], capture_output=True, text=True, timeout=60)
+    assert done.returncode == code, done.stderr
+    assert ("Traceback" in done.stderr) == (code != 0), done.stderr
