@@ -16,10 +16,10 @@ WS := ros2_ws
 ROS := source $(WS)/install/setup.bash &&
 PYTEST_ARGS ?=
 
-.PHONY: setup build test lint demo bench docs results reproduce clean help
+.PHONY: setup build browser test lint demo bench docs results reproduce clean help
 
 help:
-	@echo "make setup  - venv (.venv) with pinned deps + colcon build into ros2_ws/install (idempotent)"
+	@echo "make setup  - venv (.venv) with pinned deps + colcon build into ros2_ws/install + the test browser (idempotent)"
 	@echo "make test   - setup, then the whole test suite (unit + system tests starting real nodes)"
 	@echo "make lint   - ruff check over the repository (part of make test)"
 	@echo "make demo   - setup, then the main job (writes outputs/demo/)"
@@ -58,7 +58,19 @@ build: $(STAMP)
 	  $(COLCON_SKIP) --event-handlers console_cohesion- summary- status- terminal_title- > /dev/null
 	@echo "workspace built: source $(WS)/install/setup.bash"
 
-setup: build
+# The teaching page's browser test runs a real headless Chromium: the npm package
+# @sparticuz/chromium carries the binary (no download at run time), playwright (requirements.txt)
+# drives it. Installed into .browser/ (ignored by git) once; tests/helpers/browser.py extracts it.
+BROWSER := .browser
+CHROMIUM_NPM := @sparticuz/chromium@153.0.0
+$(BROWSER)/.stamp:
+	mkdir -p $(BROWSER)
+	cd $(BROWSER) && npm install --no-audit --no-fund --loglevel=error $(CHROMIUM_NPM) > /dev/null
+	touch $@
+
+browser: $(BROWSER)/.stamp
+
+setup: build browser
 
 test: setup lint
 	$(ROS) $(VPY) -m pytest $(PYTEST_ARGS)

@@ -42,6 +42,11 @@ def test_the_shipped_launch_files_describe_the_graphs():
     assert [n.executable for n in record] == ["sim_node", "elevation_mapping_node", "swing_controller_node",
                                               "expert_planner_node", "demo_recorder"]
     assert record[0].params["start_gate_topic"] == "controller_ready,mapper_ready,recorder_ready"
+    teach = load(os.path.join(LAUNCH, "teach.launch.yaml"), {"world": "w", "suite": "s", "port": "9000"})
+    assert [n.executable for n in teach] == ["sim_node", "elevation_mapping_node", "swing_controller_node",
+                                             "teach_node"]
+    assert [n for n in teach if "suite" in n.params or "world" in n.params] == teach[:1]  # only the simulator
+    assert teach[3].params["port"] == 9000 and teach[3].params["host"] == "127.0.0.1"
     robot = load(os.path.join(LAUNCH, "robot.launch.yaml"))
     assert [n.executable for n in robot] == ["elevation_mapping_node", "swing_controller_node", "footstep_policy_node"]
 

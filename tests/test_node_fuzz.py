@@ -138,6 +138,8 @@ NODES = [
      [T.GAIT_STATUS.name, T.ODOM.name, T.JOINT_STATES.name], [T.FOOTSTEP_PLAN.name]),
     ("gail_footstep", "footstep_policy_node", {"use_sim_time": False, "policy": "gail", "safety": "none"},
      [T.ELEVATION_MAP.name, T.GAIT_STATUS.name, T.ODOM.name, T.JOINT_STATES.name], [T.FOOTSTEP_PLAN.name]),
+    ("gail_footstep", "teach_node", {"use_sim_time": False, "port": 0},
+     [T.ELEVATION_MAP.name, T.GAIT_STATUS.name, T.ODOM.name, T.JOINT_STATES.name], [T.FOOTSTEP_PLAN.name]),
 ]
 
 

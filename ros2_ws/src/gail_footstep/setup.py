@@ -8,6 +8,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    # the teaching page (teach_node serves it from the package: plain HTML and JS, no build step)
+    package_data={"gail_footstep.teach": ["static/*.html", "static/*.js"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -32,6 +34,7 @@ setup(
             "swing_controller_node = gail_footstep.nodes.swing_controller_node:main",
             "expert_planner_node = gail_footstep.nodes.expert_planner_node:main",
             "footstep_policy_node = gail_footstep.nodes.footstep_policy_node:main",
+            "teach_node = gail_footstep.nodes.teach_node:main",
         ],
     },
 )

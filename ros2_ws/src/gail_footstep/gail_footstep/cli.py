@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("train", "train a footstep policy (GAIL or BC) from bags or a dataset .npz into RUN/"),
     "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
     "record": ("record", "record expert demonstrations to rosbag2 bags, one per episode, plus a manifest"),
+    "teach": ("teach", "a person picks the footholds on a web page; every episode to a bag (demonstrator: human)"),
     "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),
     "collect": (
         "collect",

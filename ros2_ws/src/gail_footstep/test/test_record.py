@@ -126,3 +126,26 @@ def test_recorded_sets_are_the_experts_plans(tmp_path):
         [out], "footstep", ExtractConfig(sets_from="touchdowns"), cache_dir=None, include_failed=True
     )
     assert np.median(replan_error(by_td)) > 0.005
+
+
+def test_manifests_say_who_demonstrated_each_bag(tmp_path):
+    """A teach manifest marks its episodes human; a record manifest expert (its top-level field, or
+    nothing at all in manifests written before the field); a bag given directly is left to its own
+    metadata ("")."""
+    import json
+
+    from gail_footstep.data import dataset as ds
+
+    teach, record, old = tmp_path / "teach", tmp_path / "record", tmp_path / "old"
+    for d in (teach, record, old):
+        d.mkdir()
+    episode = {"world": "w", "episode": 0, "seed": 0, "ok": True}
+    (teach / "manifest.json").write_text(json.dumps({"demonstrator": "human", "episodes": [
+        {**episode, "bag": "w/ep000", "demonstrator": "human"}, {**episode, "bag": "w/ep001", "ok": False}]}))
+    (record / "manifest.json").write_text(json.dumps({"demonstrator": "expert", "episodes": [
+        {**episode, "bag": "w/ep000", "demonstrator": "expert"}]}))
+    (old / "manifest.json").write_text(json.dumps({"episodes": [{**episode, "bag": "w/ep000"}]}))
+    listed = ds.expand_with_demonstrators([teach, record, old, tmp_path / "bare_bag"])
+    assert [(p.relative_to(tmp_path).as_posix(), who) for p, who in listed] == [
+        ("teach/w/ep000", "human"), ("record/w/ep000", "expert"), ("old/w/ep000", "expert"), ("bare_bag", "")]
+    assert ds.expand_inputs([teach], include_failed=True) == [teach / "w/ep000", teach / "w/ep001"]

@@ -76,6 +76,7 @@ OUTPUTS = {
     "train": ("config.json", "checkpoint.pt", "policy.pt", "metrics.json", "tb", "dataset*.npz", "*.tmp*"),
     "results": ("*.json", "*.log", "*.png", "*.md", "*.npz", "heldout*"),
     "record": ("logs", "manifest.json.tmp"),
+    "teach": ("logs", "manifest.json.tmp"),
     "dagger": ("round[0-9]*", "dagger.npz", "dagger.json", "policy.pt", "dataset*.npz"),
 }
 """What each command writes into its --out, for adopting its output from before the marker."""

@@ -3,7 +3,8 @@
 Runs the scripted expert on every world of the suite (N episodes each; episode e of world w gets
 seed S + (index of w) * N + e, which drives the laser noise and so the maps), one rosbag2 bag per
 episode under DIR/<world>/ep<e>_seed<seed>, and DIR/manifest.json (rewritten after every episode):
-  {"suite", "via", "map_rate_hz", "episodes": [{"world", "episode", "seed", "bag" (relative to DIR),
+  {"suite", "via", "map_rate_hz", "demonstrator": "expert", "episodes": [{"world", "episode", "seed",
+   "bag" (relative to DIR), "demonstrator": "expert" (`gail-footstep teach` writes "human"),
    "ok", "outcome" (the evaluation metrics record: traversed, fell, stalled, ascended, descended,
    touchdowns, sim_time_s, wall_time_s, ...), "message_counts" (read back from the bag), "bytes"}]}
 "ok" = traversed without a fall: `gail-footstep dataset --bags DIR` uses only the ok episodes
@@ -216,7 +217,8 @@ def run(args: argparse.Namespace) -> int:
         raise OutDirError(f"--out {args.out}: {manifest_path.name} exists (a finished recording); choose a new --out")
     out = claim_for(args, "record")
     run_one = _inproc_runner(args, suite) if args.via == "inproc" else _ros_runner(args, out, tqdm.write)
-    manifest = {"suite": str(args.suite), "via": args.via, "map_rate_hz": args.map_rate, "episodes": []}
+    manifest = {"suite": str(args.suite), "via": args.via, "map_rate_hz": args.map_rate, "demonstrator": "expert",
+                "episodes": []}
     jobs = [(wi, name, e) for wi, name in enumerate(names) for e in range(args.episodes)]
     for wi, name, e in tqdm(jobs, desc="episodes", unit="ep"):
         seed = args.seed + wi * args.episodes + e
@@ -228,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
         counts = bag_message_counts(bag) if (bag / "metadata.yaml").exists() else {}
         size = _bytes(bag) if bag.exists() else 0
         manifest["episodes"].append({"world": name, "episode": e, "seed": seed, "bag": rel, "ok": ok,
+                                     "demonstrator": "expert",
                                      "outcome": record, "message_counts": counts, "bytes": size})
         tqdm.write(f"[record] {rel}: {'ok' if ok else 'FAILED'} traversed={record['traversed']} fell={record['fell']} "
                    f"stalled={record['stalled']} sim={record.get('sim_time_s')} s, wall={record.get('wall_time_s')} s, "

@@ -14,6 +14,7 @@ np.load(path, allow_pickle=False) reads them all):
     episode         (N,)       int64 index into bag_paths
     bag_paths       (B,)       str, the bags in input order
     bag_world, bag_suite (B,)  str; bag_seed (B,) int64 (-1 unknown): from the recording's metadata
+    bag_demonstrator (B,)  str: "expert" or "human" (the manifest's word, else the bag's metadata)
     bag_set_rule    (B,)       str, footstep mode: "gait_status" or "touchdowns", the bag's set rule
   footstep mode (M == N, map_index == arange(N))
     feet            (N, 8)     (p_odom_foot - p_odom_base) x, z per leg LF RF LH RH [m]
@@ -59,20 +60,28 @@ def default_cache_dir() -> Path:
 def expand_inputs(paths: list[str | Path], include_failed: bool = False) -> list[Path]:
     """Bag paths; a directory holding a `gail-footstep record` manifest.json becomes its episodes'
     bags in manifest order, failed episodes (ok: false) left out unless include_failed."""
-    out: list[Path] = []
+    return [p for p, _who in expand_with_demonstrators(paths, include_failed)]
+
+
+def expand_with_demonstrators(paths: list[str | Path], include_failed: bool = False) -> list[tuple[Path, str]]:
+    """expand_inputs with who demonstrated each bag as its manifest says ("demonstrator" of the
+    episode, else of the manifest, else "expert": `record` manifests before the field); "" for a
+    bag given directly (its own metadata then decides, _extract_one)."""
+    out: list[tuple[Path, str]] = []
     for p in map(Path, paths):
         manifest = p / MANIFEST
         if p.is_dir() and manifest.is_file() and not (p / "metadata.yaml").exists():
             try:
                 doc = json.loads(manifest.read_text())
                 episodes = doc["episodes"]
-            except (ValueError, KeyError, TypeError) as exc:
+                default = str(doc.get("demonstrator", "expert"))
+            except (ValueError, KeyError, TypeError, AttributeError) as exc:
                 raise BagError(manifest, f"not a recording manifest: {exc}") from None
             for ep in episodes:
                 if ep.get("ok") or include_failed:
-                    out.append(p / ep["bag"])
+                    out.append((p / ep["bag"], str(ep.get("demonstrator", default))))
         else:
-            out.append(p)
+            out.append((p, ""))
     return out
 
 
@@ -115,6 +124,8 @@ class DatasetSummary:
     skipped_no_map: int
     seconds: float
     set_rules: dict = field(default_factory=dict)
+    demonstrators: dict = field(default_factory=dict)
+    """Pairs per demonstrator ("expert", "human")."""
 
     def line(self, mode: str) -> str:
         unit = "touchdowns" if mode == "footstep" else "samples"
@@ -126,6 +137,8 @@ class DatasetSummary:
                 if not self.set_rules
                 else ", sets from: " + ", ".join(f"{k} ({n} bags)" for k, n in sorted(self.set_rules.items()))
             )
+            + ("" if not self.demonstrators else ", pairs by demonstrator: "
+               + ", ".join(f"{k} {n}" for k, n in self.demonstrators.items()))
         )
 
 
@@ -143,6 +156,7 @@ def _extract_one(path: Path, mode: str, config: ExtractConfig) -> dict:
     arrays["_world"] = str(meta.get("world", ""))
     arrays["_suite"] = str(meta.get("suite", ""))
     arrays["_seed"] = seed
+    arrays["_demonstrator"] = str(meta.get("demonstrator", "expert"))
     return arrays
 
 
@@ -177,7 +191,8 @@ def build_dataset(
         raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
     t0 = time.perf_counter()
     cache = default_cache_dir() if cache_dir == "default" else (Path(cache_dir) if cache_dir is not None else None)
-    bags = expand_inputs(paths, include_failed)
+    listed = expand_with_demonstrators(paths, include_failed)
+    bags = [p for p, _who in listed]
     if not bags:
         raise BagError(
             ", ".join(map(str, paths)) or "(no paths)", "no bags to read (a manifest with no successful episodes?)"
@@ -204,6 +219,9 @@ def build_dataset(
     out["bag_world"] = np.array([str(p["_world"]) for p in parts])
     out["bag_suite"] = np.array([str(p["_suite"]) for p in parts])
     out["bag_seed"] = np.array([int(p["_seed"]) for p in parts], np.int64)
+    # the manifest's word first, else the bag's metadata (cache entries from before the field: expert)
+    out["bag_demonstrator"] = np.array([who or str(p.get("_demonstrator", "expert")) for (_b, who), p in
+                                        zip(listed, parts)])
     rules = [str(p["_set_rule"]) for p in parts if "_set_rule" in p]
     if rules:
         out["bag_set_rule"] = np.array(rules)
@@ -217,6 +235,8 @@ def build_dataset(
         skipped_no_map=int(sum(int(p["_skipped_no_map"]) for p in parts)),
         seconds=time.perf_counter() - t0,
         set_rules={r: rules.count(r) for r in set(rules)},
+        demonstrators={str(w): int((out["bag_demonstrator"][out["episode"]] == w).sum())
+                       for w in sorted(set(out["bag_demonstrator"]))},
     )
     return out, summary
 

@@ -15,8 +15,9 @@ SIGINT and SIGTERM close the bag cleanly after writing what was already received
 SIGKILL loses at most one flush period (bags/recorder.py), and `gail-footstep bag repair DIR`
 makes such a bag readable.
 
-Parameters: out (bag directory, must not exist), topics (list), suite, world, seed (stored in the
-bag's metadata and sidecar), ready_topic, storage ('mcap' | 'sqlite3'), flush_period_s, compression ('zstd' | 'none').
+Parameters: out (bag directory, must not exist), topics (list), suite, world, seed, demonstrator
+("expert" | "human") (stored in the bag's metadata and sidecar), ready_topic, storage ('mcap' |
+'sqlite3'), flush_period_s, compression ('zstd' | 'none').
 """
 
 from __future__ import annotations
@@ -42,6 +43,10 @@ from sim_bridge.params import declare_config
 
 DEFAULT_TOPICS = T.RECORDED
 """What a bag of a root-namespace graph holds by default (the names bag readers look for)."""
+
+
+DEMONSTRATORS = ("expert", "human")
+"""Who planned a recorded episode's footsteps (RecorderNodeConfig.demonstrator)."""
 
 
 KNOWN_TYPES = {topic.rel: topic.type for topic in T.GRAPH.values()}
@@ -71,6 +76,9 @@ class RecorderNodeConfig:
     """World name of the episode (stored likewise)."""
     seed: int = 0
     """Seed of the episode (stored likewise)."""
+    demonstrator: str = "expert"
+    """Who planned the footsteps: "expert" (the scripted expert) or "human" (a person on the
+    teaching page); stored likewise, and carried into datasets as bag_demonstrator."""
     ready_topic: str = T.RECORDER_READY.rel
     """Latched std_msgs/String published once every recorded topic has a matched publisher; sim_node
     with start_gate_topic set to it starts stepping only then ("" = do not announce)."""
@@ -78,6 +86,8 @@ class RecorderNodeConfig:
     def __post_init__(self) -> None:
         if not self.out:
             raise ValueError("out: a bag directory is required")
+        if self.demonstrator not in DEMONSTRATORS:
+            raise ValueError(f"demonstrator: must be one of {DEMONSTRATORS}, got {self.demonstrator!r}")
         if not self.topics or not all(t and t.strip("/") for t in self.topics):
             raise ValueError(f"topics: expected topic names, got {list(self.topics)}")
 
@@ -90,7 +100,8 @@ class DemoRecorder(Node):
         known = {self.resolve_topic_name(rel): type_name for rel, type_name in KNOWN_TYPES.items()}
         self._wanted = [self.resolve_topic_name(t) for t in node_config.topics]  # fully qualified
         self._out = node_config.out
-        self._metadata = {"suite": node_config.suite, "world": node_config.world, "seed": node_config.seed}
+        self._metadata = {"suite": node_config.suite, "world": node_config.world, "seed": node_config.seed,
+                          "demonstrator": node_config.demonstrator}
         self._recorder: BagRecorder | None = None
         self._subs = {}
         self._qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

@@ -27,25 +27,24 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from gail_footstep import conversions as cv
-from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger, feet_in_odom
+from gail_footstep.closed_loop import ExpertPlannerNodeConfig, PlanTrigger
 from gail_footstep.expert.planner import ExpertConfig, ExpertPlanner
 from gail_footstep.feasibility import FeasibilityConfig
 from gail_footstep.gait.steering import SteeringConfig
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.nodes.qos import STATUS_QOS
+from gail_footstep.nodes.robot_state import RobotStateInputs
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.physics.runner import resolve_world
-from sim_bridge.robot.kinematics import fk_all
-from sim_bridge.robot.model import ANYMAL_B
-from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
+from sim_bridge.robot.transforms import yaw_from_quat
 from sim_bridge.nodes.start_gate import LATCHED
 from sim_bridge.worlds.geometry import TerrainGeometry
 
 
 
-class ExpertPlannerNode(Node):
+class ExpertPlannerNode(RobotStateInputs, Node):
     def __init__(self):
         super().__init__("expert_planner_node")
         self.rejections = Rejections(self)
@@ -57,7 +56,6 @@ class ExpertPlannerNode(Node):
             TerrainGeometry.from_spec(world), expert, crawl=crawl, rules=rules, steering=steering
         )
         self.trigger = PlanTrigger(self.node_config.retry_s)
-        self.q = self.p_base = self.q_base = None
         self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.rel, T.FOOTSTEP_PLAN.depth)
         self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.rel, LATCHED)
         self.create_subscription(String, T.GAIT_STATUS.rel, self._on_status, STATUS_QOS)
@@ -66,19 +64,8 @@ class ExpertPlannerNode(Node):
         self.pub_status.publish(cv.planner_status_msg(False, 0, 0.0))
         self.get_logger().info(f"expert planner on world '{world.name}' (goal x = {self.planner.goal_x:.2f} m)")
 
-    def _on_odom(self, msg: Odometry) -> None:
-        pose, problem = cv.checked_odom_pose(msg)
-        if pose is None:
-            self.rejections.reject(T.ODOM.name, "malformed", problem)
-            return
-        self.p_base, self.q_base = pose
-
     def _on_joints(self, msg: JointState) -> None:
-        q, problem = cv.joint_positions(msg)
-        if q is None:
-            self.rejections.reject(T.JOINT_STATES.name, "malformed", problem)
-            return
-        self.q = q
+        self._take_joints(msg)
 
     def _on_status(self, msg: String, info: dict) -> None:
         """info: the subscription's MessageInfo (rclpy passes it to a callback that needs two arguments);
@@ -87,9 +74,9 @@ class ExpertPlannerNode(Node):
         if status is None:
             self.rejections.reject(T.GAIT_STATUS.name, "malformed", problem)
             return
-        if self.q is None or self.p_base is None or not self.trigger.due(status, info.get("received_timestamp")):
+        p_feet = self.feet_now()
+        if p_feet is None or not self.trigger.due(status, info.get("received_timestamp")):
             return
-        p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
         targets = self.planner.plan(p_feet, self.p_base, yaw_from_quat(self.q_base))
         t = float(status["t"])
         if targets is None:

@@ -43,26 +43,25 @@ from std_msgs.msg import String
 
 from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep import conversions as cv
-from gail_footstep.closed_loop import PlannerNodeConfig, PlanTrigger, feet_in_odom
+from gail_footstep.closed_loop import PlannerNodeConfig, PlanTrigger
 from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, policy_mode
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.qos import STATUS_QOS
+from gail_footstep.nodes.robot_state import RobotStateInputs
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge import topics as T
 from sim_bridge.nodes.start_gate import LATCHED, announce_when_matched
 from sim_bridge.params import declare_config, spin_node
-from sim_bridge.robot.kinematics import fk_all
-from sim_bridge.robot.model import ANYMAL_B
-from sim_bridge.robot.transforms import quat_to_matrix, yaw_from_quat
+from sim_bridge.robot.transforms import yaw_from_quat
 
 
 POLICY_READY_TOPIC = T.POLICY_READY.rel
 """Joint mode: std_msgs/String "ready ..." (latched) once the state subscriptions are matched."""
 
 
-class FootstepPolicyNode(Node):
+class FootstepPolicyNode(RobotStateInputs, Node):
     def __init__(self):
         super().__init__("footstep_policy_node")
         self.rejections = Rejections(self)
@@ -88,7 +87,7 @@ class FootstepPolicyNode(Node):
                 self.create_subscription(WrenchStamped, topic.rel, lambda m, i=i: self._on_force(i, m), 10)
         self.goal_x = self.config.goal_x_m
         self.trigger = PlanTrigger(self.node_config.retry_s)
-        self.q = self.p_base = self.q_base = self.map = None
+        self.map = None
         self.counts = {"stale_map": 0, "bad_map": 0, "non_finite": 0, "policy_error": 0}
         self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.rel, T.FOOTSTEP_PLAN.depth)
         self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.rel, LATCHED)
@@ -105,19 +104,9 @@ class FootstepPolicyNode(Node):
         self.get_logger().info(f"footstep policy {path} ({self.policy.algo}), goal x {self.goal_x:g} m in odom"
                                + (f"; tracing every set to {self.trace_dir}" if self.trace_dir else ""))
 
-    def _on_odom(self, msg: Odometry) -> None:
-        pose, problem = cv.checked_odom_pose(msg)
-        if pose is None:
-            self.rejections.reject(T.ODOM.name, "malformed", problem)
-            return
-        self.p_base, self.q_base = pose
-
     def _on_joints(self, msg: JointState) -> None:
-        q, problem = cv.joint_positions(msg)
-        if q is None:
-            self.rejections.reject(T.JOINT_STATES.name, "malformed", problem)
-        if q is not None:
-            self.q = q
+        if self._take_joints(msg):
+            q = self.q
             if self.joint is not None and self.p_base is not None:
                 t = 1e-9 * (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
                 fresh = self.map is not None and t - self.map[2] <= self.config.map_timeout_s
@@ -176,7 +165,7 @@ class FootstepPolicyNode(Node):
         if float(self.p_base[0]) >= self.goal_x:
             self.trigger.done = True
         else:
-            p_feet = feet_in_odom(self.p_base, quat_to_matrix(self.q_base), fk_all(self.q, ANYMAL_B))
+            p_feet = self.feet_now()
             t0 = time.perf_counter()
             sets_before = dict(self.policy.safety.stats.sets)
             try:

@@ -192,6 +192,8 @@ class _Monitor:
         self.t_now = 0.0
         self.t_done: float | None = None
         self.t_traversed: float | None = None
+        self.planner_status: dict = {}
+        """The planner's latest /planner_status body."""
         self.status_count = 0
         n = self.node
         n.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 50)
@@ -247,6 +249,8 @@ class _Monitor:
         if body and self.touchdowns is not None and self.t_ready is None and body.get("sets_sent", 0) >= 1:
             with self.lock:  # joint mode: the clock starts at the policy's first decision
                 self.t_ready = float(body["t"])
+        if body:
+            self.planner_status = body
         if body and body["done"] and self.t_done is None:
             self.t_done = self.t_now
 
@@ -373,11 +377,16 @@ def run_episode_ros(
         context.try_shutdown()
         restore_term()
     with mon.lock:
-        return mon.mon.record(time.perf_counter() - wall0), mon.mon
+        record = mon.mon.record(time.perf_counter() - wall0)
+        if mon.planner_status.get("abandoned"):  # teach_node: the person reset the world
+            record["abandoned"] = True
+        return record, mon.mon
 
 
 DEMO_LAUNCH = ("gail_footstep", "demo.launch.yaml")
 """The launch file the runner's graphs come from: <share>/gail_footstep/launch/demo.launch.yaml."""
+TEACH_LAUNCH = ("gail_footstep", "teach.launch.yaml")
+"""The teaching graph's file (planner teach_node: `gail-footstep teach`)."""
 
 
 def graph_specs(planner: NodeSpec, config: RosEpisodeConfig, where: dict, geometry,
@@ -392,14 +401,18 @@ def graph_specs(planner: NodeSpec, config: RosEpisodeConfig, where: dict, geomet
 
     from sim_bridge.launch_files import load
 
-    if planner.executable not in ("expert_planner_node", "footstep_policy_node"):
-        raise ValueError(f"planner: {planner.executable} is neither of demo.launch.yaml's planners "
-                         "(expert_planner_node, footstep_policy_node)")
-    path = launch_file or os.path.join(get_package_share_directory(DEMO_LAUNCH[0]), "launch", DEMO_LAUNCH[1])
-    params = planner_params(planner, where, geometry)
-    args = {"suite": where["suite"], "world": where["world"],
-            "expert": str(planner.executable == "expert_planner_node").lower(),
-            "joint_mode": str(planner.joint_commands).lower()}
+    teach = planner.executable == "teach_node"
+    if planner.executable not in ("expert_planner_node", "footstep_policy_node", "teach_node"):
+        raise ValueError(f"planner: {planner.executable} is none of the launch files' planners "
+                         "(expert_planner_node, footstep_policy_node in demo.launch.yaml; teach_node in "
+                         "teach.launch.yaml)")
+    package, name = TEACH_LAUNCH if teach else DEMO_LAUNCH
+    path = launch_file or os.path.join(get_package_share_directory(package), "launch", name)
+    params = dict(planner.params) if teach else planner_params(planner, where, geometry)
+    args = {"suite": where["suite"], "world": where["world"]}
+    if not teach:
+        args.update(expert=str(planner.executable == "expert_planner_node").lower(),
+                    joint_mode=str(planner.joint_commands).lower())
     if "policy" in params:
         args["policy"] = str(params["policy"])
     overrides = {
