@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "the main job: run the ROS graph on a staircase and write outputs/demo/"),
     "record": ("record", "record expert demonstrations to rosbag2 bags, one per episode, plus a manifest"),
     "teach": ("teach", "a person picks the footholds on a web page; every episode to a bag (demonstrator: human)"),
+    "perturb": ("perturb", "give collected demonstrations a person's noise: footholds 2-4 cm off, random keeps"),
     "bag": ("bag", "bag maintenance: `bag repair DIR` rebuilds a bag whose recorder was killed"),
     "collect": (
         "collect",
