@@ -101,7 +101,9 @@
     const xmin = m.centre[0] - 0.5 * n * res, ymin = m.centre[1] - 0.5 * n * res;
     const fx = s.feet.map(f => f[0]), yc = s.base ? s.base.y : 0.0;
     const wx0 = Math.min(...fx) - TOP_BEHIND_M, wx1 = Math.max(...fx) + TOP_AHEAD_M;
-    const wy0 = yc - TOP_HALF_WIDTH_M, wy1 = yc + TOP_HALF_WIDTH_M;
+    // at least TOP_HALF_WIDTH_M either side, more where the canvas is taller than the window
+    const half = Math.max(TOP_HALF_WIDTH_M, 0.5 * (wx1 - wx0) * top.height / top.width);
+    const wy0 = yc - half, wy1 = yc + half;
     const k = Math.min(top.width / (wx1 - wx0), top.height / (wy1 - wy0));
     const X = x => (x - wx0) * k, Y = y => top.height - (y - wy0) * k;
     let lo = Infinity, hi = -Infinity;
