@@ -147,6 +147,11 @@ def test_a_person_teaches_three_sets_in_a_real_browser_and_the_bag_holds_them(tm
                         assert near, (k, s["legs"][leg], x, by_leg)
                 assert len(plans) == SETS
 
+                # the person takes the last set back: the robot stays, its pair leaves the dataset
+                page.click("#undo-set")
+                page.wait_for_function(f"() => document.getElementById('message').textContent === "
+                                       f"'set {SETS - 1} taken back: no demonstration'", timeout=10_000)
+
                 # a click the verifier refuses is shown as refused and is not sent
                 leg = s["crawl_order"][0]
                 refused = [c for c in s["strips"][str(leg)] if c["status"] == "refused"]
@@ -186,8 +191,8 @@ def test_a_person_teaches_three_sets_in_a_real_browser_and_the_bag_holds_them(tm
     assert episode["demonstrator"] == "human" and episode["ok"], episode
     arrays, summary = build_dataset([out], cache_dir=None)
     assert list(arrays["bag_demonstrator"]) == ["human"]
-    assert summary.pairs == SETS, summary
-    for k, picks in enumerate(clicks):
+    assert summary.pairs == SETS - 1, summary  # the last set was taken back
+    for k, picks in enumerate(clicks[:-1]):
         nxt, now = arrays["next_footholds_odom"][k], arrays["footholds_odom"][k]
         np.testing.assert_allclose(now[:, 0], feet_at_set[k][:, 0], atol=0.015)  # the state is the clicked-on feet
         for leg in range(4):

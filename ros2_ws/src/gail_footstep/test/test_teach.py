@@ -112,6 +112,19 @@ def test_the_controllers_touchdowns_and_refusals_reach_the_session():
     assert s.touchdowns == [{"leg": "LH", "x": -0.251, "y": 0.246, "z": 0.03, "t": 6.9}]
 
 
+def test_undo_set_takes_the_last_completed_set_back_once_and_only_when_idle():
+    s = idle_session()
+    assert s.undo_set() == (None, "no set completed yet")
+    s.pick(LH, -0.25)
+    s.step()
+    assert s.undo_set() == (None, "the controller is still executing a set")
+    s.update_status({"t": 8.0, "ready": True, "busy": False, "completed_sets": 1, "last_completed_set": 0,
+                     "events": []})
+    assert s.undo_set() == (0, "")
+    assert s.undo_set() == (None, "set 0 is already taken back")
+    assert s.view(with_map=False, with_strips=False)["undone_sets"] == [0]
+
+
 def test_the_view_has_the_strips_profiles_and_map_the_page_draws():
     s = idle_session()
     view = json.loads(json.dumps(s.view()))  # JSON-ready
@@ -137,7 +150,8 @@ def server():
     s = idle_session()
     sent: list[np.ndarray] = []
     commands: list[str] = []
-    srv = TeachServer(s, threading.Lock(), WebConfig("127.0.0.1", 0, "secret"), sent.append, commands.append,
+    srv = TeachServer(s, threading.Lock(), WebConfig("127.0.0.1", 0, "secret"), sent.append,
+                      lambda name, **fields: commands.append(name),
                       log=lambda m: None)
     srv.start()
     yield srv, sent, commands
@@ -178,6 +192,8 @@ def test_the_server_sends_a_passed_set_and_never_a_refused_one(server):
     call(srv, "/api/undo", {})
     assert json.loads(call(srv, "/api/step", {})[1])["sent"] is True
     assert len(sent) == 1 and sent[0][LH, 0] == pytest.approx(-0.25)
+    assert json.loads(call(srv, "/api/undo_set", {})[1]) == {"set": None,
+                                                              "reason": "the controller is still executing a set"}
     call(srv, "/api/reset", {})
     assert commands == ["reset"]
     state = json.loads(call(srv, "/api/state")[1])

@@ -60,6 +60,9 @@ FOOTSTEP_MARKERS = Topic("/footstep_markers", "visualization_msgs/msg/MarkerArra
 """For RViz and Foxglove: the accepted plan's four targets (ns "plan", half transparent) and every
 touchdown (ns "touchdowns"), published by swing_controller_node."""
 PLANNER_STATUS = Topic("/planner_status", "std_msgs/msg/String", depth=1, latched=True)
+TEACH_EVENTS = Topic("/teach_events", "std_msgs/msg/String", depth=100, latched=True)
+"""teach_node's JSON events ({"event": "undo_set", "set": k, "t"}: the person takes set k back, and
+the dataset leaves its pair out); transient local, so that a late recorder still gets them all."""
 
 TF = Topic("/tf", "tf2_msgs/msg/TFMessage", depth=100)
 """odom -> base and the 12 joints at the state rate (sim_bridge.robot.frames)."""
@@ -87,6 +90,7 @@ GRAPH: dict[str, Topic] = {
         FOOTSTEP_PLAN,
         GAIT_STATUS,
         PLANNER_STATUS,
+        TEACH_EVENTS,
         FOOTSTEP_MARKERS,
         TF,
         TF_STATIC,

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     out = claim_for(args, "teach")
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))  # a graph of its own
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    topics = [t.lstrip("/") for t in DEFAULT_TOPICS if t != T.SCAN.name]
+    topics = [t.lstrip("/") for t in (*DEFAULT_TOPICS, T.TEACH_EVENTS.name) if t != T.SCAN.name]
     manifest = {"suite": suite_path, "via": "ros", "map_rate_hz": args.map_rate, "demonstrator": DEMONSTRATOR,
                 "episodes": []}
     host = web.host if ":" not in web.host else f"[{web.host}]"

@@ -36,7 +36,8 @@ T_ODOM = T.ODOM.name
 T_MAP = T.ELEVATION_MAP.name
 T_CONTACT = tuple(t.name for t in T.CONTACT_FORCES)
 T_STATUS = T.GAIT_STATUS.name  # optional: the swing controller's JSON (gail_footstep.gait.status)
-TYPES = {name: T.type_of(name) for name in (T_STATUS, T_JOINTS, T_ODOM, T_MAP, *T_CONTACT)}
+T_TEACH = T.TEACH_EVENTS.name  # optional: teach_node's events (a person's "undo last set")
+TYPES = {name: T.type_of(name) for name in (T_STATUS, T_TEACH, T_JOINTS, T_ODOM, T_MAP, *T_CONTACT)}
 # Topics each dataset mode needs (an absent one is an error naming it).
 REQUIRED = {
     "footstep": (T_JOINTS, T_ODOM, T_MAP, *T_CONTACT),
@@ -76,6 +77,10 @@ class BagStreams:
     """(S,) the controller's set_complete events (/gait_status, JSON "t") [s]; empty without the topic."""
     t_survey_done: float | None = None
     """The start-up survey's end (/gait_status survey_done event) [s]: the first plan follows it."""
+    undone_sets: tuple[int, ...] = ()
+    """The controller's set indices a person took back on the teaching page (/teach_events)."""
+    t_undone: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """The set_complete times [s] of those of undone_sets that completed in the bag."""
 
     @property
     def messages(self) -> int:
@@ -218,6 +223,16 @@ def _status_events(path: Path, data: str, index: int, t_sets: dict[int, float], 
         ) from None
 
 
+def _undone_sets(path: Path, data: str, index: int) -> list[int]:
+    """The set indices of one /teach_events JSON text's undo_set event ([] for other events)."""
+    try:
+        body = json.loads(data)
+        return [int(body["set"])] if body.get("event") == "undo_set" else []
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise BagError(path, f"{T_TEACH}: message {index} is not teach_node's event JSON (an undo_set event "
+                             f"needs 'set'): {type(exc).__name__}: {exc}") from None
+
+
 def _stamp_s(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
@@ -241,6 +256,7 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
     t_m, z_m, v_m, c_m = [], [], [], []
     t_sets: dict[int, float] = {}  # set index -> its set_complete time (a status may be repeated)
     t_survey: list[float] = []
+    undone: set[int] = set()
     counts: dict[str, int] = {}
     for mcap_file in [path] if kind == "mcap" else sorted(path.glob("*.mcap")) if path.is_dir() else []:
         check_mcap_records(mcap_file)
@@ -311,6 +327,8 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
                     c_m.append(centre)
                 elif topic == T_STATUS:
                     _status_events(path, msg.data, counts[topic] - 1, t_sets, t_survey)
+                elif topic == T_TEACH:
+                    undone.update(_undone_sets(path, msg.data, counts[topic] - 1))
         except BagError:
             raise
         except Exception as exc:
@@ -345,4 +363,6 @@ def read_bag(path: str | Path, mode: str = "footstep") -> BagStreams:
         metadata=read_metadata(path),
         t_set_complete=np.sort(np.fromiter(t_sets.values(), float, len(t_sets))),
         t_survey_done=min(t_survey) if t_survey else None,
+        undone_sets=tuple(sorted(undone)),
+        t_undone=np.array(sorted(t_sets[j] for j in undone if j in t_sets), dtype=float),
     )

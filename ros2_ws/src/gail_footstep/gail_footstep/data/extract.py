@@ -42,6 +42,9 @@ Pair k (sets k and k+1 both complete, and a map published at or before t_k):
     action  (8,) = F_{k+1} - F_k (touchdown rule) or F_{k+1} - M_k (controller rule), (x, z) per leg
             in odom (world) axes: the next set's displacement.
 
+A set a person took back on the teaching page (/teach_events undo_set, teach_node) gives no pair
+(controller rule; counted as _skipped_undone).
+
 Joint mode (the report's first statement)
 -----------------------------------------
 On a grid every period_s (0.1 s) of header-stamp time from the first joint state, q(t) being the
@@ -248,6 +251,13 @@ def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), mod
     k = np.arange(max(0, len(set_t) - 1))
     im = _at_or_before(bag.t_map, set_t[k]) if len(k) else np.zeros(0, int)
     keep = im >= 0
+    # a set the person took back on the teaching page is no demonstration: pair k's set is the one
+    # that completed at t_{k+1} (controller rule)
+    undone = np.zeros(k.shape, bool)
+    if rule == "gait_status" and len(k) and bag.t_undone.size:
+        undone = np.min(np.abs(set_t[k + 1][:, None] - bag.t_undone[None, :]), axis=1) < _EPS_S
+    skipped_undone = int((keep & undone).sum())
+    keep &= ~undone
     k, im = k[keep], im[keep]
     t_k = set_t[k]
     if len(k):
@@ -271,7 +281,8 @@ def footstep_pairs(bag: BagStreams, config: ExtractConfig = ExtractConfig(), mod
         "_steps": n_steps,
         "_sets": len(set_t),
         "_set_rule": rule,
-        "_skipped_no_map": int((~keep).sum()),
+        "_skipped_no_map": int((~keep).sum()) - skipped_undone,
+        "_skipped_undone": skipped_undone,
     }
 
 

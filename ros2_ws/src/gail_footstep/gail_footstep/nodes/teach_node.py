@@ -10,7 +10,9 @@ Publishes   /footstep_plan (geometry_msgs/PoseArray, four foot-centre targets in
             the safety verifier passes the set (a refused set is never sent);
             /planner_status (std_msgs/String JSON {"done", "sets_sent", "t"}, latched): done when
             the person ends the episode, with "abandoned": true when they reset the world (the
-            `gail-footstep teach` runner then restarts the graph for a new episode).
+            `gail-footstep teach` runner then restarts the graph for a new episode);
+            /teach_events (std_msgs/String JSON, latched, recorded): {"event": "undo_set", "set": k,
+            "t"} when the person takes set k back (the dataset then leaves its pair out).
 Serves      the teaching page at http://host:port/ (TeachServer; the URL is logged at start).
 Parameters  host, port, token, period_s (WebConfig: a host off loopback needs a token), frame_id
             (TeachNodeConfig); the checks are the safety verifier's defaults (TeachConfig). No
@@ -38,6 +40,7 @@ from gail_footstep.teach.session import TeachSession
 from gail_footstep.teach.web import TeachServer, WebConfig
 from sim_bridge import topics as T
 from sim_bridge.nodes.diagnostics import Rejections
+from sim_bridge.nodes.qos import profile
 from sim_bridge.nodes.start_gate import LATCHED
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.transforms import yaw_from_quat
@@ -66,6 +69,7 @@ class TeachNode(RobotStateInputs, Node):
         self.done = False
         self.pub_plan = self.create_publisher(PoseArray, T.FOOTSTEP_PLAN.rel, T.FOOTSTEP_PLAN.depth)
         self.pub_status = self.create_publisher(String, T.PLANNER_STATUS.rel, LATCHED)
+        self.pub_events = self.create_publisher(String, T.TEACH_EVENTS.rel, profile(T.TEACH_EVENTS))
         self.create_subscription(String, T.GAIT_STATUS.rel, self._on_status, STATUS_QOS)
         self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 10)
         self.create_subscription(JointState, T.JOINT_STATES.rel, self._on_joints, 10)
@@ -111,9 +115,14 @@ class TeachNode(RobotStateInputs, Node):
         self.pub_plan.publish(cv.plan_msg(targets, t, self.node_config.frame_id))
         self.pub_status.publish(cv.planner_status_msg(self.done, sent, t))
 
-    def _command(self, name: str) -> None:
+    def _command(self, name: str, **fields) -> None:
         with self.lock:
             t, sent = self.session.t, len(self.session.sent)
+        if name == "undo_set":
+            self.pub_events.publish(String(data=json.dumps({"event": "undo_set", "set": int(fields["set"]),
+                                                            "t": round(t, 6)})))
+            self.get_logger().info(f"set {fields['set']} taken back by the person at t = {t:.2f} s")
+            return
         self.done = True
         body = json.loads(cv.planner_status_msg(True, sent, t).data)
         if name == "reset":

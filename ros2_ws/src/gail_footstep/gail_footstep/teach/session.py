@@ -100,6 +100,10 @@ class TeachSession:
         self.t = 0.0
         self.ready = self.busy = False
         self.completed_sets = 0
+        self.last_completed_set = -1
+        """The controller's index of the last set it completed (-1: none)."""
+        self.undone: list[int] = []
+        """Set indices the person took back (undo_set): their pairs leave the dataset."""
         self.picks: dict[int, float] = {}
         """leg -> picked x [m] of the set being composed (a leg not in it keeps its foot)."""
         self.pick_order: list[int] = []
@@ -138,6 +142,7 @@ class TeachSession:
         self.t = float(status.get("t", self.t))
         self.ready, self.busy = bool(status.get("ready")), bool(status.get("busy"))
         completed = int(status.get("completed_sets", self.completed_sets))
+        self.last_completed_set = int(status.get("last_completed_set", self.last_completed_set))
         for ev in status.get("events", ()):
             if ev.get("event") == "touchdown" and ev.get("leg") in LEG_NAMES:
                 p = ev.get("p_world_foot", [np.nan] * 3)
@@ -187,6 +192,20 @@ class TeachSession:
         self.picks.pop(leg, None)
         self.version += 1
         return leg
+
+    def undo_set(self) -> tuple[int | None, str]:
+        """Takes the last completed set back as a demonstration (the robot stays where it stepped;
+        the set's pair leaves the dataset): (its index, "") or (None, why not)."""
+        if not self.idle:
+            return None, "the controller is still executing a set"
+        j = self.last_completed_set
+        if j < 0:
+            return None, "no set completed yet"
+        if j in self.undone:
+            return None, f"set {j} is already taken back"
+        self.undone.append(j)
+        self.version += 1
+        return j, ""
 
     def clear(self) -> None:
         self.picks.clear()
@@ -312,7 +331,7 @@ class TeachSession:
         """Everything the page draws, JSON-ready (the page's state event)."""
         out: dict = {"version": self.version, "t": round(self.t, 3), "ready": self.ready, "busy": self.busy,
                      "idle": self.idle, "completed_sets": self.completed_sets, "sets_sent": len(self.sent),
-                     "controller_refusals": self.controller_refusals,
+                     "controller_refusals": self.controller_refusals, "undone_sets": list(self.undone),
                      "legs": list(LEG_NAMES), "crawl_order": [int(k) for k in self.crawl.order]}
         if self.p_base is not None:
             out["base"] = {"x": float(self.p_base[0]), "y": float(self.p_base[1]), "z": float(self.p_base[2]),

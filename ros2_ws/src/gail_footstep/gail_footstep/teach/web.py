@@ -10,11 +10,13 @@ X-Teach-Token: T, else 403):
   POST /api/pick     {"leg": 0-3, "x": m}  -> the verifier's word on it (Candidate.to_dict)
   POST /api/keep     {"leg": 0-3}
   POST /api/undo     takes the last pick back
+  POST /api/undo_set takes the last completed set back as a demonstration -> {"set", "reason"}
   POST /api/step     sends the set as /footstep_plan when the verifier passes it -> {"sent", "reason"}
   POST /api/reset    the episode ends, abandoned (left out of datasets), and the world restarts
   POST /api/end      the episode ends and is kept
 The session is shared with the ROS callbacks under `lock`; `on_step(targets)` publishes a set and
-`on_command(name)` ends the episode ("end" | "reset"). Both are called from the server's thread.
+`on_command(name, **fields)` ends the episode ("end" | "reset") or tells the recording that a set
+was taken back ("undo_set", set=k). Both are called from the server's thread.
 """
 
 from __future__ import annotations
@@ -127,7 +129,8 @@ class TeachServer:
         app.add_routes([
             web.get("/", self._page), web.get("/teach.js", self._script), web.get("/events", self._events),
             web.get("/api/state", self._state), web.post("/api/pick", self._pick), web.post("/api/keep", self._keep),
-            web.post("/api/undo", self._undo), web.post("/api/step", self._step),
+            web.post("/api/undo", self._undo), web.post("/api/undo_set", self._undo_set),
+            web.post("/api/step", self._step),
             web.post("/api/reset", self._reset), web.post("/api/end", self._end),
         ])
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
@@ -217,6 +220,13 @@ class TeachServer:
         with self.lock:
             leg = self.session.undo()
         return web.json_response({"leg": leg})
+
+    async def _undo_set(self, request):
+        with self.lock:
+            j, reason = self.session.undo_set()
+        if j is not None:
+            self.on_command("undo_set", set=j)
+        return web.json_response({"set": j, "reason": reason})
 
     async def _step(self, request):
         with self.lock:

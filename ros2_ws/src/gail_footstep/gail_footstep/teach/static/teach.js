@@ -94,9 +94,9 @@
   // TOP_AHEAD_M ahead of the foremost, TOP_HALF_WIDTH_M either side of the base.
   const TOP_BEHIND_M = 0.6, TOP_AHEAD_M = 1.8, TOP_HALF_WIDTH_M = 0.75;
   function drawTop(s) {
-    tctx.clearRect(0, 0, top.width, top.height);
+    tctx.fillStyle = "#e4e4e4"; tctx.fillRect(0, 0, top.width, top.height); // outside the map
     const m = teach.map;
-    if (!m || !s.feet) { tctx.fillText("waiting for the map...", 20, 20); return; }
+    if (!m || !s.feet) { tctx.fillStyle = "#000"; tctx.fillText("waiting for the map...", 20, 20); return; }
     const n = m.n, res = m.resolution;
     const xmin = m.centre[0] - 0.5 * n * res, ymin = m.centre[1] - 0.5 * n * res;
     const fx = s.feet.map(f => f[0]), yc = s.base ? s.base.y : 0.0;
@@ -144,7 +144,8 @@
     const check = s.check ? `${s.check.status}${s.check.reason ? " (" + s.check.reason + ")" : ""}` : "-";
     document.getElementById("status").textContent =
       `t = ${s.t.toFixed(2)} s | controller: ${!s.ready ? "start-up survey" : s.busy ? "stepping" : s.idle ? "waiting for your set" : "set on its way"}` +
-      ` | sets sent ${s.sets_sent}, completed ${s.completed_sets} | this set: ${check}`;
+      ` | sets sent ${s.sets_sent}, completed ${s.completed_sets}` +
+      (s.undone_sets.length ? ` (taken back: ${s.undone_sets.join(", ")})` : "") + ` | this set: ${check}`;
     document.getElementById("picks").innerHTML = s.legs.map((name, leg) => {
       const c = s.picks[String(leg)];
       const text = c ? `${c.x.toFixed(3)} m ${c.status}` : "keep";
@@ -182,6 +183,10 @@
   document.addEventListener("keydown", ev => { if ("1234".includes(ev.key)) { teach.leg = Number(ev.key) - 1; render(); } });
   document.getElementById("keep").addEventListener("click", () => api("/api/keep", { leg: teach.leg }).then(() => say(`${teach.state.legs[teach.leg]} keeps its foot`, "ok")));
   document.getElementById("undo").addEventListener("click", () => api("/api/undo").then(r => say(r.leg === null ? "nothing to undo" : `${teach.state.legs[r.leg]}'s pick taken back`, "ok")));
+  document.getElementById("undo-set").addEventListener("click", () => api("/api/undo_set").then(r => {
+    teach.lastReply = r; say(r.set === null ? "not taken back: " + r.reason : `set ${r.set} taken back: no demonstration`,
+                             r.set === null ? "refused" : "ok");
+  }));
   document.getElementById("step").addEventListener("click", () => api("/api/step").then(r => {
     teach.lastReply = r; say(r.sent ? "set sent" : "not sent: " + r.reason, r.sent ? "ok" : "refused");
   }));
