@@ -149,3 +149,23 @@ def test_manifests_say_who_demonstrated_each_bag(tmp_path):
     assert [(p.relative_to(tmp_path).as_posix(), who) for p, who in listed] == [
         ("teach/w/ep000", "human"), ("record/w/ep000", "expert"), ("old/w/ep000", "expert"), ("bare_bag", "")]
     assert ds.expand_inputs([teach], include_failed=True) == [teach / "w/ep000", teach / "w/ep001"]
+
+
+def test_record_jobs_two_gives_the_manifest_and_bags_of_jobs_one(tmp_path):
+    """Two worker processes record the same episodes, in the same order, with equal records and
+    bags of equal message counts (in process the episode is deterministic per seed)."""
+    suite = str(resolve_suite_path("smoke.yaml"))
+    manifests = {}
+    for jobs in (1, 2):
+        out = tmp_path / f"jobs{jobs}"
+        assert cli_main(["record", "--suite", suite, "--out", str(out), "--episodes", "3", "--seed", "5",
+                         "--max-sim-time", "6", "--via", "inproc", "--jobs", str(jobs)]) == 0
+        manifests[jobs] = json.loads((out / "manifest.json").read_text())["episodes"]
+
+    def comparable(ep: dict) -> dict:
+        outcome = {k: v for k, v in ep["outcome"].items() if k != "wall_time_s"}
+        return {**ep, "outcome": outcome, "bytes": None}
+
+    assert [e["seed"] for e in manifests[2]] == [5, 6, 7]
+    assert [comparable(e) for e in manifests[2]] == [comparable(e) for e in manifests[1]]
+    assert manifests[1][0]["outcome"]["touchdowns"] > 0  # 6 s: the survey and the first steps

@@ -31,6 +31,11 @@ unless --scan: the datasets use the maps, and with /scan a bag is about 13.7 MB 
 an up-and-down episode of 5 + 5 steps (about 230-300 s) under the issue's 50 MB. Maps at 1 Hz are
 about 9.5 MB of the 27.6 (640 KB each raw, 15x smaller in zstd chunks).
 
+--jobs N records N episodes at once, each in a process of its own (spawned; with --via ros each
+worker's graphs run in a ROS domain of their own, ROS_DOMAIN_ID + k, as `evaluate --jobs`); the
+manifest lists the episodes in the same order, with the same bags and records, as --jobs 1 (in
+process the records are equal; through the graph up to its own spread, see `evaluate --jobs`).
+
 --via inproc is the fast alternative (about 2x quicker: 0.63 wall s per sim s against 1.0-1.3
 through the graph on this loaded 2-core machine): the same cores in this process
 (gail_footstep.bags.inproc_record), the same simulator topics, types, rates and manifest; it has no
@@ -65,6 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-sim-time", type=float, default=400.0,
                         help="sim-time limit per episode [s]; the expert's up-and-down worlds take 250-300 s "
                              "(the shipped policies' bags were recorded at 240, which cut them)")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="episodes recorded at once, one process each (--via ros: a ROS domain each)")
     parser.add_argument("--random-start", action="store_true",
                         help="--via inproc: draw each episode's start from the suites' start ranges (episode seed)")
     from gail_footstep.commands.outdir import add_force_argument
@@ -193,13 +200,47 @@ def _ros_runner(args: argparse.Namespace, out: Path, log):
     return run_one
 
 
+_WORKER: dict = {}
+
+
+def _worker_init(arg_dict: dict, out: str) -> None:
+    """Build this process's episode runner (in the parent for --jobs 1, in each pool worker else)."""
+    from tqdm import tqdm
+
+    from sim_bridge.worlds.spec import load_suite
+
+    args = argparse.Namespace(**arg_dict)
+    if args.via == "ros" and args.jobs > 1:
+        import multiprocessing
+
+        from gail_footstep.commands.evaluate import ros_domain_for_worker
+
+        identity = multiprocessing.current_process()._identity  # (k,) in the k-th worker, () in the parent
+        worker = (identity[0] - 1) % args.jobs + 1 if identity else 0
+        os.environ["ROS_DOMAIN_ID"] = str(ros_domain_for_worker(args.ros_domain_base, worker, args.jobs))
+    suite = load_suite(args.suite)
+    _WORKER["run"] = _inproc_runner(args, suite) if args.via == "inproc" else _ros_runner(args, Path(out), tqdm.write)
+
+
+def _worker_episode(job: tuple[str, int, int, str, str]) -> dict:
+    """(world, episode, seed, bag path, rel) -> the episode's manifest entry."""
+    name, e, seed, bag, rel = job
+    bag = Path(bag)
+    record = _WORKER["run"](name, e, seed, bag)
+    ok = bool(record["traversed"] and not record["fell"] and "error" not in record)
+    counts = bag_message_counts(bag) if (bag / "metadata.yaml").exists() else {}
+    size = _bytes(bag) if bag.exists() else 0
+    return {"world": name, "episode": e, "seed": seed, "bag": rel, "ok": ok, "demonstrator": "expert",
+            "outcome": record, "message_counts": counts, "bytes": size}
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from sim_bridge.worlds.spec import load_suite, resolve_suite_path
 
-    if args.episodes < 1:
-        print("gail-footstep record: error: --episodes must be >= 1", file=sys.stderr)
+    if args.episodes < 1 or args.jobs < 1:
+        print("gail-footstep record: error: --episodes and --jobs must be >= 1", file=sys.stderr)
         return 2
     if args.random_start and args.via != "inproc":
         print("gail-footstep record: error: --random-start needs --via inproc (sim_node loads the suite's start)",
@@ -215,29 +256,51 @@ def run(args: argparse.Namespace) -> int:
     manifest_path = Path(args.out) / "manifest.json"
     if manifest_path.exists():  # record appends no episodes to a finished recording and replaces no bag
         raise OutDirError(f"--out {args.out}: {manifest_path.name} exists (a finished recording); choose a new --out")
+    if args.jobs > 1 and args.via == "ros":  # a domain per worker, from this process's own (or a free-looking one)
+        from gail_footstep.commands.evaluate import ros_domain_for_worker
+
+        try:
+            args.ros_domain_base = int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 90))
+            ros_domain_for_worker(args.ros_domain_base, args.jobs, args.jobs)
+        except ValueError as exc:
+            print(f"gail-footstep record: error: --jobs {args.jobs} --via ros: {exc}", file=sys.stderr)
+            return 2
     out = claim_for(args, "record")
-    run_one = _inproc_runner(args, suite) if args.via == "inproc" else _ros_runner(args, out, tqdm.write)
     manifest = {"suite": str(args.suite), "via": args.via, "map_rate_hz": args.map_rate, "demonstrator": "expert",
                 "episodes": []}
-    jobs = [(wi, name, e) for wi, name in enumerate(names) for e in range(args.episodes)]
-    for wi, name, e in tqdm(jobs, desc="episodes", unit="ep"):
-        seed = args.seed + wi * args.episodes + e
-        rel = f"{name}/ep{e:03d}_seed{seed}"
-        bag = out / rel
-        bag.parent.mkdir(parents=True, exist_ok=True)
-        record = run_one(name, e, seed, bag)
-        ok = bool(record["traversed"] and not record["fell"] and "error" not in record)
-        counts = bag_message_counts(bag) if (bag / "metadata.yaml").exists() else {}
-        size = _bytes(bag) if bag.exists() else 0
-        manifest["episodes"].append({"world": name, "episode": e, "seed": seed, "bag": rel, "ok": ok,
-                                     "demonstrator": "expert",
-                                     "outcome": record, "message_counts": counts, "bytes": size})
-        tqdm.write(f"[record] {rel}: {'ok' if ok else 'FAILED'} traversed={record['traversed']} fell={record['fell']} "
-                   f"stalled={record['stalled']} sim={record.get('sim_time_s')} s, wall={record.get('wall_time_s')} s, "
-                   f"{size / 1e6:.1f} MB" + (f"; error: {record['error'][:300]}" if "error" in record else ""))
-        tmp = manifest_path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(manifest, indent=2))
-        os.replace(tmp, manifest_path)  # the manifest is complete after every episode
+    jobs = []
+    for wi, name in enumerate(names):
+        for e in range(args.episodes):
+            seed = args.seed + wi * args.episodes + e
+            rel = f"{name}/ep{e:03d}_seed{seed}"
+            (out / rel).parent.mkdir(parents=True, exist_ok=True)
+            jobs.append((name, e, seed, str(out / rel), rel))
+    arg_dict = {k: v for k, v in vars(args).items() if k != "func"}
+    if args.jobs == 1:
+        _worker_init(arg_dict, str(out))
+        results, pool = map(_worker_episode, jobs), None
+    else:
+        import multiprocessing
+
+        # spawn: each worker builds its own runner (no PyBullet client or DDS participant shared);
+        # imap keeps the manifest in job order
+        pool = multiprocessing.get_context("spawn").Pool(args.jobs, initializer=_worker_init,
+                                                         initargs=(arg_dict, str(out)))
+        results = pool.imap(_worker_episode, jobs)
+    try:
+        for entry in tqdm(results, total=len(jobs), desc="episodes", unit="ep"):
+            manifest["episodes"].append(entry)
+            record, size = entry["outcome"], entry["bytes"]
+            tqdm.write(f"[record] {entry['bag']}: {'ok' if entry['ok'] else 'FAILED'} traversed={record['traversed']} "
+                       f"fell={record['fell']} stalled={record['stalled']} sim={record.get('sim_time_s')} s, "
+                       f"wall={record.get('wall_time_s')} s, {size / 1e6:.1f} MB"
+                       + (f"; error: {record['error'][:300]}" if "error" in record else ""))
+            tmp = manifest_path.with_suffix(".json.tmp")
+            tmp.write_text(json.dumps(manifest, indent=2))
+            os.replace(tmp, manifest_path)  # the manifest is complete after every episode
+    finally:
+        if pool is not None:
+            pool.terminate()
     n_ok = sum(ep["ok"] for ep in manifest["episodes"])
     print(
         f"[record] {len(jobs)} episodes, {n_ok} ok, {len(jobs) - n_ok} failed (left out of datasets); {manifest_path}"
