@@ -32,7 +32,9 @@ $(VPY):
 	$(PYTHON) -m venv $(VENV_FLAGS) $(VENV)
 
 # pip runs only when requirements.txt changed since the last successful install.
-REQS := requirements.txt $(if $(filter 1,$(ROS_WHEELS)),requirements-ros.txt)
+# RAY=0 leaves out the optional Ray extra (requirements-ray.txt).
+RAY ?= 1
+REQS := requirements.txt $(if $(filter 1,$(ROS_WHEELS)),requirements-ros.txt) $(if $(filter 1,$(RAY)),requirements-ray.txt)
 $(STAMP): $(REQS) | $(VPY)
 	$(VPY) -m pip install --quiet --disable-pip-version-check $(addprefix -r ,$(REQS))
 	touch $(STAMP)

@@ -10,16 +10,16 @@ FROM ros:jazzy-ros-base
 
 SHELL ["/bin/bash", "-c"]
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      python3-venv python3-dev build-essential make util-linux \
+      python3-venv python3-dev build-essential make util-linux nodejs npm \
       ros-jazzy-rmw-fastrtps-cpp \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /ws
-COPY requirements.txt requirements-ros.txt Makefile ./
+COPY requirements.txt requirements-ros.txt requirements-ray.txt Makefile ./
 # torch 2.13.0 CPU build (PyPI's default torch wheel is a multi-GB CUDA build).
 RUN python3 -m venv --system-site-packages .venv \
     && .venv/bin/pip install --no-cache-dir torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu \
-    && .venv/bin/pip install --no-cache-dir -r requirements.txt \
+    && .venv/bin/pip install --no-cache-dir -r requirements.txt -r requirements-ray.txt \
     && touch .venv/.requirements.stamp
 COPY . .
 RUN source /opt/ros/jazzy/setup.bash \

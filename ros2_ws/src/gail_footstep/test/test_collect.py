@@ -84,3 +84,25 @@ def test_collect_command_resumes_and_refuses_a_foreign_folder(tmp_path):
     (tmp_path / "other" / "notes.txt").write_text("mine")
     assert main(["collect", "--suite", SMOKE, "--out", str(tmp_path / "other")]) == 2
     assert (tmp_path / "other" / "notes.txt").read_text() == "mine"
+
+
+def test_collect_on_ray_writes_the_episodes_of_one_process(tmp_path):
+    """collect --ray (a local Ray instance): the episode files come back into --out, equal array by
+    array to a run in this process with the same seeds."""
+    import numpy as np
+
+    from gail_footstep.cli import main
+
+    files = {}
+    for how in ("inproc", "ray"):
+        out = tmp_path / how
+        extra = ["--ray", "--jobs", "2"] if how == "ray" else []
+        assert main(["collect", "--suite", SMOKE, "--out", str(out), "--episodes", "2", "--max-sim-time", "6",
+                     "--seed", "3", *extra]) == 0
+        files[how] = sorted((out / "episodes").glob("*.npz"))
+    assert [f.name for f in files["ray"]] == [f.name for f in files["inproc"]] and len(files["ray"]) == 2
+    for a, b in zip(files["inproc"], files["ray"]):
+        with np.load(a) as za, np.load(b) as zb:
+            assert za.files == zb.files
+            for k in za.files:
+                np.testing.assert_array_equal(za[k], zb[k], err_msg=k)

@@ -99,22 +99,24 @@ def test_log_and_trace_dirs_need_the_ros_graph_and_a_policy(tmp_path):
         evaluate.run(_args(trace_dir=tmp_path, via="ros"))
 
 def test_parallel_episodes_give_the_same_records_in_the_same_order(tmp_path):
-    """evaluate --jobs 2: two spawned processes run the 2 x 2 episodes (8 s of sim each); every
-    record but the wall time equals the serial run's, in the same order."""
+    """evaluate --jobs 2, and --ray on a local Ray instance of 2 CPUs: the 2 x 2 episodes (8 s of
+    sim each) in two processes or two Ray tasks; every record but the wall time equals the serial
+    run's, in the same order."""
     out = {}
-    for jobs in (1, 2):
-        path = tmp_path / f"jobs{jobs}.json"
-        args = _args(jobs=jobs, episodes=2, max_sim_time=8.0)
+    for how in ("1", "2", "ray"):
+        path = tmp_path / f"jobs_{how}.json"
+        args = _args(jobs=2 if how == "ray" else how, episodes=2, max_sim_time=8.0)
         args.json, args.worlds = str(path), ["up00_r160t277s3", "down10_r110t265s3"]
+        args.ray = "local" if how == "ray" else None
         assert evaluate.run(args) == 0
         with open(path) as f:
-            out[jobs] = json.load(f)
-    strip = [[{k: v for k, v in r.items() if k != "wall_time_s"} for r in out[j]["worlds"]] for j in (1, 2)]
-    assert [(r["name"], r["episode"]) for r in strip[0]] == [
+            out[how] = json.load(f)
+    strip = {j: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in out[j]["worlds"]] for j in out}
+    assert [(r["name"], r["episode"]) for r in strip["1"]] == [
         ("up00_r160t277s3", 0), ("up00_r160t277s3", 1), ("down10_r110t265s3", 0), ("down10_r110t265s3", 1)]
-    assert strip[0] == strip[1]
-    assert all(r["touchdowns"] > 0 for r in strip[0])  # the episodes walked
-    assert out[1]["summary"] == out[2]["summary"]
+    assert strip["1"] == strip["2"] == strip["ray"]
+    assert all(r["touchdowns"] > 0 for r in strip["1"])  # the episodes walked
+    assert out["1"]["summary"] == out["2"]["summary"] == out["ray"]["summary"]
 
 
 def test_fast_env_episodes_start_from_their_jittered_poses(tmp_path):

@@ -151,21 +151,27 @@ def test_manifests_say_who_demonstrated_each_bag(tmp_path):
     assert ds.expand_inputs([teach], include_failed=True) == [teach / "w/ep000", teach / "w/ep001"]
 
 
-def test_record_jobs_two_gives_the_manifest_and_bags_of_jobs_one(tmp_path):
-    """Two worker processes record the same episodes, in the same order, with equal records and
-    bags of equal message counts (in process the episode is deterministic per seed)."""
+def test_record_jobs_two_and_ray_give_the_manifest_and_bags_of_jobs_one(tmp_path):
+    """Two worker processes, and two Ray tasks on a local Ray instance, record the same episodes in
+    the same order, with equal records and bags of equal message counts (in process the episode is
+    deterministic per seed); the Ray tasks' bags come back into --out."""
     suite = str(resolve_suite_path("smoke.yaml"))
     manifests = {}
-    for jobs in (1, 2):
-        out = tmp_path / f"jobs{jobs}"
+    for how in ("1", "2", "ray"):
+        out = tmp_path / f"jobs_{how}"
+        extra = ["--jobs", "2", "--ray"] if how == "ray" else ["--jobs", how]
         assert cli_main(["record", "--suite", suite, "--out", str(out), "--episodes", "3", "--seed", "5",
-                         "--max-sim-time", "6", "--via", "inproc", "--jobs", str(jobs)]) == 0
-        manifests[jobs] = json.loads((out / "manifest.json").read_text())["episodes"]
+                         "--max-sim-time", "6", "--via", "inproc", *extra]) == 0
+        manifests[how] = json.loads((out / "manifest.json").read_text())["episodes"]
+        for ep in manifests[how]:  # every bag is in --out and readable, with the counts the manifest says
+            with Reader(out / ep["bag"]) as r:
+                assert {t: i.msgcount for t, i in r.topics.items()} == ep["message_counts"]
 
     def comparable(ep: dict) -> dict:
         outcome = {k: v for k, v in ep["outcome"].items() if k != "wall_time_s"}
         return {**ep, "outcome": outcome, "bytes": None}
 
-    assert [e["seed"] for e in manifests[2]] == [5, 6, 7]
-    assert [comparable(e) for e in manifests[2]] == [comparable(e) for e in manifests[1]]
-    assert manifests[1][0]["outcome"]["touchdowns"] > 0  # 6 s: the survey and the first steps
+    assert [e["seed"] for e in manifests["2"]] == [5, 6, 7]
+    assert [comparable(e) for e in manifests["2"]] == [comparable(e) for e in manifests["1"]]
+    assert [comparable(e) for e in manifests["ray"]] == [comparable(e) for e in manifests["1"]]
+    assert manifests["1"][0]["outcome"]["touchdowns"] > 0  # 6 s: the survey and the first steps

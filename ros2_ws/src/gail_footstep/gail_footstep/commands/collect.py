@@ -11,6 +11,9 @@ earlier `collect` output (it has collect.json): nothing else is overwritten.
 
 --policy with --beta < 1 makes it DAgger: the learner (the policy with no safety layer) executes
 a set with probability 1 - beta, and every state is labelled with the expert's plan.
+--ray [ADDRESS] runs the episodes as Ray tasks (commands/parallel.py): on a local instance of
+--jobs CPUs, or on a running cluster; each episode's file is written on the worker's machine and
+comes back into DIR (the policy file of --policy must be at the same path on every node).
 Episode k of world i has the seed S * 1000 + 10 i + k; with --random-start its start is drawn
 from the suites' start ranges with that seed (`record --random-start`).
 """
@@ -39,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--beta", type=float, default=1.0, help="probability that the expert executes a set")
     parser.add_argument("--max-sim-time", type=float, default=600.0, help="sim-time limit per episode [s]")
     parser.add_argument("--jobs", type=int, default=1, help="episodes run at once, one process each")
+    from gail_footstep.commands.parallel import add_ray_argument
+
+    add_ray_argument(parser)
 
 
 _WORKER: dict = {}
@@ -82,6 +88,22 @@ def _episode(job: tuple) -> dict:
     os.replace(tmp, path)
     return {**stats, "file": os.path.basename(path), "start": [world.start.x, world.start.y, world.start.yaw],
             "wall_time_s": round(time.perf_counter() - t0, 1)}
+
+
+def _ray_episode(job: tuple) -> tuple[dict, bytes]:
+    """A Ray task's episode: its .npz is written on the worker's machine and comes back as bytes."""
+    import shutil
+    import tempfile
+
+    path, world_name, seed = job
+    tmp = tempfile.mkdtemp(prefix="gail_footstep_ray_")
+    try:
+        local = os.path.join(tmp, os.path.basename(path))
+        stats = _episode((local, world_name, seed))
+        with open(local, "rb") as f:
+            return stats, f.read()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -137,17 +159,23 @@ def run(args: argparse.Namespace) -> int:
 
     save()
     progress = tqdm(total=len(jobs), desc="collect", unit="episode")
-    if args.jobs == 1:
-        _init(vars(args))
-        results, pool = map(_episode, jobs), None
-    else:
-        import multiprocessing
+    from gail_footstep.commands.parallel import run_jobs
 
-        pool = multiprocessing.get_context("spawn").Pool(args.jobs, initializer=_init, initargs=(vars(args),))
-        results = pool.imap_unordered(_episode, jobs)
+    arg_dict = {k: v for k, v in vars(args).items()}
+    if args.ray is not None:
+        inner = run_jobs(jobs, _init, (arg_dict,), _ray_episode, args.jobs, args.ray)
+    else:
+        inner = run_jobs(jobs, _init, (arg_dict,), _episode, args.jobs)
     pairs = 0
     try:
-        for st in results:
+        for result in inner:
+            st = result
+            if args.ray is not None:
+                st, data = result
+                path = os.path.join(ep_dir, st["file"])
+                with open(path + ".tmp.npz", "wb") as f:
+                    f.write(data)
+                os.replace(path + ".tmp.npz", path)
             log["episodes"][st["file"]] = st
             pairs += st["sets"]
             save()
@@ -157,8 +185,7 @@ def run(args: argparse.Namespace) -> int:
                        f"sim={st['sim_time_s']:.0f} s wall={st['wall_time_s']} s")
     finally:
         progress.close()
-        if pool is not None:
-            pool.terminate()
+        inner.close()
     print(
         f"[collect] {pairs} labelled states in {len(jobs)} episodes; "
         f"{sum(e['sets'] for e in log['episodes'].values())} "

@@ -33,7 +33,9 @@ episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 own simulator, so a record does not depend on which process ran it or on what ran before it
 there); the JSON lists the records in the same order as with --jobs 1. Through the graph (--via
 ros) each worker's graphs run in a ROS domain of their own (ros_domain_for_worker), so N graphs
-run at once on one machine without hearing each other.
+run at once on one machine without hearing each other. --ray [ADDRESS] runs the episodes as Ray
+tasks instead (commands/parallel.py; a local instance of --jobs CPUs, or a running cluster): the
+same order and records, a ROS domain per job (parallel.ray_domain).
 
 --safety verifier|none (a policy): its proposals through the veto-only verifier (learning.safety),
 or the policy alone. Each record of a policy carries "safety" (the layer's counts: sets passed,
@@ -72,6 +74,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=1,
                         help="episodes per world (episode 0: the suite's start; others jittered)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start-pose jitter of --episodes")
+    from gail_footstep.commands.parallel import add_ray_argument
+
+    add_ray_argument(parser)
     parser.add_argument("--jobs", type=int, default=1,
                         help="episodes run at once, one process each (records keep their order; --via ros: a ROS "
                              "domain per process)")
@@ -268,6 +273,15 @@ def _worker_episode(job: tuple[str, int]) -> tuple[str, dict, list]:
     return label, rec, [t["edge_distance_m"] for t in mon.touchdowns]
 
 
+def _ray_worker_episode(indexed_job: tuple[int, tuple[str, int]]) -> tuple[str, dict, list]:
+    """A Ray task's episode: its graph (--via ros) in the job's own ROS domain (parallel.ray_domain)."""
+    from gail_footstep.commands.parallel import ray_domain
+
+    index, job = indexed_job
+    os.environ["ROS_DOMAIN_ID"] = str(ray_domain(index))  # read when the episode's graph starts
+    return _worker_episode(job)
+
+
 def tqdm_write(text: str) -> None:
     from tqdm import tqdm
 
@@ -300,7 +314,11 @@ def run(args: argparse.Namespace) -> int:
                          "the policy node's per-set trace)")
     if args.trace_dir and args.policy == "expert":
         raise SystemExit("evaluate: --trace-dir needs --policy PATH (footstep_policy_node writes the trace)")
-    if args.jobs > 1 and args.via == "ros":  # a domain per worker, from this process's own (or a free-looking one)
+    if args.ray is not None and args.plots:
+        raise SystemExit("evaluate: --plots is not available with --ray (the plots would stay on the "
+                         "workers)")
+    # a domain per pool worker, from this process's own (or a free-looking one)
+    if args.jobs > 1 and args.via == "ros" and args.ray is None:
         try:
             args.ros_domain_base = int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 90))
             ros_domain_for_worker(args.ros_domain_base, args.jobs, args.jobs)
@@ -317,17 +335,13 @@ def run(args: argparse.Namespace) -> int:
     runs = [(name, k) for name in names for k in range(args.episodes)]
     progress = tqdm(total=len(runs), desc="episodes" if args.episodes > 1 else "worlds",
                     unit="episode" if args.episodes > 1 else "world")
-    if args.jobs == 1:
-        _worker_init(vars(args))
-        results = map(_worker_episode, runs)
-        pool = None
-    else:
-        import multiprocessing
+    from gail_footstep.commands.parallel import run_jobs
 
-        # spawn: each worker imports and builds its own runner (no PyBullet client or torch
-        # thread pool is shared with the parent); imap keeps the records in run order.
-        pool = multiprocessing.get_context("spawn").Pool(args.jobs, initializer=_worker_init, initargs=(vars(args),))
-        results = pool.imap(_worker_episode, runs)
+    if args.ray is not None:
+        results = run_jobs(list(enumerate(runs)), _worker_init, (vars(args),), _ray_worker_episode, args.jobs,
+                           args.ray)
+    else:
+        results = run_jobs(runs, _worker_init, (vars(args),), _worker_episode, args.jobs)
     try:
         for label, rec, dist in results:
             records.append(rec)
@@ -339,8 +353,7 @@ def run(args: argparse.Namespace) -> int:
             )
     finally:
         progress.close()
-        if pool is not None:
-            pool.terminate()
+        results.close()
     summary = summarize(records, distances)
     if args.episodes > 1:
         summary = {

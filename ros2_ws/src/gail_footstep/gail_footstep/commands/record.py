@@ -35,6 +35,9 @@ about 9.5 MB of the 27.6 (640 KB each raw, 15x smaller in zstd chunks).
 worker's graphs run in a ROS domain of their own, ROS_DOMAIN_ID + k, as `evaluate --jobs`); the
 manifest lists the episodes in the same order, with the same bags and records, as --jobs 1 (in
 process the records are equal; through the graph up to its own spread, see `evaluate --jobs`).
+--ray [ADDRESS] runs the episodes as Ray tasks instead (commands/parallel.py): on a local instance
+of --jobs CPUs, or on the cluster at ADDRESS; each bag is written on the worker's machine and
+comes back into --out, and the manifest is the same as with --jobs.
 
 --via inproc is the fast alternative (about 2x quicker: 0.63 wall s per sim s against 1.0-1.3
 through the graph on this loaded 2-core machine): the same cores in this process
@@ -72,6 +75,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(the shipped policies' bags were recorded at 240, which cut them)")
     parser.add_argument("--jobs", type=int, default=1,
                         help="episodes recorded at once, one process each (--via ros: a ROS domain each)")
+    from gail_footstep.commands.parallel import add_ray_argument
+
+    add_ray_argument(parser)
     parser.add_argument("--random-start", action="store_true",
                         help="--via inproc: draw each episode's start from the suites' start ranges (episode seed)")
     from gail_footstep.commands.outdir import add_force_argument
@@ -234,6 +240,27 @@ def _worker_episode(job: tuple[str, int, int, str, str]) -> dict:
             "outcome": record, "message_counts": counts, "bytes": size}
 
 
+def _ray_episode(indexed_job: tuple[int, tuple]) -> tuple[dict, dict[str, bytes]]:
+    """A Ray task's episode: the bag is written to a temporary folder on the worker's machine and
+    comes back as {path inside the bag: bytes} with the manifest entry, for the caller to write
+    under its --out (a cluster's nodes share no disk with it)."""
+    import shutil
+    import tempfile
+
+    from gail_footstep.commands.parallel import ray_domain
+
+    index, (name, e, seed, _bag, rel) = indexed_job
+    os.environ["ROS_DOMAIN_ID"] = str(ray_domain(index))  # read when the episode's graph starts
+    tmp = Path(tempfile.mkdtemp(prefix="gail_footstep_ray_"))
+    try:
+        bag = tmp / "bag"
+        entry = _worker_episode((name, e, seed, str(bag), rel))
+        files = {f.relative_to(bag).as_posix(): f.read_bytes() for f in bag.rglob("*") if f.is_file()}
+        return entry, files
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -275,20 +302,23 @@ def run(args: argparse.Namespace) -> int:
             rel = f"{name}/ep{e:03d}_seed{seed}"
             (out / rel).parent.mkdir(parents=True, exist_ok=True)
             jobs.append((name, e, seed, str(out / rel), rel))
-    arg_dict = {k: v for k, v in vars(args).items() if k != "func"}
-    if args.jobs == 1:
-        _worker_init(arg_dict, str(out))
-        results, pool = map(_worker_episode, jobs), None
-    else:
-        import multiprocessing
+    from gail_footstep.commands.parallel import run_jobs
 
-        # spawn: each worker builds its own runner (no PyBullet client or DDS participant shared);
-        # imap keeps the manifest in job order
-        pool = multiprocessing.get_context("spawn").Pool(args.jobs, initializer=_worker_init,
-                                                         initargs=(arg_dict, str(out)))
-        results = pool.imap(_worker_episode, jobs)
+    arg_dict = {k: v for k, v in vars(args).items() if k != "func"}
+    if args.ray is not None:  # Ray: the bags come back as bytes (_ray_episode)
+        arg_dict["jobs"] = 1  # domains come from ray_domain, not from pool workers
+        inner = run_jobs(list(enumerate(jobs)), _worker_init, (arg_dict, str(out)), _ray_episode, args.jobs, args.ray)
+        results = inner
+    else:
+        inner = run_jobs(jobs, _worker_init, (arg_dict, str(out)), _worker_episode, args.jobs)
+        results = ((entry, None) for entry in inner)
     try:
-        for entry in tqdm(results, total=len(jobs), desc="episodes", unit="ep"):
+        for entry, files in tqdm(results, total=len(jobs), desc="episodes", unit="ep"):
+            if files is not None:
+                for rel, data in files.items():
+                    path = out / entry["bag"] / rel
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    path.write_bytes(data)
             manifest["episodes"].append(entry)
             record, size = entry["outcome"], entry["bytes"]
             tqdm.write(f"[record] {entry['bag']}: {'ok' if entry['ok'] else 'FAILED'} traversed={record['traversed']} "
@@ -299,8 +329,7 @@ def run(args: argparse.Namespace) -> int:
             tmp.write_text(json.dumps(manifest, indent=2))
             os.replace(tmp, manifest_path)  # the manifest is complete after every episode
     finally:
-        if pool is not None:
-            pool.terminate()
+        inner.close()
     n_ok = sum(ep["ok"] for ep in manifest["episodes"])
     print(
         f"[record] {len(jobs)} episodes, {n_ok} ok, {len(jobs) - n_ok} failed (left out of datasets); {manifest_path}"
