@@ -24,6 +24,7 @@ GROUPS: list[tuple[str, str]] = [
     ("bags", "gail_footstep.commands.bench_bags:bench_bags"),
     ("learning", "gail_footstep.learning.bench:bench_learning"),
     ("graph", "gail_footstep.commands.bench_graph:bench_graph"),
+    ("scaling", "gail_footstep.commands.bench_scaling:bench_scaling"),
 ]
 
 
