@@ -7,7 +7,7 @@ launch:
   - arg: {name: suite, default: "smoke", description: "suite file or shipped suite name (only sim_node reads it)"}
   - arg: {name: world, default: "smoke_updown", description: "world name in the suite"}
   - arg: {name: host, default: "127.0.0.1", description: "address the page binds (off loopback: token:= is required)"}
-  - arg: {name: port, default: "8765", description: "the page's TCP port"}
+  - arg: {name: port, default: "8780", description: "the page's TCP port"}
   - arg: {name: token, default: "", description: "shared secret of the page's requests"}
   - arg: {name: start_gate, default: "controller_ready,mapper_ready", description: "sim_node's first step waits for these latched topics"}
   - arg: {name: params_file, default: "$(find-pkg-share gail_footstep)/config/graph.yaml"}

@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=1, help="episodes to teach (default 1; Ctrl-C ends sooner)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (laser noise); +1 per episode")
     parser.add_argument("--host", default="127.0.0.1", help="address the page binds (off loopback a token is made)")
-    parser.add_argument("--port", type=int, default=8765, help="the page's TCP port")
+    parser.add_argument("--port", type=int, default=8780, help="the page's TCP port")
     parser.add_argument("--token", default=None, help="the page's shared secret (default: none on loopback, a "
                                                       "random one otherwise)")
     parser.add_argument("--map-rate", type=float, default=1.0,

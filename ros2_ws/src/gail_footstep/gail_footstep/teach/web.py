@@ -42,8 +42,8 @@ class WebConfig:
 
     host: str = "127.0.0.1"
     """Address to bind; anything but loopback needs a token [-]."""
-    port: int = 8765
-    """TCP port [-]."""
+    port: int = 8780
+    """TCP port (8780: beside the Foxglove server of `gail-footstep viz` on 8765) [-]."""
     token: str = ""
     """Shared secret every request must carry ("" = none; required off loopback) [-]."""
     period_s: float = 0.1
