@@ -110,6 +110,12 @@ def test_the_controllers_touchdowns_and_refusals_reach_the_session():
         {"event": "touchdown", "leg": "LH", "t": 6.9, "p_world_foot": [-0.251, 0.246, 0.03]}]})
     assert s.idle and s.controller_refusals == 1  # a refused set does not leave the page waiting
     assert s.touchdowns == [{"leg": "LH", "x": -0.251, "y": 0.246, "z": 0.03, "t": 6.9}]
+    with pytest.raises(ValueError):  # a malformed status changes nothing (teach_node counts it)
+        s.update_status({"t": "soon", "ready": False, "busy": True, "completed_sets": 9, "events": []})
+    with pytest.raises(ValueError):
+        s.update_status({"t": 8.0, "ready": True, "busy": False, "completed_sets": 0, "events": [
+            {"event": "touchdown", "leg": "LF", "p_world_foot": ["a", 0, 0]}]})
+    assert s.t == 7.0 and s.idle and len(s.touchdowns) == 1
 
 
 def test_undo_set_takes_the_last_completed_set_back_once_and_only_when_idle():

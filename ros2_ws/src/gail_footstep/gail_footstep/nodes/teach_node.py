@@ -105,8 +105,11 @@ class TeachNode(RobotStateInputs, Node):
         if status is None:
             self.rejections.reject(T.GAIT_STATUS.name, "malformed", problem)
             return
-        with self.lock:
-            self.session.update_status(status, self.feet_now())
+        try:
+            with self.lock:
+                self.session.update_status(status, self.feet_now())
+        except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:  # e.g. "t": "soon"
+            self.rejections.reject(T.GAIT_STATUS.name, "malformed", f"{type(exc).__name__}: {exc}")
 
     # ------------------------------------------------------------------ the page's actions (server thread)
     def _send(self, targets: np.ndarray) -> None:

@@ -137,18 +137,23 @@ class TeachSession:
             self.feet = np.asarray(p_odom_feet, dtype=float).copy()
 
     def update_status(self, status: dict, p_odom_feet: np.ndarray | None = None) -> None:
-        """A /gait_status of swing_controller_node: ready, busy, completed_sets, events (touchdowns)."""
-        was_idle = self.ready and not self.busy
-        self.t = float(status.get("t", self.t))
-        self.ready, self.busy = bool(status.get("ready")), bool(status.get("busy"))
+        """A /gait_status of swing_controller_node: ready, busy, completed_sets, events (touchdowns).
+        A field of the wrong type raises TypeError or ValueError before anything changes."""
+        t = float(status.get("t", self.t))
         completed = int(status.get("completed_sets", self.completed_sets))
-        self.last_completed_set = int(status.get("last_completed_set", self.last_completed_set))
-        for ev in status.get("events", ()):
-            if ev.get("event") == "touchdown" and ev.get("leg") in LEG_NAMES:
-                p = ev.get("p_world_foot", [np.nan] * 3)
-                self.touchdowns.append({"leg": ev["leg"], "x": float(p[0]), "y": float(p[1]), "z": float(p[2]),
-                                        "t": float(ev.get("t", self.t))})
+        last = int(status.get("last_completed_set", self.last_completed_set))
         refused = int(status.get("plans_refused", self.plans_refused))
+        touchdowns = []
+        for ev in status.get("events", ()):
+            if isinstance(ev, dict) and ev.get("event") == "touchdown" and ev.get("leg") in LEG_NAMES:
+                p = [float(v) for v in ev.get("p_world_foot", ())]
+                if len(p) == 3:
+                    touchdowns.append({"leg": ev["leg"], "x": p[0], "y": p[1], "z": p[2], "t": float(ev.get("t", t))})
+        was_idle = self.ready and not self.busy
+        self.t = t
+        self.ready, self.busy = bool(status.get("ready")), bool(status.get("busy"))
+        self.last_completed_set = last
+        self.touchdowns.extend(touchdowns)
         if self.busy or completed != self.completed_sets or refused > self.plans_refused:
             self.waiting_since_sent = False
         if refused > self.plans_refused:
