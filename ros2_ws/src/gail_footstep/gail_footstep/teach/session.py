@@ -149,9 +149,11 @@ class TeachSession:
                 p = [float(v) for v in ev.get("p_world_foot", ())]
                 if len(p) == 3:
                     touchdowns.append({"leg": ev["leg"], "x": p[0], "y": p[1], "z": p[2], "t": float(ev.get("t", t))})
-        was_idle = self.ready and not self.busy
+        was_idle, was = self.ready and not self.busy, (self.ready, self.busy)
         self.t = t
         self.ready, self.busy = bool(status.get("ready")), bool(status.get("busy"))
+        if touchdowns or was != (self.ready, self.busy) or completed != self.completed_sets:
+            self.version += 1  # the page redraws the feet, the touchdowns and the controller's state
         self.last_completed_set = last
         self.touchdowns.extend(touchdowns)
         if self.busy or completed != self.completed_sets or refused > self.plans_refused:
