@@ -400,5 +400,12 @@ def test_the_runners_graph_is_the_demo_launch_files_with_the_episodes_parameters
                                  joint_commands=True), config, where, geometry)
     assert [s.executable for s in joint] == ["sim_node", "elevation_mapping_node", "footstep_policy_node"]
     assert joint[0].params["start_gate_topic"] == "policy_ready,mapper_ready"
-    with pytest.raises(ValueError, match="neither of demo.launch.yaml's planners"):
+    # a person plans: launch/teach.launch.yaml, teach_node given its page's values and no world or goal
+    teach = graph_specs(NodeSpec("gail_footstep", "teach_node", {"port": 9001}, node_name="teach_node"), config,
+                        where, geometry)
+    assert [s.executable for s in teach] == ["sim_node", "elevation_mapping_node", "swing_controller_node",
+                                             "teach_node"]
+    assert teach[-1].params == {"use_sim_time": True, "host": "127.0.0.1", "port": 9001, "token": ""}
+    assert teach[0].params["world"] == "smoke_updown" and teach[2].params == controller.params
+    with pytest.raises(ValueError, match="none of the launch files' planners"):
         graph_specs(NodeSpec("my_pkg", "my_planner"), config, where, geometry)
