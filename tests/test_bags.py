@@ -39,6 +39,12 @@ def with_silent_topics(published: dict[str, int]) -> dict[str, int]:
     return {**dict.fromkeys(DEFAULT_TOPICS, 0), **published}
 
 
+def stored(demonstrator: str = "expert") -> dict:
+    """The metadata a recorder started with META stores: META, and who demonstrated (its default
+    "expert", or the demonstrator parameter)."""
+    return {**{k: str(v) for k, v in META.items()}, "demonstrator": demonstrator}
+
+
 def custom_data(bag: Path) -> dict:
     return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
 
@@ -64,7 +70,7 @@ def test_nothing_lost_under_load_and_sigint_closes(start_node, tmp_path):
     assert rec.stop() in (0, -2, 130), rec.output()[-2000:]
     assert (bag / "metadata.yaml").exists()
     assert bag_counts(bag) == with_silent_topics(published), rec.output()[-2000:]
-    assert custom_data(bag) == {k: str(v) for k, v in META.items()}
+    assert custom_data(bag) == stored()
     # The independent reader (mcap + mcap-ros2-support) decodes every recorded type.
     decoded = {}
     with open(next(bag.glob("*.mcap")), "rb") as f:
@@ -84,7 +90,7 @@ def test_nothing_lost_under_load_and_sigint_closes(start_node, tmp_path):
 
 def test_sigkill_then_repair_keeps_everything_before_the_kill(start_node, tmp_path):
     bag = tmp_path / "killed"
-    rec = recorder(start_node, bag, flush_period_s=0.3)
+    rec = recorder(start_node, bag, flush_period_s=0.3, demonstrator="human")
     published = publish(600)
     time.sleep(1.0)  # > flush period after the last acknowledged message: all of it is on disk
     os.killpg(rec.proc.pid, signal.SIGKILL)
@@ -92,7 +98,7 @@ def test_sigkill_then_repair_keeps_everything_before_the_kill(start_node, tmp_pa
     assert not (bag / "metadata.yaml").exists()
     assert cli_main(["bag", "repair", str(bag)]) == 0
     assert bag_counts(bag) == with_silent_topics(published)
-    assert custom_data(bag) == {k: str(v) for k, v in META.items()}
+    assert custom_data(bag) == stored("human")
 
 
 def test_sigkill_while_topics_flow_loses_at_most_one_flush_period(start_node, tmp_path):
@@ -176,7 +182,7 @@ def test_sim_node_as_fast_as_it_goes_sigterm_mid_episode(start_node, tmp_path):
     os.killpg(rec.proc.pid, signal.SIGTERM)
     rec.proc.wait(timeout=20)
     assert (bag / "metadata.yaml").exists(), rec.output()[-2000:]
-    assert custom_data(bag) == {k: str(v) for k, v in META.items()}
+    assert custom_data(bag) == stored()
     assert yaml.safe_load((bag / "recording.yaml").read_text())["complete"] is True
     periods_ns = {
         "/clock": 5_000_000,

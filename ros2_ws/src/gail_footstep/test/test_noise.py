@@ -1,4 +1,4 @@
-"""A person's noise on the expert's labels (data/noise.py), against what it promises."""
+"""A person's noise on the expert's labels (learning/demo_noise.py), against what it promises."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from gail_footstep.data.noise import NoiseConfig, perturb_actions
+from gail_footstep.learning.demo_noise import NoiseConfig, perturb_actions
 
 # Two pairs: pair 0 steps LF 0.20 (dz 0.17) and keeps the others; pair 1 steps every leg 0.10.
 ACTION = np.array([[0.20, 0.17, 0.0, 0.0, 0.003, 0.0, 0.0, 0.0],

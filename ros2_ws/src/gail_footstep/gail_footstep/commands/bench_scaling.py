@@ -31,14 +31,18 @@ EPISODES = 2
 
 
 def _collect(out: str, extra: list[str]) -> tuple[float, int, int]:
-    from gail_footstep.cli import main
+    import argparse
+
+    from gail_footstep.commands import collect
     from sim_bridge.worlds.spec import resolve_suite_path
 
-    argv = ["collect", "--suite", str(resolve_suite_path("train.yaml")), "--out", out, "--episodes", str(EPISODES),
+    argv = ["--suite", str(resolve_suite_path("train.yaml")), "--out", out, "--episodes", str(EPISODES),
             "--seed", "7", "--random-start", "--max-sim-time", "200", "--worlds", *WORLDS, *extra]
+    parser = argparse.ArgumentParser(prog="gail-footstep collect")
+    collect.add_arguments(parser)
     t0 = time.perf_counter()
-    if main(argv) != 0:
-        raise RuntimeError(f"gail-footstep {' '.join(argv)} failed")
+    if collect.run(parser.parse_args(argv)) != 0:
+        raise RuntimeError(f"gail-footstep collect {' '.join(argv)} failed")
     wall = time.perf_counter() - t0
     log = json.load(open(os.path.join(out, "collect.json")))
     episodes = list(log["episodes"].values())

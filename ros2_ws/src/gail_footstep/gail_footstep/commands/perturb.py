@@ -1,6 +1,6 @@
 """`gail-footstep perturb --bags DIR [DIR ...] --out OUT [--noise-min M --noise-max M --keep-prob P --seed S]`.
 
-Demonstrations with a person's noise (gail_footstep.data.noise): every episode of the `collect`
+Demonstrations with a person's noise (gail_footstep.learning.demo_noise): every episode of the `collect`
 folders given is copied to OUT/episodes/ with its labels perturbed (each stepping leg kept with
 probability P, else its foothold moved 2-4 cm forward or back), the expert's own labels kept beside
 them as clean_action. OUT/collect.json lists the sources, the noise and the counts, so that
@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from gail_footstep.data.noise import NoiseConfig, perturb_actions
+    from gail_footstep.learning.demo_noise import NoiseConfig, perturb_actions
 
     config = NoiseConfig(args.noise_min, args.noise_max, args.keep_prob)  # ValueError: the CLI's one line
     files = []
