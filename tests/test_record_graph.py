@@ -90,7 +90,7 @@ def test_record_one_episode_through_the_graph_then_dataset(tmp_path):
     assert "starting anyway" not in sim_text and "/recorder_ready: 'ready" in sim_text, sim_text[-2000:]
     bag = out / ep["bag"]
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert meta["custom_data"] == {"suite": str(suite), "world": "up2", "seed": str(SEED)}
+    assert meta["custom_data"] == {"suite": str(suite), "world": "up2", "seed": str(SEED), "demonstrator": "expert"}
     assert ep["bytes"] == sum(f.stat().st_size for f in bag.rglob("*") if f.is_file())
 
     msgs = read_all(bag)
