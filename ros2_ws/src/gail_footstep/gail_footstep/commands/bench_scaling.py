@@ -1,7 +1,8 @@
 """`gail-footstep bench --only scaling`: demonstrations per hour at 1 and 2 workers, in processes and
 on Ray, and the time 30,000 demonstration pairs would take.
 
-The same expert episodes (`collect`, in-process physics: the path the shipped policies' data took)
+The same expert episodes (`collect`, in-process physics: the path the shipped policies' data took;
+the first N_WORLDS worlds of worlds/train.yaml, EPISODES each)
 run three ways: one process (--jobs 1), two spawned processes (--jobs 2), and two Ray tasks on a
 local Ray instance (--ray --jobs 2, its start-up included). Figures, per way W in jobs1, jobs2, ray2:
 
@@ -24,8 +25,8 @@ import os
 import tempfile
 import time
 
-WORLDS = ("up00_r196t338s3", "down01_r111t323s6")
-"""Two short worlds of worlds/train.yaml (one up, one down)."""
+N_WORLDS = 2
+"""The first worlds of worlds/train.yaml the bench runs (there: one flight up, one down)."""
 EPISODES = 2
 """Episodes per world: 4 episodes in all, an even share for 2 workers."""
 
@@ -36,8 +37,12 @@ def _collect(out: str, extra: list[str]) -> tuple[float, int, int]:
     from gail_footstep.commands import collect
     from sim_bridge.worlds.spec import resolve_suite_path
 
-    argv = ["--suite", str(resolve_suite_path("train.yaml")), "--out", out, "--episodes", str(EPISODES),
-            "--seed", "7", "--random-start", "--max-sim-time", "200", "--worlds", *WORLDS, *extra]
+    from sim_bridge.worlds.spec import load_suite
+
+    suite = resolve_suite_path("train.yaml")
+    worlds = list(load_suite(suite).names[:N_WORLDS])
+    argv = ["--suite", str(suite), "--out", out, "--episodes", str(EPISODES),
+            "--seed", "7", "--random-start", "--max-sim-time", "200", "--worlds", *worlds, *extra]
     parser = argparse.ArgumentParser(prog="gail-footstep collect")
     collect.add_arguments(parser)
     t0 = time.perf_counter()
@@ -67,7 +72,7 @@ def bench_scaling() -> dict[str, float]:
                 out[f"scaling_{way}_wall_s"] = wall
                 sets[way] = n_sets
                 print(f"[bench] scaling {way}: {episodes} episodes, {n_sets} sets in {wall:.1f} s", flush=True)
-            out["scaling_pairs_per_episode"] = sets["jobs1"] / (len(WORLDS) * EPISODES)
+            out["scaling_pairs_per_episode"] = sets["jobs1"] / (N_WORLDS * EPISODES)
     finally:
         if affinity is not None:
             os.sched_setaffinity(0, affinity)
