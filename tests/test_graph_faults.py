@@ -9,6 +9,12 @@ Once sets of steps flow:
 2. the mapper is killed: the policy node stops planning once its map is older than
    map_timeout_s (it says so in its log), the robot stands without a fall; a new mapper is started
    and sets flow again.
+
+The nodes use Fast DDS's UDP transport only (FASTDDS_BUILTIN_TRANSPORTS=UDPv4). Over its
+shared-memory transport a process restarted after a SIGKILL can get no samples from writers that
+outlived the killed one (eProsima/Fast-DDS#5469, open for 2.14): the restarted policy node once sat
+silent for 300 s in CI while the controller published /gait_status. What the test checks is the
+graph's behaviour around a dead node, not that transport bug.
 """
 
 from __future__ import annotations
@@ -92,7 +98,8 @@ def _sigkill(node) -> None:
     node.proc.wait(30)
 
 
-def test_killed_policy_or_mapper_leaves_the_robot_standing_and_a_restart_resumes(start_node):
+def test_killed_policy_or_mapper_leaves_the_robot_standing_and_a_restart_resumes(start_node, monkeypatch):
+    monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")  # the nodes' environment (module docstring)
     sim_time = {"use_sim_time": True}
     mapper = lambda: start_node("elevation_map", "elevation_mapping_node", params=sim_time)  # noqa: E731
     policy = lambda: start_node(  # noqa: E731
@@ -101,7 +108,8 @@ def test_killed_policy_or_mapper_leaves_the_robot_standing_and_a_restart_resumes
     watch = Watch()
     try:
         nodes = {"mapper": mapper(), "policy": policy()}
-        start_node("gail_footstep", "swing_controller_node", params={**sim_time, "suite": SUITE, "world": WORLD})
+        controller = start_node("gail_footstep", "swing_controller_node",
+                                params={**sim_time, "suite": SUITE, "world": WORLD})
         start_node("sim_bridge", "sim_node", params={
             "suite": SUITE, "world": WORLD, "lockstep": True, "real_time_factor": 0.0,
             "start_gate_topic": f"{T.CONTROLLER_READY.name}, {T.MAPPER_READY.name}"})
@@ -124,7 +132,9 @@ def test_killed_policy_or_mapper_leaves_the_robot_standing_and_a_restart_resumes
             if name == "mapper":
                 assert "missing or stale" in nodes["policy"].output()
             nodes[name] = restart()
-            assert sets_flow(1, sets1), f"no set after the {name} was restarted: {watch.get()}"
+            assert sets_flow(1, sets1), (f"no set after the {name} was restarted: {watch.get()}\n--- the new "
+                                         f"{name}:\n{nodes[name].output()[-3000:]}\n--- the controller:\n"
+                                         f"{controller.output()[-3000:]}")
             assert not watch.get()[3], watch.get()
     finally:
         watch.close()

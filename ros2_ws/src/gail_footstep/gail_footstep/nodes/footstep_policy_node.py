@@ -183,6 +183,8 @@ class FootstepPolicyNode(RobotStateInputs, Node):
             self.trigger.mark_sent(status, time.time_ns())
             if self.trace_dir:
                 self._trace(t, p_feet, targets, sets_before, act_s)
+            if self.trigger.sent == 1:  # the node's first plan: it is planning (later sets log at debug)
+                self.get_logger().info(f"first plan sent at t = {t:.2f} s ({1e3 * act_s:.2f} ms to plan)")
             self.get_logger().debug(f"set {self.trigger.sent}: {1e3 * act_s:.2f} ms")
         self.pub_status.publish(cv.planner_status_msg(self.trigger.done, self.trigger.sent, t))
 
