@@ -41,14 +41,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 
-from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep import conversions as cv
 from gail_footstep.closed_loop import PlannerNodeConfig, PlanTrigger
 from gail_footstep.learning.joint_policy import JointCommander, JointPolicy, policy_mode
 from gail_footstep.learning.policy import FootstepPolicy, PolicyNodeConfig, resolve_policy_path
 from gail_footstep.learning.runners.checkpoint import load_policy
 from gail_footstep.nodes.qos import STATUS_QOS
-from gail_footstep.nodes.robot_state import RobotStateInputs
+from gail_footstep.nodes.robot_state import RobotStateInputs, take_map
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge.robot.model import LEG_NAMES
 from sim_bridge import topics as T
@@ -138,11 +137,9 @@ class FootstepPolicyNode(RobotStateInputs, Node):
         self.forces[leg] = force
 
     def _on_map(self, msg: PointCloud2) -> None:
-        try:
-            m = pointcloud2_to_map(msg)
-        except ValueError as exc:
+        m = take_map(self.rejections, msg)
+        if m is None:
             self.counts["bad_map"] += 1
-            self.rejections.reject(T.ELEVATION_MAP.name, "malformed", str(exc))
             return
         self.map = (m.elevation, m.centre_xy, m.stamp_s)
 

@@ -38,13 +38,13 @@ from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
 
 from gail_footstep import conversions as cv
-from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep.closed_loop import InputSync, MapTerrainSource, SwingControllerNodeConfig
 from gail_footstep.gait.controller import ControllerConfig, StepController
 from gail_footstep.gait.crawl import CrawlConfig
 from gail_footstep.gait.swing import SwingConfig
 from sim_bridge.nodes.start_gate import announce_when_matched
 from gail_footstep.nodes.qos import STATUS_QOS
+from gail_footstep.nodes.robot_state import take_map
 from sim_bridge.nodes.diagnostics import Rejections
 from sim_bridge import topics as T
 from sim_bridge.params import declare_config, spin_node
@@ -135,14 +135,8 @@ class SwingControllerNode(Node):
         )
 
     def _on_map(self, msg: PointCloud2) -> None:
-        try:
-            m = pointcloud2_to_map(msg)
-        except ValueError as exc:
-            self.rejections.reject(T.ELEVATION_MAP.name, "malformed", str(exc))
-            return
-        if m.frame_id != self.node_config.frame_id:
-            self.rejections.reject(T.ELEVATION_MAP.name, "frame_id",
-                                   f"frame_id '{m.frame_id}', expected '{self.node_config.frame_id}'")
+        m = take_map(self.rejections, msg, self.node_config.frame_id)
+        if m is None:
             return
         self.terrain.update(m.elevation, m.centre_xy, m.resolution_m, m.stamp_s)
 

@@ -32,10 +32,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 
-from elevation_map.conversions import pointcloud2_to_map
 from gail_footstep import conversions as cv
 from gail_footstep.nodes.qos import STATUS_QOS
-from gail_footstep.nodes.robot_state import RobotStateInputs
+from gail_footstep.nodes.robot_state import RobotStateInputs, take_map
 from gail_footstep.teach.session import TeachSession
 from gail_footstep.teach.web import TeachServer, WebConfig
 from sim_bridge import topics as T
@@ -92,10 +91,8 @@ class TeachNode(RobotStateInputs, Node):
                 self.session.update_robot(self.p_base, yaw_from_quat(self.q_base), feet)
 
     def _on_map(self, msg: PointCloud2) -> None:
-        try:
-            m = pointcloud2_to_map(msg)
-        except ValueError as exc:
-            self.rejections.reject(T.ELEVATION_MAP.name, "malformed", str(exc))
+        m = take_map(self.rejections, msg)
+        if m is None:
             return
         with self.lock:
             self.session.update_map(m.elevation, m.centre_xy, m.stamp_s, m.resolution_m)
