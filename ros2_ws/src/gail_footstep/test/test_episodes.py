@@ -76,7 +76,7 @@ def test_a_jittered_episode_goes_to_the_graph_as_a_one_world_suite(tmp_path):
 
 
 def test_jobs_need_a_positive_count_and_ros_graphs_a_domain_each(monkeypatch):
-    from gail_footstep.commands.evaluate import ros_domain_for_worker
+    from gail_footstep.commands.parallel import ros_domain_for_worker
 
     with pytest.raises(SystemExit, match="--jobs must be >= 1"):
         evaluate.run(_args(jobs=0))

@@ -32,7 +32,7 @@ episodes, and it adds "episodes" and per-world "traversed_per_world" counts.
 --jobs N runs N episodes at once, each in a process of its own (spawned; every episode builds its
 own simulator, so a record does not depend on which process ran it or on what ran before it
 there); the JSON lists the records in the same order as with --jobs 1. Through the graph (--via
-ros) each worker's graphs run in a ROS domain of their own (ros_domain_for_worker), so N graphs
+ros) each worker's graphs run in a ROS domain of their own (parallel.ros_domain_for_worker), so N graphs
 run at once on one machine without hearing each other. --ray [ADDRESS] runs the episodes as Ray
 tasks instead (commands/parallel.py; a local instance of --jobs CPUs, or a running cluster): the
 same order and records, a ROS domain per job (parallel.ray_domain).
@@ -219,21 +219,6 @@ def _inproc_policy_runner(args: argparse.Namespace):
     return lambda world: run_episode_physics(world, policy, config)
 
 
-MAX_ROS_DOMAIN = 101
-"""The largest ROS_DOMAIN_ID whose Fast DDS ports stay below the ephemeral range on Linux."""
-
-
-def ros_domain_for_worker(base: int, worker: int, jobs: int) -> int:
-    """The ROS domain of pool worker `worker` (1..jobs; 0: the parent) of an evaluate whose own
-    domain is `base`: base + worker, so that no two graphs of one evaluate share a domain.
-    ValueError when base + jobs passes MAX_ROS_DOMAIN or base is negative."""
-    if base < 0 or base + jobs > MAX_ROS_DOMAIN:
-        raise ValueError(f"ROS_DOMAIN_ID {base} + {jobs} workers passes {MAX_ROS_DOMAIN}: set a lower ROS_DOMAIN_ID")
-    if not 0 <= worker <= jobs:
-        raise ValueError(f"worker {worker}: expected 0..{jobs}")
-    return base + worker
-
-
 _WORKER: dict = {}
 
 
@@ -243,12 +228,9 @@ def _worker_init(arg_dict: dict) -> None:
 
     args = argparse.Namespace(**arg_dict)
     if args.via == "ros" and getattr(args, "ros_domain_base", None) is not None:
-        import multiprocessing
+        from gail_footstep.commands.parallel import pool_worker_domain
 
-        # (k,) in the k-th worker process this parent started (k counts on over pools), () in the parent
-        identity = multiprocessing.current_process()._identity
-        worker = (identity[0] - 1) % args.jobs + 1 if identity else 0
-        args.ros_domain = ros_domain_for_worker(args.ros_domain_base, worker, args.jobs)
+        args.ros_domain = pool_worker_domain(args.ros_domain_base, args.jobs)
     suite = load_suite(args.suite)
     _WORKER.update(args=args, suite=suite, names=list(suite.names),
                    run=_episode_runner(args, os.path.abspath(args.suite)))
@@ -319,9 +301,10 @@ def run(args: argparse.Namespace) -> int:
                          "workers)")
     # a domain per pool worker, from this process's own (or a free-looking one)
     if args.jobs > 1 and args.via == "ros" and args.ray is None:
+        from gail_footstep.commands.parallel import ros_domain_base
+
         try:
-            args.ros_domain_base = int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 90))
-            ros_domain_for_worker(args.ros_domain_base, args.jobs, args.jobs)
+            args.ros_domain_base = ros_domain_base(args.jobs)
         except ValueError as exc:
             raise SystemExit(f"evaluate: --jobs {args.jobs} --via ros: {exc}") from None
     if args.policy != "expert":  # a missing or unreadable policy file fails here, before any episode

@@ -23,6 +23,43 @@ def add_ray_argument(parser) -> None:
                              "at ADDRESS (HOST:PORT or auto; `ray start --head` there); records in --jobs order")
 
 
+MAX_ROS_DOMAIN = 101
+"""The largest ROS_DOMAIN_ID whose Fast DDS ports stay below the ephemeral range on Linux."""
+
+
+def ros_domain_for_worker(base: int, worker: int, jobs: int) -> int:
+    """The ROS domain of pool worker `worker` (1..jobs; 0: the parent) of a command whose own
+    domain is `base`: base + worker, so that no two graphs of one command share a domain.
+    ValueError when base + jobs passes MAX_ROS_DOMAIN or base is negative."""
+    if base < 0 or base + jobs > MAX_ROS_DOMAIN:
+        raise ValueError(f"ROS_DOMAIN_ID {base} + {jobs} workers passes {MAX_ROS_DOMAIN}: set a lower ROS_DOMAIN_ID")
+    if not 0 <= worker <= jobs:
+        raise ValueError(f"worker {worker}: expected 0..{jobs}")
+    return base + worker
+
+
+def ros_domain_base(jobs: int) -> int:
+    """The domain that a command's pool workers count on from (ros_domain_for_worker): this
+    process's ROS_DOMAIN_ID, or a free-looking one from its pid; ValueError when base + jobs passes
+    MAX_ROS_DOMAIN."""
+    import os
+
+    base = int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 90))
+    ros_domain_for_worker(base, jobs, jobs)
+    return base
+
+
+def pool_worker_domain(base: int, jobs: int) -> int:
+    """In a pool worker of run_jobs (the k-th process the parent started, k counting on over
+    pools), its ROS domain ros_domain_for_worker(base, (k - 1) % jobs + 1, jobs); in the parent
+    base's own."""
+    import multiprocessing
+
+    identity = multiprocessing.current_process()._identity  # (k,) in the k-th worker, () in the parent
+    worker = (identity[0] - 1) % jobs + 1 if identity else 0
+    return ros_domain_for_worker(base, worker, jobs)
+
+
 def ray_domain(job_index: int, base: int = 1, span: int = 100) -> int:
     """The ROS domain of job `job_index` on Ray: base + job_index mod span (two graphs of the same
     run share one only when span jobs or more run at once)."""
