@@ -114,6 +114,14 @@ def _bytes(path: Path) -> int:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
 
 
+def write_manifest(path: Path, manifest: dict) -> None:
+    """A recording's manifest.json, whole or not at all (a temporary file beside it, then
+    os.replace): a reader, or a run cut short, never sees half of it."""
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(manifest, indent=2))
+    os.replace(tmp, path)
+
+
 def bag_message_counts(bag: Path) -> dict[str, int]:
     """Messages per topic as the bag's metadata states them."""
     from rosbags.rosbag2 import Reader
@@ -217,13 +225,9 @@ def _worker_init(arg_dict: dict, out: str) -> None:
 
     args = argparse.Namespace(**arg_dict)
     if args.via == "ros" and args.jobs > 1:
-        import multiprocessing
+        from gail_footstep.commands.parallel import pool_worker_domain
 
-        from gail_footstep.commands.evaluate import ros_domain_for_worker
-
-        identity = multiprocessing.current_process()._identity  # (k,) in the k-th worker, () in the parent
-        worker = (identity[0] - 1) % args.jobs + 1 if identity else 0
-        os.environ["ROS_DOMAIN_ID"] = str(ros_domain_for_worker(args.ros_domain_base, worker, args.jobs))
+        os.environ["ROS_DOMAIN_ID"] = str(pool_worker_domain(args.ros_domain_base, args.jobs))
     suite = load_suite(args.suite)
     _WORKER["run"] = _inproc_runner(args, suite) if args.via == "inproc" else _ros_runner(args, Path(out), tqdm.write)
 
@@ -284,11 +288,10 @@ def run(args: argparse.Namespace) -> int:
     if manifest_path.exists():  # record appends no episodes to a finished recording and replaces no bag
         raise OutDirError(f"--out {args.out}: {manifest_path.name} exists (a finished recording); choose a new --out")
     if args.jobs > 1 and args.via == "ros":  # a domain per worker, from this process's own (or a free-looking one)
-        from gail_footstep.commands.evaluate import ros_domain_for_worker
+        from gail_footstep.commands.parallel import ros_domain_base
 
         try:
-            args.ros_domain_base = int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 90))
-            ros_domain_for_worker(args.ros_domain_base, args.jobs, args.jobs)
+            args.ros_domain_base = ros_domain_base(args.jobs)
         except ValueError as exc:
             print(f"gail-footstep record: error: --jobs {args.jobs} --via ros: {exc}", file=sys.stderr)
             return 2
@@ -325,9 +328,7 @@ def run(args: argparse.Namespace) -> int:
                        f"fell={record['fell']} stalled={record['stalled']} sim={record.get('sim_time_s')} s, "
                        f"wall={record.get('wall_time_s')} s, {size / 1e6:.1f} MB"
                        + (f"; error: {record['error'][:300]}" if "error" in record else ""))
-            tmp = manifest_path.with_suffix(".json.tmp")
-            tmp.write_text(json.dumps(manifest, indent=2))
-            os.replace(tmp, manifest_path)  # the manifest is complete after every episode
+            write_manifest(manifest_path, manifest)  # the manifest is complete after every episode
     finally:
         inner.close()
     n_ok = sum(ep["ok"] for ep in manifest["episodes"])

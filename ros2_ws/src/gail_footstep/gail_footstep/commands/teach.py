@@ -22,7 +22,6 @@ The monitor's stall rule is off (a person takes their time) and sim_node paces a
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import secrets
 import sys
@@ -53,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gail_footstep.commands.outdir import OutDirError, claim_for
-    from gail_footstep.commands.record import bag_message_counts, first_clock_s
+    from gail_footstep.commands.record import bag_message_counts, first_clock_s, write_manifest
     from gail_footstep.evaluation.metrics import MonitorConfig
     from gail_footstep.nodes.demo_recorder import DEFAULT_TOPICS
     from gail_footstep.nodes.ros_runner import GraphFailure, NodeSpec, RosEpisodeConfig, demo_recorder, run_episode_ros
@@ -81,8 +80,7 @@ def run(args: argparse.Namespace) -> int:
     topics = [t.lstrip("/") for t in (*DEFAULT_TOPICS, T.TEACH_EVENTS.name) if t != T.SCAN.name]
     manifest = {"suite": suite_path, "via": "ros", "map_rate_hz": args.map_rate, "demonstrator": DEMONSTRATOR,
                 "episodes": []}
-    host = web.host if ":" not in web.host else f"[{web.host}]"
-    url = f"http://{host}:{web.port}/" + (f"?token={web.token}" if web.token else "")
+    url = web.page_url()
     print(f"[teach] {world}: open {url} (the page reconnects at every new episode); Ctrl-C ends", flush=True)
     try:
         for e in range(args.episodes):
@@ -114,9 +112,7 @@ def run(args: argparse.Namespace) -> int:
                 "world": world, "episode": e, "seed": seed, "bag": rel, "ok": ok, "demonstrator": DEMONSTRATOR,
                 "outcome": record, "message_counts": bag_message_counts(bag) if has_bag else {},
                 "bag_first_clock_s": first_clock_s(bag) if has_bag else None})
-            tmp = manifest_path.with_suffix(".json.tmp")
-            tmp.write_text(json.dumps(manifest, indent=2))
-            os.replace(tmp, manifest_path)
+            write_manifest(manifest_path, manifest)
             how = "abandoned" if record.get("abandoned") else ("ok" if ok else "failed")
             print(f"[teach] episode {e}: {how}; traversed={record['traversed']} fell={record['fell']} "
                   f"sim={record.get('sim_time_s')} s; {bag}" + (f"; error: {record['error'][:300]}"

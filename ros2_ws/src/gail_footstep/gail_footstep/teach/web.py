@@ -57,6 +57,12 @@ class WebConfig:
         if not self.period_s > 0.0:
             raise ValueError(f"period_s: must be > 0 s, got {self.period_s}")
 
+    def page_url(self, port: int | None = None) -> str:
+        """The page's address (with the token when there is one); port: the one bound, when
+        config.port is 0 (any free one)."""
+        host = self.host if ":" not in self.host else f"[{self.host}]"
+        return f"http://{host}:{self.port if port is None else port}/" + (f"?token={self.token}" if self.token else "")
+
     @property
     def is_loopback(self) -> bool:
         if self.host in LOOPBACK:
@@ -114,8 +120,7 @@ class TeachServer:
 
     @property
     def url(self) -> str:
-        host = self.config.host if ":" not in self.config.host else f"[{self.config.host}]"
-        return f"http://{host}:{self.port}/" + (f"?token={self.config.token}" if self.config.token else "")
+        return self.config.page_url(self.port)
 
     def stop(self) -> None:
         if self._loop is not None and self._stopping is not None and self._loop.is_running():
