@@ -171,10 +171,13 @@ def test_two_graphs_in_two_namespaces_share_a_domain_without_crosstalk(start_nod
         assert wait_for(lambda: all(len(listener.got(f"{ns}/elevation_map")) >= 2 for ns in starts), 45.0), {
             n: len(listener.got(n)) for n in listener.msgs}
         node = listener.node
-        for ns in starts:
-            for topic in ("odom", "clock", "scan", "tf", "tf_static", "elevation_map", "robot_description"):
-                infos = node.get_publishers_info_by_topic(f"{ns}/{topic}")
-                assert [i.node_namespace for i in infos] == [ns], (ns, topic, infos)
+        topics = [f"{ns}/{topic}" for ns in starts
+                  for topic in ("odom", "clock", "scan", "tf", "tf_static", "elevation_map", "robot_description")]
+        # Discovery of each writer reaches this node on its own time (its graph cache can lag the maps).
+        wait_for(lambda: all(node.get_publishers_info_by_topic(t) for t in topics), 30.0)
+        for t in topics:
+            infos = node.get_publishers_info_by_topic(t)
+            assert [i.node_namespace for i in infos] == [t[:2]], (t, infos)
         for topic in ("/odom", "/clock", "/scan", "/tf", "/elevation_map"):
             assert node.count_publishers(topic) == 0, topic  # nothing in the root namespace
         assert not listener.got("/odom") and not listener.got("/elevation_map")
