@@ -34,6 +34,20 @@ def chromium_path() -> str:
     return path
 
 
-def launch(playwright):
-    """playwright's chromium on the extracted binary."""
-    return playwright.chromium.launch(executable_path=chromium_path(), args=LAUNCH_ARGS)
+def launch(playwright, attempts: int = 3):
+    """playwright's chromium on the extracted binary. Started with --single-process (as the package's
+    binary runs headless here) it now and then dies of a signal while it starts (SIGSEGV once in a
+    fresh-clone run): a start killed by a signal is tried again, up to `attempts` starts, and the
+    last one's error (with the browser's log) propagates. Any other error propagates at once."""
+    import sys
+
+    from playwright.sync_api import Error
+
+    path = chromium_path()
+    for k in range(1, attempts + 1):
+        try:
+            return playwright.chromium.launch(executable_path=path, args=LAUNCH_ARGS)
+        except Error as exc:
+            if k == attempts or "signal=SIG" not in str(exc):
+                raise
+            print(f"chromium start {k} of {attempts} died of a signal; starting it again", file=sys.stderr)

@@ -277,10 +277,16 @@ class SimNode(Node):
 
 
 def _spin_quietly(executor) -> None:
+    """The executor thread: spins until shutdown. A signal can shut the context down between two
+    waits, and the next wait set then fails with rclpy's RCLError ("the given context is not
+    valid"): with the context down that is the shutdown, anything else propagates."""
     try:
         executor.spin()
     except ExternalShutdownException:
         pass
+    except (RCLError, RuntimeError):
+        if rclpy.ok():
+            raise
 
 
 def main(args=None):
