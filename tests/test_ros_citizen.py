@@ -173,8 +173,12 @@ def test_two_graphs_in_two_namespaces_share_a_domain_without_crosstalk(start_nod
         node = listener.node
         topics = [f"{ns}/{topic}" for ns in starts
                   for topic in ("odom", "clock", "scan", "tf", "tf_static", "elevation_map", "robot_description")]
-        # Discovery of each writer reaches this node on its own time (its graph cache can lag the maps).
-        wait_for(lambda: all(node.get_publishers_info_by_topic(t) for t in topics), 30.0)
+        # Discovery of each writer, and then of its node's name, reaches this node on its own time
+        # (its graph cache can lag the maps): wait until every writer is known with a namespace.
+        def namespaces(t: str) -> list[str]:
+            return [i.node_namespace for i in node.get_publishers_info_by_topic(t)]
+
+        wait_for(lambda: all(namespaces(t) and "_NODE_NAMESPACE_UNKNOWN_" not in namespaces(t) for t in topics), 30.0)
         for t in topics:
             infos = node.get_publishers_info_by_topic(t)
             assert [i.node_namespace for i in infos] == [t[:2]], (t, infos)

@@ -81,11 +81,13 @@ def test_a_tfmessage_with_two_transforms_crosses_between_processes():
         pub = subprocess.Popen([sys.executable, str(PUBLISHER), topic, json.dumps(TRANSFORMS)],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
+            # The publisher's endpoint is read while it lives (it exits once acked): the graph
+            # keeps no endpoint of a process that is gone.
             deadline = time.monotonic() + 20.0
-            while not (got and raw) and time.monotonic() < deadline and pub.poll() is None:
+            infos = []
+            while not (got and raw and infos) and time.monotonic() < deadline and pub.poll() is None:
                 rclpy.spin_once(node, timeout_sec=0.05)
-            rclpy.spin_once(node, timeout_sec=0.05)
-            infos = node.get_publishers_info_by_topic(topic)
+                infos = node.get_publishers_info_by_topic(topic) or infos
             out, _ = pub.communicate(timeout=20)
         finally:
             if pub.poll() is None:
