@@ -64,6 +64,23 @@ def declare_config(node, config_cls):
     return config_cls(**declare_values(node, config_cls))
 
 
+def spin_until_shutdown(spin) -> None:
+    """Run `spin()` (an executor's or rclpy's spin) until the context shuts down. A signal can shut
+    it down while rclpy converts a message or builds a wait set, which surfaces as a RuntimeError
+    (rclpy's RCLError is one): with the context down that is the shutdown, anything else
+    propagates."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        spin()
+    except ExternalShutdownException:
+        pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+
+
 def spin_node(node_factory, name: str, args=None, startup_errors=(ValueError, KeyError, OSError, RuntimeError)) -> int:
     """The `main()` of a node (ROS 2 demos' pattern): rclpy.init, build the node, spin until
     Ctrl-C or an external shutdown, destroy it, shut down. A construction error of the kinds in
@@ -75,7 +92,6 @@ def spin_node(node_factory, name: str, args=None, startup_errors=(ValueError, Ke
     handler has shut the context down by then, so a RuntimeError with the context down is that
     shutdown, and any other RuntimeError propagates."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args)
     node = None
@@ -85,12 +101,9 @@ def spin_node(node_factory, name: str, args=None, startup_errors=(ValueError, Ke
         except startup_errors as exc:
             rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
             return 1
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        spin_until_shutdown(lambda: rclpy.spin(node))
+    except KeyboardInterrupt:
         pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             node.destroy_node()

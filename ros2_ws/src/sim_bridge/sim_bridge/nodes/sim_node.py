@@ -49,7 +49,7 @@ from tf2_msgs.msg import TFMessage
 
 from sim_bridge import conversions as cv
 from sim_bridge import topics as T
-from sim_bridge.params import declare_config
+from sim_bridge.params import declare_config, spin_until_shutdown
 from sim_bridge.profiling import StageTimes
 from sim_bridge.physics.runner import Pacer, SimNodeConfig, gate_topics, output_schedule, resolve_world
 from sim_bridge.physics.simulator import SimConfig, Simulator
@@ -277,16 +277,8 @@ class SimNode(Node):
 
 
 def _spin_quietly(executor) -> None:
-    """The executor thread: spins until shutdown. A signal can shut the context down between two
-    waits, and the next wait set then fails with rclpy's RCLError ("the given context is not
-    valid"): with the context down that is the shutdown, anything else propagates."""
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-    except (RCLError, RuntimeError):
-        if rclpy.ok():
-            raise
+    """The executor thread: spins until shutdown (params.spin_until_shutdown)."""
+    spin_until_shutdown(executor.spin)
 
 
 def main(args=None):
