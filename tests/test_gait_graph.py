@@ -117,10 +117,11 @@ def test_climbs_three_steps_through_the_graph_like_inproc(tmp_path):
 
 @pytest.mark.system
 def test_graph_benchmark_profiles_every_stage_of_a_lockstep_tick():
-    """gail-footstep bench --only graph: the graph's sim-time rate beside the physics alone, and
-    each node's per-tick stage times from its /diagnostics profile (a stage missing means a node
-    stopped reporting it)."""
+    """gail-footstep bench --only graph: the graph's sim-time rate beside the physics alone and the
+    in-process ceiling, and each node's per-tick stage times from its /diagnostics profile (a stage
+    missing means a node stopped reporting it)."""
     from gail_footstep.commands.bench_graph import bench_graph
+    from gail_footstep.evaluation.inproc import TICK_STAGES as INPROC_STAGES
     from gail_footstep.nodes.swing_controller_node import TICK_STAGES as CONTROLLER_STAGES
     from sim_bridge.nodes.sim_node import TICK_STAGES as SIM_STAGES
 
@@ -131,6 +132,11 @@ def test_graph_benchmark_profiles_every_stage_of_a_lockstep_tick():
     assert 0.0 < figures["graph_rtf"] and 0.0 < figures["graph_physics_rtf"]
     assert figures["graph_rtf_ratio"] == pytest.approx(figures["graph_rtf"] / figures["graph_physics_rtf"])
     assert figures["tick_wall_ms"] == pytest.approx(10.0 / figures["graph_rtf"])
+    # the in-process ceiling: every stage timed; it leaves out the planner, the laser and the monitor,
+    # so it is above the whole in-process episode's rate
+    assert {f"inproc_{s}_ms" for s in INPROC_STAGES} <= set(figures)
+    assert all(figures[f"inproc_{s}_ms"] > 0.0 for s in INPROC_STAGES)
+    assert figures["graph_ceiling_rtf"] > figures["graph_inproc_rtf"] > 0.0
     # the physics steps of a tick and the controller's compute take time; the DDS hops are timed
     assert figures["tick_sim_node_physics_ms"] > 0.0 and figures["tick_swing_controller_node_compute_ms"] > 0.0
     assert figures["tick_sim_node_command_dds_ms"] > 0.0 and figures["tick_swing_controller_node_state_dds_ms"] > 0.0

@@ -119,6 +119,31 @@ def test_parallel_episodes_give_the_same_records_in_the_same_order(tmp_path):
     assert out["1"]["summary"] == out["2"]["summary"] == out["ray"]["summary"]
 
 
+def test_an_inprocess_episodes_tick_profile_counts_every_tick_and_only_the_lasers_time_as_laser():
+    """evaluation.inproc's TICK_STAGES profile (the bench's graph_ceiling_rtf): 0.5 s of sim at the
+    100 Hz control rate are 50 ticks; the laser at 40 Hz (a scan every 10 physics steps of 2.5 ms)
+    runs 20 times in them, and `laser` holds time only when a scan callback runs."""
+    from dataclasses import replace
+
+    from gail_footstep.evaluation.inproc import TICK_STAGES, EpisodeConfig, run_episode_inproc
+    from sim_bridge.physics.runner import resolve_world
+    from sim_bridge.physics.simulator import SimConfig
+    from sim_bridge.profiling import StageTimes
+
+    world = resolve_world("smoke.yaml", "smoke_updown")
+    scans = []
+    profiles = {}
+    for name, on_scan in (("laser", lambda sim: scans.append(sim.laser_scan())), ("none", None)):
+        profiles[name] = StageTimes(TICK_STAGES)
+        run_episode_inproc(world, EpisodeConfig(max_sim_time_s=0.5), on_scan=on_scan, profile=profiles[name],
+                           sim_config=replace(SimConfig(), laser_enabled=True))
+    assert profiles["laser"].ticks == profiles["none"].ticks == 50
+    assert len(scans) == 20
+    assert profiles["laser"].total_s["laser"] > 0.0 and profiles["none"].total_s["laser"] == 0.0
+    for stage in ("state", "controller", "physics", "monitor"):
+        assert profiles["none"].total_s[stage] > 0.0, stage
+
+
 def test_fast_env_episodes_start_from_their_jittered_poses(tmp_path):
     """evaluate --via fast --episodes 2: episode 1 runs from its jittered start, so its record
     differs from episode 0's (an env built from the suite file alone would replay episode 0)."""

@@ -3,13 +3,21 @@
 The demo world (smoke.yaml's smoke_updown) runs through the ROS graph as `evaluate --via ros`
 runs it (every node its own process, lockstep, real_time_factor 0, the scripted expert planning)
 for `sim_seconds` of sim time from the controller's first ready status; a subscriber in this
-process takes /clock and /diagnostics. Then the physics core alone on the same world
-(sim_bridge.bench.bench_sim_core, every sensor at its rate), in the same run, on one core.
+process takes /clock and /diagnostics. Then, in the same run and on one core, the physics core
+alone on the same world (sim_bridge.bench.bench_sim_core, every sensor at its rate), and the
+graph's cores in this process with no ROS: `evaluate --via inproc`'s loop with the laser scanning
+at its rate (evaluation.inproc, its TICK_STAGES profiled), for the same sim time.
 
     graph_rtf           sim seconds per wall second over the episode's last (1 - warmup) part,
                         from the /clock stamps received here
     graph_physics_rtf   the physics core alone, same world, same run
     graph_rtf_ratio     graph_rtf / graph_physics_rtf (1 = the graph costs nothing over physics)
+    graph_inproc_rtf    sim seconds per wall second of the in-process episode (the expert's
+                        planning included, which the graph runs beside the ticks)
+    graph_ceiling_rtf   10 ms / (state + controller + physics) per in-process tick: the stages
+                        lockstep makes serial, so no transport runs the graph faster
+                        (evaluation.inproc.TICK_STAGES)
+    inproc_<stage>_ms   the in-process loop's mean wall time per tick of each stage
     tick_<node>_<stage>_ms   each node's mean wall time per state tick of each stage
                         (sim_node.TICK_STAGES, swing_controller_node.TICK_STAGES) from its last
                         /diagnostics tick profile; tick_wall_ms = 10 ms of sim / graph_rtf
@@ -85,9 +93,36 @@ def bench_graph(sim_seconds: float = 40.0, warmup: float = 0.25) -> dict[str, fl
     graph_rtf = (s1 - s0) / (w1 - w0)
     physics = bench_sim_core(sim_seconds=10.0, repeats=1, suite=suite, world=world)["sim_rtf"]
     out = {"graph_rtf": graph_rtf, "graph_physics_rtf": physics, "graph_rtf_ratio": graph_rtf / physics,
-           "tick_wall_ms": 10.0 / graph_rtf}
+           "tick_wall_ms": 10.0 / graph_rtf, **lockstep_ceiling(suite, world, sim_seconds)}
     for name, values in sorted(profiles.items()):
         for key, value in values.items():
             if key.endswith(" mean_ms"):
                 out[f"tick_{name}_{key.split()[0]}_ms"] = float(value)
+    return out
+
+
+def lockstep_ceiling(suite, world: str, sim_seconds: float) -> dict[str, float]:
+    """The graph's cores in one process, no ROS (module doc): graph_inproc_rtf, graph_ceiling_rtf
+    and inproc_<stage>_ms, from one in-process episode of the expert on `world`."""
+    from dataclasses import replace
+
+    from gail_footstep.evaluation.inproc import TICK_STAGES, EpisodeConfig, run_episode_inproc
+    from sim_bridge.physics.runner import resolve_world
+    from sim_bridge.physics.simulator import SimConfig
+    from sim_bridge.profiling import StageTimes
+
+    episode = EpisodeConfig(max_sim_time_s=sim_seconds)
+    profile = StageTimes(TICK_STAGES)
+    t0 = time.perf_counter()
+    record, _ = run_episode_inproc(resolve_world(str(suite), world), episode,
+                                   sim_config=replace(SimConfig(), laser_enabled=True),
+                                   on_scan=lambda sim: sim.laser_scan(), profile=profile)
+    wall = time.perf_counter() - t0
+    if record["fell"]:
+        raise RuntimeError(f"bench graph: the robot fell on {world} in process")
+    means = {stage: mean for stage, (mean, _p95) in profile.summary().items()}
+    serial_ms = sum(means[s] for s in ("state", "controller", "physics"))
+    tick_ms = 1e3 / episode.control_rate_hz
+    out = {"graph_inproc_rtf": profile.ticks * tick_ms * 1e-3 / wall, "graph_ceiling_rtf": tick_ms / serial_ms}
+    out.update({f"inproc_{stage}_ms": ms for stage, ms in means.items()})
     return out
