@@ -1,11 +1,12 @@
 """elevation_mapping_node: /scan + /odom in, a robot-centric elevation map out (thin adapter).
 
 Subscribes  /scan (sensor_msgs/LaserScan, best-effort as sensor data), /odom (nav_msgs/Odometry,
-            base pose in `odom`), /tf_static (tf2_msgs/TFMessage, transient local): the scanner's
-            pose in the base is the chain of fixed transforms from base_frame to the scan's
-            header.frame_id (sim_node publishes base -> laser); a scan whose frame is not on
-            /tf_static is dropped. The base pose at each scan's stamp is interpolated from the
-            /odom history (position lerp, orientation slerp).
+            base pose in `odom`), /tf_static (tf2_msgs/TFMessage, transient local, depth 100 as
+            tf2_ros's listener keeps it, qos.STATIC_LISTENER_DEPTH): the scanner's pose in the
+            base is the chain of fixed transforms from base_frame to the scan's header.frame_id
+            (sim_node publishes base -> laser); a scan whose frame is not on /tf_static is dropped.
+            The base pose at each scan's stamp is interpolated from the /odom history (position
+            lerp, orientation slerp).
 Publishes   ready_topic (mapper_ready, std_msgs/String, transient local) once /scan and /odom have
             matched and /tf_static has arrived, for sim_node's start gate (sim_bridge.nodes.start_gate);
             /elevation_map (sensor_msgs/PointCloud2, organised 200 x 200 in `odom`, fields x y z
@@ -29,7 +30,7 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from sim_bridge import topics as T
 from sim_bridge.conversions import transforms_from_msg
 from sim_bridge.nodes.diagnostics import Rejections
-from sim_bridge.nodes.qos import profile, subscription_profile
+from sim_bridge.nodes.qos import STATIC_LISTENER_DEPTH, profile, subscription_profile
 from sim_bridge.params import declare_config, spin_node
 from sim_bridge.robot.frames import chain
 from sim_bridge.nodes.start_gate import announce_when_matched
@@ -56,7 +57,8 @@ class ElevationMappingNode(Node):
         # machine catches up instead of losing scans (depth 10 dropped 1-2 s of scans in a graph run).
         subs = [self.create_subscription(Odometry, T.ODOM.rel, self._on_odom, 500),
                 self.create_subscription(LaserScan, T.SCAN.rel, self._on_scan, subscription_profile(T.SCAN, 200))]
-        self.create_subscription(TFMessage, T.TF_STATIC.rel, self._on_tf_static, profile(T.TF_STATIC))
+        self.create_subscription(TFMessage, T.TF_STATIC.rel, self._on_tf_static,
+                                 profile(T.TF_STATIC, STATIC_LISTENER_DEPTH))
         if self.node_config.ready_topic:  # sim_node's start gate
             announce_when_matched(self, self.node_config.ready_topic, subs,
                                   "ready: /scan and /odom matched, /tf_static received",

@@ -7,10 +7,18 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sim_bridge.topics import Topic
 
 
+STATIC_LISTENER_DEPTH = 100
+"""History [messages] of a /tf_static subscription, as tf2_ros's TransformListener keeps it: each
+static broadcaster latches its own message, and a reader of depth 1 keeps only the newest of the
+messages that arrive together (a late joiner's from several broadcasters, or a burst)."""
+
+
 def profile(topic: Topic, depth: int | None = None) -> QoSProfile:
-    """Reliable keep-last(depth or topic.depth); transient-local with depth 1 when topic.latched."""
+    """Reliable keep-last(depth or topic.depth); transient-local with depth (default 1) when
+    topic.latched."""
     if topic.latched:
-        return QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+        return QoSProfile(depth=int(depth or 1), durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                          reliability=ReliabilityPolicy.RELIABLE)
     return QoSProfile(
         depth=int(depth or topic.depth), history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
     )
