@@ -104,8 +104,6 @@ def bench_graph(sim_seconds: float = 40.0, warmup: float = 0.25) -> dict[str, fl
 def lockstep_ceiling(suite, world: str, sim_seconds: float) -> dict[str, float]:
     """The graph's cores in one process, no ROS (module doc): graph_inproc_rtf, graph_ceiling_rtf
     and inproc_<stage>_ms, from one in-process episode of the expert on `world`."""
-    from dataclasses import replace
-
     from gail_footstep.evaluation.inproc import TICK_STAGES, EpisodeConfig, run_episode_inproc
     from sim_bridge.physics.runner import resolve_world
     from sim_bridge.physics.simulator import SimConfig
@@ -115,7 +113,7 @@ def lockstep_ceiling(suite, world: str, sim_seconds: float) -> dict[str, float]:
     profile = StageTimes(TICK_STAGES)
     t0 = time.perf_counter()
     record, _ = run_episode_inproc(resolve_world(str(suite), world), episode,
-                                   sim_config=replace(SimConfig(), laser_enabled=True),
+                                   sim_config=SimConfig(),  # the laser on, as sim_node has it
                                    on_scan=lambda sim: sim.laser_scan(), profile=profile)
     wall = time.perf_counter() - t0
     if record["fell"]:

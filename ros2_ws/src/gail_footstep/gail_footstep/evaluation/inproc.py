@@ -88,7 +88,7 @@ def episode_ticks(
     sent the next targets (4, 3) or None (the planner is done); returns (record, monitor) when the
     episode ends (StopIteration.value). on_scan(sim), when given, runs after every physics step at
     the laser's rate (SimConfig.scan_rate_hz; the laser must be enabled). profile, when given, is a
-StageTimes of TICK_STAGES and gets the wall time of each tick's stages."""
+    StageTimes of TICK_STAGES and gets the wall time of each tick's stages."""
     wall0 = time.perf_counter()
     sim_config = sim_config or replace(SimConfig(), laser_enabled=False)
     sim = Simulator(world, sim_config)
